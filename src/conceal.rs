@@ -1,0 +1,396 @@
+//! The concealment schemes of MODEL.md §3 and ERRATA.md, one small pure function each, and the
+//! per-link memory that feeds them. `shaders/conceal.wgsl` mirrors this file name for name.
+//!
+//! A history h = [x(s−4), x(s−3), x(s−2), x(s−1)] holds its `len` newest samples right-aligned.
+//! Every prediction that is not finite (an overflow on a history near the float range) falls
+//! back to hold, so no scheme returns NaN or ±Inf from a finite history.
+
+/// Calls `$f::<$r, M>($args)` with M the memory type of `$scheme`: one monomorphised copy
+/// per scheme, so the engine's inner loop has no dispatch.
+macro_rules! with_memory {
+    ($scheme:expr, $r:ty, $f:ident($($arg:expr),* $(,)?)) => {{
+        use $crate::conceal::{code, Ekf, History, KfCv, Scheme};
+        match $scheme {
+            Scheme::Zoh => $f::<$r, History<$r, { code::ZOH }>>($($arg),*),
+            Scheme::Linear => $f::<$r, History<$r, { code::LINEAR }>>($($arg),*),
+            Scheme::Ee => $f::<$r, History<$r, { code::EE }>>($($arg),*),
+            Scheme::Eee => $f::<$r, History<$r, { code::EEE }>>($($arg),*),
+            Scheme::Eef => $f::<$r, History<$r, { code::EEF }>>($($arg),*),
+            Scheme::Eeef => $f::<$r, History<$r, { code::EEEF }>>($($arg),*),
+            Scheme::Ekf => $f::<$r, Ekf<$r>>($($arg),*),
+            Scheme::KfCv => $f::<$r, KfCv<$r>>($($arg),*),
+        }
+    }};
+}
+pub(crate) use with_memory;
+
+use crate::model::Consts;
+use crate::real::Real;
+use std::fmt;
+use std::str::FromStr;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Scheme {
+    Zoh,
+    Linear,
+    Ee,
+    Eee,
+    Eef,
+    Eeef,
+    Ekf,
+    KfCv,
+}
+
+impl Scheme {
+    pub const ALL: [Scheme; 8] =
+        [Scheme::Zoh, Scheme::Linear, Scheme::Ee, Scheme::Eee, Scheme::Eef, Scheme::Eeef, Scheme::Ekf, Scheme::KfCv];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Scheme::Zoh => "zoh",
+            Scheme::Linear => "linear",
+            Scheme::Ee => "ee",
+            Scheme::Eee => "eee",
+            Scheme::Eef => "eef",
+            Scheme::Eeef => "eeef",
+            Scheme::Ekf => "ekf",
+            Scheme::KfCv => "kf-cv",
+        }
+    }
+
+    /// Samples the scheme needs to extrapolate (fewer: hold).
+    pub fn needs(self) -> usize {
+        match self {
+            Scheme::Zoh | Scheme::Ekf | Scheme::KfCv => 1,
+            Scheme::Linear | Scheme::Ee | Scheme::Eee => 2,
+            Scheme::Eef | Scheme::Eeef => 4,
+        }
+    }
+
+    pub fn names() -> String {
+        Scheme::ALL.map(Scheme::name).join(", ")
+    }
+}
+
+impl fmt::Display for Scheme {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Scheme {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Scheme::ALL
+            .into_iter()
+            .find(|x| x.name() == s)
+            .ok_or_else(|| format!("unknown scheme \"{s}\"; allowed: {}", Scheme::names()))
+    }
+}
+
+#[inline(always)]
+fn finite_or_hold<R: Real>(pred: R, x2: R) -> R {
+    if pred.is_finite() {
+        pred
+    } else {
+        x2
+    }
+}
+
+/// Zero-order hold: x(s−1).
+#[inline]
+pub fn zoh<R: Real>(x2: R) -> R {
+    x2
+}
+
+/// Linear extrapolation: 2·x(s−1) − x(s−2).
+#[inline]
+pub fn linear<R: Real>(x1: R, x2: R) -> R {
+    finite_or_hold(x2 + x2 - x1, x2)
+}
+
+/// Exponential extrapolation. r = x2/x1 in (0, 1): approaching, eq. (9), x2·r.
+/// r in (1, 2): receding, the corrected (18), x2 + (x2 − x1)²/x1 (evaluated as d·(d/x1) so
+/// it cannot overflow where the answer does not). Otherwise hold.
+#[inline]
+pub fn ee<R: Real>(x1: R, x2: R, eps: R) -> R {
+    if x1.abs() < eps {
+        return x2;
+    }
+    let r = x2 / x1;
+    let one = R::one();
+    let pred = if r > R::zero() && r < one {
+        x2 * r
+    } else if r > one && r < R::c(2.0) {
+        let d = x2 - x1;
+        x2 + d * (d / x1)
+    } else {
+        x2
+    };
+    finite_or_hold(pred, x2)
+}
+
+/// Extended exponential extrapolation, (19)–(22): the ee prediction reflected about x2.
+#[inline]
+pub fn eee<R: Real>(x1: R, x2: R, eps: R) -> R {
+    finite_or_hold(x2 + x2 - ee(x1, x2, eps), x2)
+}
+
+/// The exponential term of A·q^t + C·t + D through four samples: the next second difference
+/// b1·q, q = b1/b2 (second differences cancel C and D). None outside the model's domain:
+/// |b2| < ε (the samples are linear) or q ∉ (0, 1) (no B > 0 fits).
+#[inline]
+pub fn eef_correction<R: Real>(x0: R, x1: R, x2: R, x3: R, eps: R) -> Option<R> {
+    let b2 = x0 - x1 - x1 + x2;
+    if b2.abs() < eps {
+        return None;
+    }
+    let b1 = x1 - x2 - x2 + x3;
+    let q = b1 / b2;
+    (q > R::zero() && q < R::one()).then_some(b1 * q)
+}
+
+/// Exponential plus first-degree polynomial: 2·x3 − x2 + b1·q; linear out of its domain.
+#[inline]
+pub fn eef<R: Real>(x0: R, x1: R, x2: R, x3: R, eps: R) -> R {
+    let lin = linear(x2, x3);
+    match eef_correction(x0, x1, x2, x3, eps) {
+        Some(corr) => finite_or_hold(lin + corr, x3),
+        None => lin,
+    }
+}
+
+/// eef reflected about x3; out of eef's domain it is eef's fallback (linear).
+#[inline]
+pub fn eeef<R: Real>(x0: R, x1: R, x2: R, x3: R, eps: R) -> R {
+    match eef_correction(x0, x1, x2, x3, eps) {
+        Some(_) => finite_or_hold(x3 + x3 - eef(x0, x1, x2, x3, eps), x3),
+        None => linear(x2, x3),
+    }
+}
+
+/// The prediction of a history scheme from h (oldest first, `len` newest valid).
+#[inline]
+pub fn predict_history<R: Real>(scheme: Scheme, h: &[R; 4], len: usize, eps: R) -> R {
+    let x2 = h[3];
+    if len < scheme.needs() {
+        return x2;
+    }
+    match scheme {
+        Scheme::Zoh => zoh(x2),
+        Scheme::Linear => linear(h[2], x2),
+        Scheme::Ee => ee(h[2], x2, eps),
+        Scheme::Eee => eee(h[2], x2, eps),
+        Scheme::Eef => eef(h[0], h[1], h[2], x2, eps),
+        Scheme::Eeef => eeef(h[0], h[1], h[2], x2, eps),
+        Scheme::Ekf | Scheme::KfCv => unreachable!("filters keep their own state"),
+    }
+}
+
+/// What one link coordinate remembers, and how it turns an arrival or a loss into a belief.
+pub trait LinkMemory<R: Real>: Copy + Send + Sync {
+    /// The first sample (step 0, when every packet arrives).
+    fn start(x: R, k: &Consts<R>) -> Self;
+    /// One step: the received value, or None when the packet was lost. Returns the belief.
+    fn advance(&mut self, received: Option<R>, k: &Consts<R>) -> R;
+}
+
+/// The last four values of a link, received or estimated, for the history schemes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct History<R, const S: u8> {
+    pub h: [R; 4],
+    pub len: u8,
+}
+
+/// Scheme codes for `History`'s const parameter (const generics cannot take the enum).
+pub mod code {
+    pub const ZOH: u8 = 0;
+    pub const LINEAR: u8 = 1;
+    pub const EE: u8 = 2;
+    pub const EEE: u8 = 3;
+    pub const EEF: u8 = 4;
+    pub const EEEF: u8 = 5;
+}
+
+const fn scheme_of(c: u8) -> Scheme {
+    match c {
+        code::ZOH => Scheme::Zoh,
+        code::LINEAR => Scheme::Linear,
+        code::EE => Scheme::Ee,
+        code::EEE => Scheme::Eee,
+        code::EEF => Scheme::Eef,
+        _ => Scheme::Eeef,
+    }
+}
+
+impl<R: Real, const S: u8> History<R, S> {
+    #[inline(always)]
+    fn push(&mut self, x: R) {
+        self.h = [self.h[1], self.h[2], self.h[3], x];
+        if self.len < 4 {
+            self.len += 1;
+        }
+    }
+}
+
+impl<R: Real, const S: u8> LinkMemory<R> for History<R, S> {
+    #[inline(always)]
+    fn start(x: R, _k: &Consts<R>) -> Self {
+        History { h: [R::zero(), R::zero(), R::zero(), x], len: 1 }
+    }
+
+    #[inline(always)]
+    fn advance(&mut self, received: Option<R>, k: &Consts<R>) -> R {
+        let x = match received {
+            Some(x) => x,
+            None => predict_history(scheme_of(S), &self.h, self.len as usize, k.eps),
+        };
+        self.push(x);
+        x
+    }
+}
+
+/// The EKF of MODEL.md §3 on x(s+1) = c + β(x(s) − c): state [x, c, β] and the upper
+/// triangle of its covariance P = [p00 p01 p02; p11 p12; p22].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ekf<R> {
+    pub z: [R; 3],
+    pub p: [R; 6],
+}
+
+impl<R: Real> Ekf<R> {
+    pub fn first(x: R, k: &Consts<R>) -> Self {
+        let z = R::zero();
+        Ekf { z: [x, x, k.ekf_beta0], p: [k.ekf_p0[0], z, z, k.ekf_p0[1], z, k.ekf_p0[2]] }
+    }
+
+    /// x ← c + β(x − c); P ← F P Fᵀ + Q with F = [[β, 1 − β, x − c], e₁, e₂].
+    pub fn predict(&mut self, k: &Consts<R>) {
+        let [x, c, b] = self.z;
+        let [p00, p01, p02, p11, p12, p22] = self.p;
+        let g = x - c;
+        let f = [b, R::one() - b, g];
+        let v0 = p00 * f[0] + p01 * f[1] + p02 * f[2];
+        let v1 = p01 * f[0] + p11 * f[1] + p12 * f[2];
+        let v2 = p02 * f[0] + p12 * f[1] + p22 * f[2];
+        self.z[0] = c + b * g;
+        self.p = [f[0] * v0 + f[1] * v1 + f[2] * v2 + k.ekf_q[0], v1, v2, p11 + k.ekf_q[1], p12, p22 + k.ekf_q[2]];
+    }
+
+    /// Measurement y of x (H = [1, 0, 0]); β clamped to [0, 1] afterwards.
+    pub fn update(&mut self, y: R, k: &Consts<R>) {
+        let [p00, p01, p02, p11, p12, p22] = self.p;
+        let s = p00 + k.ekf_r;
+        let kg = [p00 / s, p01 / s, p02 / s];
+        let innov = y - self.z[0];
+        self.z = [self.z[0] + kg[0] * innov, self.z[1] + kg[1] * innov, self.z[2] + kg[2] * innov];
+        self.z[2] = self.z[2].max(R::zero()).min(R::one());
+        self.p = [p00 - kg[0] * p00, p01 - kg[0] * p01, p02 - kg[0] * p02, p11 - kg[1] * p01, p12 - kg[1] * p02, p22 - kg[2] * p02];
+    }
+
+    fn is_finite(&self) -> bool {
+        self.z.iter().chain(self.p.iter()).all(|v| v.is_finite())
+    }
+}
+
+impl<R: Real> LinkMemory<R> for Ekf<R> {
+    fn start(x: R, k: &Consts<R>) -> Self {
+        Ekf::first(x, k)
+    }
+
+    /// Predicts every step, updates on every arrival. A state driven out of the float range
+    /// (histories near ±f32::MAX) restarts from the last finite value instead of going NaN.
+    fn advance(&mut self, received: Option<R>, k: &Consts<R>) -> R {
+        let last = self.z[0];
+        self.predict(k);
+        if !self.is_finite() {
+            *self = Ekf::first(last, k);
+        }
+        let prior = self.z[0];
+        match received {
+            Some(y) => {
+                self.update(y, k);
+                if !self.is_finite() {
+                    *self = Ekf::first(y, k);
+                }
+                y
+            }
+            None => prior,
+        }
+    }
+}
+
+/// Constant-velocity Kalman predictor: state [x, v], P = [p00 p01; p11].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct KfCv<R> {
+    pub z: [R; 2],
+    pub p: [R; 3],
+}
+
+impl<R: Real> KfCv<R> {
+    pub fn first(x: R, k: &Consts<R>) -> Self {
+        KfCv { z: [x, R::zero()], p: [k.kfcv_p0[0], R::zero(), k.kfcv_p0[1]] }
+    }
+
+    /// F = [[1, 1], [0, 1]], Q = q·[[1/3, 1/2], [1/2, 1]].
+    pub fn predict(&mut self, k: &Consts<R>) {
+        let [p00, p01, p11] = self.p;
+        let q = k.kfcv_q;
+        self.z[0] = self.z[0] + self.z[1];
+        self.p = [p00 + p01 + p01 + p11 + q * R::c(1.0 / 3.0), p01 + p11 + q * R::c(0.5), p11 + q];
+    }
+
+    pub fn update(&mut self, y: R, k: &Consts<R>) {
+        let [p00, p01, p11] = self.p;
+        let s = p00 + k.kfcv_r;
+        let kg = [p00 / s, p01 / s];
+        let innov = y - self.z[0];
+        self.z = [self.z[0] + kg[0] * innov, self.z[1] + kg[1] * innov];
+        self.p = [p00 - kg[0] * p00, p01 - kg[0] * p01, p11 - kg[1] * p01];
+    }
+
+    fn is_finite(&self) -> bool {
+        self.z.iter().chain(self.p.iter()).all(|v| v.is_finite())
+    }
+}
+
+impl<R: Real> LinkMemory<R> for KfCv<R> {
+    fn start(x: R, k: &Consts<R>) -> Self {
+        KfCv::first(x, k)
+    }
+
+    /// As `Ekf::advance`: predict always, update on arrival, restart rather than go NaN.
+    fn advance(&mut self, received: Option<R>, k: &Consts<R>) -> R {
+        let last = self.z[0];
+        self.predict(k);
+        if !self.is_finite() {
+            *self = KfCv::first(last, k);
+        }
+        let prior = self.z[0];
+        match received {
+            Some(y) => {
+                self.update(y, k);
+                if !self.is_finite() {
+                    *self = KfCv::first(y, k);
+                }
+                y
+            }
+            None => prior,
+        }
+    }
+}
+
+/// The scheme's next value after `samples` (oldest first): the first starts the memory, each
+/// later one arrives, then one packet is lost. This is `swarmplc predict`.
+pub fn predict_after<R: Real>(scheme: Scheme, samples: &[R], k: &Consts<R>) -> R {
+    fn run<R: Real, M: LinkMemory<R>>(samples: &[R], k: &Consts<R>) -> R {
+        let mut m = M::start(samples[0], k);
+        for &x in &samples[1..] {
+            m.advance(Some(x), k);
+        }
+        m.advance(None, k)
+    }
+    assert!(!samples.is_empty(), "predict_after needs a sample");
+    with_memory!(scheme, R, run(samples, k))
+}
+

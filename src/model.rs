@@ -1,0 +1,266 @@
+//! Parameters and the geometry of one step (MODEL.md §1, §2).
+//!
+//! Every robot computes in coordinates relative to itself: a believed neighbor is the vector
+//! r_j = ĉ_j − p_i. All formulas of §2 subtract p_i before they use ĉ_j, so this is the same
+//! model in exact arithmetic; in floats it avoids rounding p_i in and out again, and it makes a
+//! lossless run bit-identical to the ideal twin in both frames. `shaders/step.wgsl` mirrors it.
+
+use crate::real::Real;
+use serde::{Deserialize, Serialize};
+
+/// Coordinates a scheme extrapolates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Frame {
+    /// p_j − p_i, the paper's local frame.
+    #[default]
+    Relative,
+    /// p_j.
+    Global,
+}
+
+/// The swarm parameters of MODEL.md §1, resolved (every default filled in).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SwarmParams {
+    pub robots: usize,
+    pub spacing: f64,
+    pub gain_distance: f64,
+    pub gain_angle: f64,
+    pub dt: f64,
+    pub steps: usize,
+    pub init_side: f64,
+    pub min_separation: f64,
+    pub frame: Frame,
+}
+
+impl SwarmParams {
+    /// MODEL.md §1 defaults for n robots.
+    pub fn defaults(robots: usize) -> Self {
+        SwarmParams {
+            robots,
+            spacing: 1.0,
+            gain_distance: 1.0,
+            gain_angle: 1.0,
+            dt: 0.1,
+            steps: 210,
+            init_side: 2.0 * (robots as f64).sqrt(),
+            min_separation: 0.1,
+            frame: Frame::Relative,
+        }
+    }
+}
+
+/// Filter constants of MODEL.md §3 (units d_u²).
+pub const EKF_Q: [f64; 3] = [1e-4, 1e-4, 1e-4];
+pub const EKF_R: f64 = 1e-4;
+pub const EKF_P0: [f64; 3] = [EKF_R, 1.0, 0.01];
+pub const KFCV_Q: f64 = 1e-4;
+pub const KFCV_R: f64 = 1e-4;
+pub const KFCV_P0: [f64; 2] = [KFCV_R, 1.0];
+/// ε = 1e−6·d_u, the schemes' guard against dividing by (almost) zero.
+pub const EPS_PER_SPACING: f64 = 1e-6;
+/// A swarm has converged while form_err stays below this many d_u.
+pub const CONVERGED_PER_SPACING: f64 = 0.05;
+
+/// Everything a step needs, computed once on the host in f64 and rounded to R, so no
+/// transcendental function runs inside a step. The GPU receives the same values in a uniform.
+#[derive(Clone, Copy, Debug)]
+pub struct Consts<R> {
+    pub spacing: R,
+    pub eps: R,
+    /// 1 − e^(−aT): the radial (distance) gain of one step.
+    pub gain_radial: R,
+    /// 1 − e^(−kT): the tangential (angle) gain of one step.
+    pub gain_tangential: R,
+    /// (√3/2)·d_u: height of the target triangle.
+    pub apex: R,
+    pub min_sep_sq: R,
+    pub init_side: R,
+    /// e^(−aT): the EKF's first β.
+    pub ekf_beta0: R,
+    pub ekf_q: [R; 3],
+    pub ekf_r: R,
+    pub ekf_p0: [R; 3],
+    pub kfcv_q: R,
+    pub kfcv_r: R,
+    pub kfcv_p0: [R; 2],
+}
+
+impl<R: Real> Consts<R> {
+    pub fn new(p: &SwarmParams) -> Self {
+        let s2 = p.spacing * p.spacing;
+        Consts {
+            spacing: R::c(p.spacing),
+            eps: R::c(EPS_PER_SPACING * p.spacing),
+            gain_radial: R::c(-(-p.gain_distance * p.dt).exp_m1()),
+            gain_tangential: R::c(-(-p.gain_angle * p.dt).exp_m1()),
+            apex: R::c(0.75f64.sqrt() * p.spacing),
+            min_sep_sq: R::c(p.min_separation * p.min_separation),
+            init_side: R::c(p.init_side),
+            ekf_beta0: R::c((-p.gain_distance * p.dt).exp()),
+            // x and c are lengths (d_u²); β is a pure number.
+            ekf_q: [R::c(EKF_Q[0] * s2), R::c(EKF_Q[1] * s2), R::c(EKF_Q[2])],
+            ekf_r: R::c(EKF_R * s2),
+            ekf_p0: [R::c(EKF_P0[0] * s2), R::c(EKF_P0[1] * s2), R::c(EKF_P0[2])],
+            kfcv_q: R::c(KFCV_Q * s2),
+            kfcv_r: R::c(KFCV_R * s2),
+            kfcv_p0: [R::c(KFCV_P0[0] * s2), R::c(KFCV_P0[1] * s2)],
+        }
+    }
+}
+
+pub type V2<R> = [R; 2];
+
+#[inline(always)]
+pub fn sub<R: Real>(a: V2<R>, b: V2<R>) -> V2<R> {
+    [a[0] - b[0], a[1] - b[1]]
+}
+
+#[inline(always)]
+pub fn norm<R: Real>(a: V2<R>) -> R {
+    (a[0] * a[0] + a[1] * a[1]).sqrt()
+}
+
+#[inline(always)]
+pub fn dot<R: Real>(a: V2<R>, b: V2<R>) -> R {
+    a[0] * b[0] + a[1] * b[1]
+}
+
+/// Step 3: the two neighbors from believed relative positions `rel` (entry `me` ignored).
+/// n1 is the nearest; n2 minimises the perimeter |r_j| + |r_j − r_n1|. Ties go to the lower
+/// index. `dist` is scratch of the same length.
+pub fn select_neighbors<R: Real>(rel: &[V2<R>], me: usize, dist: &mut [R]) -> Option<(usize, usize)> {
+    let mut n1 = usize::MAX;
+    let mut best = R::infinity();
+    for (j, r) in rel.iter().enumerate() {
+        if j == me {
+            continue;
+        }
+        let d = norm(*r);
+        dist[j] = d;
+        if d < best {
+            best = d;
+            n1 = j;
+        }
+    }
+    if n1 == usize::MAX {
+        return None;
+    }
+    let c1 = rel[n1];
+    let mut n2 = usize::MAX;
+    let mut best = R::infinity();
+    for (j, r) in rel.iter().enumerate() {
+        if j == me || j == n1 {
+            continue;
+        }
+        let score = dist[j] + norm(sub(*r, c1));
+        if score < best {
+            best = score;
+            n2 = j;
+        }
+    }
+    if n2 == usize::MAX {
+        return None;
+    }
+    Some((n1, n2))
+}
+
+/// Steps 4 and 5: the displacement of a robot at the origin whose neighbors are believed at
+/// r1 and r2; None when |t| = 0 (the robot does not move).
+#[inline]
+pub fn move_delta<R: Real>(r1: V2<R>, r2: V2<R>, k: &Consts<R>) -> Option<V2<R>> {
+    let half = R::c(0.5);
+    let third = R::c(1.0 / 3.0);
+    let m = [(r1[0] + r2[0]) * half, (r1[1] + r2[1]) * half];
+    let t = sub(r2, r1);
+    let tn = norm(t);
+    if tn == R::zero() {
+        return None;
+    }
+    let mut nu = [-t[1] / tn, t[0] / tn];
+    // p_i − m = −m; negate ν when it points away from p_i.
+    if -dot(m, nu) < R::zero() {
+        nu = [-nu[0], -nu[1]];
+    }
+    let target = [m[0] + k.apex * nu[0], m[1] + k.apex * nu[1]];
+    let c = [(r1[0] + r2[0]) * third, (r1[1] + r2[1]) * third];
+    let cn = norm(c);
+    let u = if cn == R::zero() { nu } else { [-c[0] / cn, -c[1] / cn] };
+    let e = target;
+    let er_len = dot(e, u);
+    let er = [er_len * u[0], er_len * u[1]];
+    let et = sub(e, er);
+    Some([
+        k.gain_radial * er[0] + k.gain_tangential * et[0],
+        k.gain_radial * er[1] + k.gain_tangential * et[1],
+    ])
+}
+
+/// form_err: mean over robots of the mean |dist − d_u| to its two nearest robots.
+/// `dist` is n×n scratch.
+pub fn form_err<R: Real>(pos: &[V2<R>], spacing: R, dist: &mut [R]) -> R {
+    let n = pos.len();
+    for i in 0..n {
+        for j in (i + 1)..n {
+            let d = norm(sub(pos[j], pos[i]));
+            dist[i * n + j] = d;
+            dist[j * n + i] = d;
+        }
+    }
+    let mut total = R::zero();
+    for i in 0..n {
+        let (mut a, mut b) = (R::infinity(), R::infinity());
+        for j in 0..n {
+            if j == i {
+                continue;
+            }
+            let d = dist[i * n + j];
+            if d < a {
+                b = a;
+                a = d;
+            } else if d < b {
+                b = d;
+            }
+        }
+        total = total + ((a - spacing).abs() + (b - spacing).abs()) * R::c(0.5);
+    }
+    total / R::c(n as f64)
+}
+
+/// Initial positions uniform in [0, L]², each robot redrawn until it is at least
+/// min_separation from every robot before it (MODEL.md §4).
+pub fn initial_positions<R: Real>(
+    key: [u32; 2],
+    trial: u32,
+    n: usize,
+    k: &Consts<R>,
+) -> Result<Vec<V2<R>>, TooDense> {
+    let mut pos: Vec<V2<R>> = Vec::with_capacity(n);
+    for i in 0..n {
+        let placed = (0..crate::rng::MAX_PLACEMENT_ATTEMPTS).find_map(|m| {
+            let (wx, wy) = crate::rng::placement_words(key, trial, i as u32, m);
+            let p = [k.init_side * R::c(crate::rng::uniform(wx)), k.init_side * R::c(crate::rng::uniform(wy))];
+            let clear = pos.iter().all(|q| {
+                let d = sub(p, *q);
+                dot(d, d) >= k.min_sep_sq
+            });
+            clear.then_some(p)
+        });
+        match placed {
+            Some(p) => pos.push(p),
+            None => return Err(TooDense { trial, robot: i }),
+        }
+    }
+    Ok(pos)
+}
+
+/// An initial configuration that could not be placed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "trial {trial}: robot {robot} found no place at least min_separation from the others in 1000 draws; \
+     the swarm is too dense: raise swarm.init_side or lower swarm.min_separation"
+)]
+pub struct TooDense {
+    pub trial: u32,
+    pub robot: usize,
+}

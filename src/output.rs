@@ -1,0 +1,107 @@
+//! Output folders that appear whole or not at all: every file is written into a hidden
+//! staging folder beside the target, which is renamed into place when the run succeeds. An
+//! interrupted or failed run leaves the previous results untouched.
+
+use crate::error::InputError;
+use anyhow::{Context, Result};
+use std::fs;
+use std::path::{Path, PathBuf};
+
+pub struct Staged {
+    target: PathBuf,
+    stage: PathBuf,
+    /// Parent folders this run created, deepest first: removed again if the run fails.
+    created: Vec<PathBuf>,
+    committed: bool,
+}
+
+fn sibling(target: &Path, tag: &str) -> PathBuf {
+    let name = target.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+    target.with_file_name(format!(".{name}.{tag}-{}", std::process::id()))
+}
+
+/// Refuses an output path that exists (unless `force`) or is not a folder.
+pub fn check_target(target: &Path, force: bool, flag: &str) -> Result<(), InputError> {
+    if target.exists() {
+        if !target.is_dir() {
+            return Err(InputError(format!("{flag} {} is a file, not a folder: give a folder path", target.display())));
+        }
+        if !force {
+            return Err(InputError(format!(
+                "output folder {} exists: pass --force to replace it, or --out another folder",
+                target.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
+impl Staged {
+    /// Checks the target and creates the staging folder (so an unwritable place fails now,
+    /// before any trial runs).
+    pub fn begin(target: &Path, force: bool) -> Result<Staged> {
+        check_target(target, force, "--out")?;
+        let created: Vec<PathBuf> =
+            target.ancestors().skip(1).filter(|p| !p.as_os_str().is_empty() && !p.exists()).map(Path::to_path_buf).collect();
+        if let Some(parent) = created.first() {
+            fs::create_dir_all(parent).with_context(|| format!("cannot create {}", parent.display()))?;
+        }
+        let stage = sibling(target, "partial");
+        if stage.exists() {
+            fs::remove_dir_all(&stage).with_context(|| format!("cannot clear {}", stage.display()))?;
+        }
+        fs::create_dir(&stage).with_context(|| format!("cannot write to {}", stage.display()))?;
+        Ok(Staged { target: target.to_path_buf(), stage, created, committed: false })
+    }
+
+    /// Where to write `file` now.
+    pub fn path(&self, file: &str) -> PathBuf {
+        self.stage.join(file)
+    }
+
+    pub fn target(&self) -> &Path {
+        &self.target
+    }
+
+    /// Moves the finished folder into place, replacing an old one.
+    pub fn commit(mut self) -> Result<PathBuf> {
+        let old = sibling(&self.target, "old");
+        let had_old = self.target.exists();
+        if had_old {
+            fs::rename(&self.target, &old).with_context(|| format!("cannot move aside {}", self.target.display()))?;
+        }
+        fs::rename(&self.stage, &self.target).with_context(|| format!("cannot create {}", self.target.display()))?;
+        self.committed = true;
+        if had_old {
+            fs::remove_dir_all(&old).with_context(|| format!("cannot remove {}", old.display()))?;
+        }
+        Ok(self.target.clone())
+    }
+}
+
+impl Drop for Staged {
+    fn drop(&mut self) {
+        if !self.committed {
+            let _ = fs::remove_dir_all(&self.stage);
+            for dir in &self.created {
+                let _ = fs::remove_dir(dir); // only succeeds while empty
+            }
+        }
+    }
+}
+
+/// Writes one file through a temporary name beside it, so the file is whole or absent.
+pub fn write_atomic(path: &Path, write: impl FnOnce(&mut dyn std::io::Write) -> Result<()>) -> Result<()> {
+    let tmp = sibling(path, "partial");
+    let result = (|| {
+        let mut f = std::io::BufWriter::new(fs::File::create(&tmp).with_context(|| format!("cannot write {}", tmp.display()))?);
+        write(&mut f)?;
+        use std::io::Write;
+        f.flush()?;
+        fs::rename(&tmp, path).with_context(|| format!("cannot create {}", path.display()))
+    })();
+    if result.is_err() {
+        let _ = fs::remove_file(&tmp);
+    }
+    result
+}

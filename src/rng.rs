@@ -1,0 +1,85 @@
+//! Philox4x32-10 (Salmon et al., SC 2011) and the counter layout of MODEL.md §4.
+//!
+//! Every random number of a trial is a pure function of (seed, counter), so any trial can be
+//! recomputed alone, on any backend, in any order. `shaders/rng.wgsl` mirrors this file.
+
+const M0: u32 = 0xD251_1F53;
+const M1: u32 = 0xCD9E_8D57;
+const W0: u32 = 0x9E37_79B9;
+const W1: u32 = 0xBB67_AE85;
+
+/// Counter word c1 that marks the initial-position stream.
+pub const INIT_STREAM_C1: u32 = 0xFFFF_FFFF;
+/// Counter word c3 base of the initial-position stream (plus the attempt number).
+pub const INIT_STREAM_C3: u32 = 0x0100_0000;
+/// Attempts per robot before an initial configuration is refused as too dense.
+pub const MAX_PLACEMENT_ATTEMPTS: u32 = 1000;
+
+#[inline(always)]
+fn mulhilo(a: u32, b: u32) -> (u32, u32) {
+    let p = a as u64 * b as u64;
+    ((p >> 32) as u32, p as u32)
+}
+
+#[inline(always)]
+fn philox_round(c: [u32; 4], k: [u32; 2]) -> [u32; 4] {
+    let (hi0, lo0) = mulhilo(M0, c[0]);
+    let (hi1, lo1) = mulhilo(M1, c[2]);
+    [hi1 ^ c[1] ^ k[0], lo1, hi0 ^ c[3] ^ k[1], lo0]
+}
+
+/// Philox4x32 with 10 rounds.
+#[inline]
+pub fn philox4x32_10(counter: [u32; 4], key: [u32; 2]) -> [u32; 4] {
+    let mut c = counter;
+    let mut k = key;
+    for round in 0..10 {
+        if round > 0 {
+            k = [k[0].wrapping_add(W0), k[1].wrapping_add(W1)];
+        }
+        c = philox_round(c, k);
+    }
+    c
+}
+
+/// key = [seed mod 2³², seed div 2³²].
+pub fn key_of(seed: u64) -> [u32; 2] {
+    [seed as u32, (seed >> 32) as u32]
+}
+
+/// The 24-bit integer behind a uniform: u = (w >> 8)·2⁻²⁴.
+#[inline(always)]
+pub fn bits24(w: u32) -> u32 {
+    w >> 8
+}
+
+/// Uniform in [0, 1) with 24 bits, exact in f32 and f64.
+#[inline(always)]
+pub fn uniform(w: u32) -> f64 {
+    bits24(w) as f64 * (1.0 / 16_777_216.0)
+}
+
+/// Integer loss threshold round(α·2²⁴): a packet is lost iff bits24(w) < threshold.
+/// α must lie in [0, 1]; α = 1 gives 2²⁴, so every packet is lost.
+pub fn loss_threshold(alpha: f64) -> u32 {
+    (alpha * 16_777_216.0).round() as u32
+}
+
+/// The four loss words for packets j = 4g..4g+3 → i at step s of trial t.
+#[inline(always)]
+pub fn loss_words(key: [u32; 2], trial: u32, step: u32, receiver: u32, group: u32) -> [u32; 4] {
+    philox4x32_10([trial, step, receiver, group], key)
+}
+
+/// Whether packet j → i at step s of trial t is lost at the given threshold.
+pub fn is_lost(key: [u32; 2], trial: u32, step: u32, receiver: u32, sender: u32, threshold: u32) -> bool {
+    let w = loss_words(key, trial, step, receiver, sender >> 2)[(sender & 3) as usize];
+    bits24(w) < threshold
+}
+
+/// Words 0 and 1 of the initial-position draw of robot i, attempt m.
+#[inline]
+pub fn placement_words(key: [u32; 2], trial: u32, robot: u32, attempt: u32) -> (u32, u32) {
+    let w = philox4x32_10([trial, INIT_STREAM_C1, robot, INIT_STREAM_C3 + attempt], key);
+    (w[0], w[1])
+}

@@ -1,0 +1,259 @@
+//! Experiment files: parse, fill in MODEL.md §1's defaults, validate with one clear line per
+//! problem naming the field and what is allowed.
+
+use crate::conceal::Scheme;
+use crate::error::InputError;
+use crate::model::{Frame, SwarmParams};
+use crate::real::Precision;
+use serde::{Deserialize, Serialize, Serializer};
+use std::path::{Path, PathBuf};
+
+/// The experiment `swarmplc run` runs without a file: both paper α, every scheme.
+pub const DEFAULT_EXPERIMENT: &str = include_str!("../experiments/default.toml");
+
+pub const MAX_ROBOTS: usize = 1024;
+pub const MIN_ROBOTS: usize = 3;
+/// Step numbers are a Philox counter word and 0xFFFFFFFF marks another stream; a million
+/// steps is far beyond any formation transient.
+pub const MAX_STEPS: usize = 1_000_000;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Backend {
+    Cpu,
+    Gpu,
+    Auto,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ChannelModel {
+    /// Each packet lost independently with probability α.
+    Bernoulli,
+}
+
+/// A validated experiment: everything a run needs, defaults resolved.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Experiment {
+    pub name: String,
+    pub description: String,
+    pub trials: u64,
+    pub seed: u64,
+    #[serde(serialize_with = "scheme_names")]
+    pub schemes: Vec<Scheme>,
+    pub channel: ChannelModel,
+    pub alphas: Vec<f64>,
+    pub backend: Backend,
+    pub precision: Precision,
+    pub out: Option<PathBuf>,
+    pub swarm: SwarmParams,
+}
+
+fn scheme_names<S: Serializer>(v: &[Scheme], s: S) -> Result<S::Ok, S::Error> {
+    s.collect_seq(v.iter().map(|x| x.name()))
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileSpec {
+    name: Option<String>,
+    description: Option<String>,
+    trials: Option<i64>,
+    seed: Option<i64>,
+    schemes: Option<Vec<String>>,
+    backend: Option<Backend>,
+    precision: Option<Precision>,
+    out: Option<PathBuf>,
+    #[serde(default)]
+    swarm: FileSwarm,
+    #[serde(default)]
+    channel: FileChannel,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct FileSwarm {
+    robots: Option<i64>,
+    spacing: Option<f64>,
+    gain_distance: Option<f64>,
+    gain_angle: Option<f64>,
+    dt: Option<f64>,
+    steps: Option<i64>,
+    init_side: Option<f64>,
+    min_separation: Option<f64>,
+    frame: Option<Frame>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct FileChannel {
+    model: Option<ChannelModel>,
+    alpha: Option<Vec<f64>>,
+}
+
+type Res<T> = Result<T, InputError>;
+
+fn bad<T>(msg: String) -> Res<T> {
+    Err(InputError(msg))
+}
+
+fn int_in(field: &str, v: i128, lo: i128, hi: i128) -> Res<i128> {
+    if v < lo || v > hi {
+        return bad(format!("{field} = {v} is out of range: allowed {lo} ≤ {field} ≤ {hi}"));
+    }
+    Ok(v)
+}
+
+fn positive(field: &str, v: f64) -> Res<f64> {
+    if !(v.is_finite() && v > 0.0) {
+        return bad(format!("{field} = {v} is not allowed: {field} must be a finite number > 0"));
+    }
+    Ok(v)
+}
+
+fn non_negative(field: &str, v: f64) -> Res<f64> {
+    if !(v.is_finite() && v >= 0.0) {
+        return bad(format!("{field} = {v} is not allowed: {field} must be a finite number ≥ 0"));
+    }
+    Ok(v)
+}
+
+/// A probability of loss: 0 ≤ α ≤ 1.
+pub fn check_alpha(field: &str, a: f64) -> Res<f64> {
+    if !(0.0..=1.0).contains(&a) {
+        return bad(format!("{field} = {a} is out of range: allowed 0 ≤ α ≤ 1"));
+    }
+    Ok(a)
+}
+
+/// Trials run: 1 ≤ trials ≤ 2³² (trial numbers are a 32-bit counter word).
+pub fn check_trials(v: i128) -> Res<u64> {
+    Ok(int_in("trials", v, 1, 1 << 32)? as u64)
+}
+
+fn check_name(name: &str) -> Res<()> {
+    let ok = !name.is_empty()
+        && !name.starts_with('.')
+        && name.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c));
+    if !ok {
+        return bad(format!(
+            "name = \"{name}\" is not allowed: use letters, digits, '-', '_' and '.' (it names the output folder)"
+        ));
+    }
+    Ok(())
+}
+
+/// The TOML error as one line: where, and what (toml's own message names the key).
+fn toml_error(origin: &str, text: &str, e: toml::de::Error) -> InputError {
+    let line = e.span().map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
+    let msg = e.message().trim().replace('\n', " ");
+    match line {
+        Some(l) => InputError(format!("{origin}, line {l}: {msg}")),
+        None => InputError(format!("{origin}: {msg}")),
+    }
+}
+
+impl Experiment {
+    /// Parses and validates an experiment; `origin` names it in messages, `default_name` is
+    /// used when the file has no `name`.
+    pub fn parse(text: &str, origin: &str, default_name: &str) -> Res<Experiment> {
+        let f: FileSpec = toml::from_str(text).map_err(|e| toml_error(origin, text, e))?;
+        let name = f.name.unwrap_or_else(|| default_name.to_string());
+        check_name(&name)?;
+
+        let robots = int_in("swarm.robots", f.swarm.robots.unwrap_or(10).into(), MIN_ROBOTS as i128, MAX_ROBOTS as i128)? as usize;
+        let d = SwarmParams::defaults(robots);
+        let spacing = positive("swarm.spacing", f.swarm.spacing.unwrap_or(d.spacing))?;
+        let swarm = SwarmParams {
+            robots,
+            spacing,
+            gain_distance: non_negative("swarm.gain_distance", f.swarm.gain_distance.unwrap_or(d.gain_distance))?,
+            gain_angle: non_negative("swarm.gain_angle", f.swarm.gain_angle.unwrap_or(d.gain_angle))?,
+            dt: positive("swarm.dt", f.swarm.dt.unwrap_or(d.dt))?,
+            steps: int_in("swarm.steps", f.swarm.steps.unwrap_or(d.steps as i64).into(), 1, MAX_STEPS as i128)? as usize,
+            init_side: positive("swarm.init_side", f.swarm.init_side.unwrap_or(d.init_side * spacing))?,
+            min_separation: non_negative(
+                "swarm.min_separation",
+                f.swarm.min_separation.unwrap_or(d.min_separation * spacing),
+            )?,
+            frame: f.swarm.frame.unwrap_or_default(),
+        };
+
+        let alphas = f.channel.alpha.unwrap_or_else(|| vec![0.2, 0.5]);
+        if alphas.is_empty() {
+            return bad("channel.alpha = [] is empty: list at least one α in [0, 1]".into());
+        }
+        for (i, &a) in alphas.iter().enumerate() {
+            check_alpha(&format!("channel.alpha[{i}]"), a)?;
+            if alphas[..i].contains(&a) {
+                return bad(format!("channel.alpha[{i}] = {a} repeats an earlier value: list each α once"));
+            }
+        }
+
+        let schemes = match f.schemes {
+            None => Scheme::ALL.to_vec(),
+            Some(names) => {
+                if names.is_empty() {
+                    return bad(format!("schemes = [] is empty: list at least one of {}", Scheme::names()));
+                }
+                let mut v: Vec<Scheme> = Vec::new();
+                for (i, s) in names.iter().enumerate() {
+                    let sc: Scheme = s.parse().map_err(|e| InputError(format!("schemes[{i}]: {e}")))?;
+                    if v.contains(&sc) {
+                        return bad(format!("schemes[{i}] = \"{s}\" is listed twice: list each scheme once"));
+                    }
+                    v.push(sc);
+                }
+                v
+            }
+        };
+
+        let trials = check_trials(f.trials.unwrap_or(1000).into())?;
+        let seed = int_in("seed", f.seed.unwrap_or(2015).into(), 0, i64::MAX.into())? as u64;
+        Ok(Experiment {
+            name,
+            description: f.description.unwrap_or_default(),
+            trials,
+            seed,
+            schemes,
+            channel: f.channel.model.unwrap_or(ChannelModel::Bernoulli),
+            alphas,
+            backend: f.backend.unwrap_or(Backend::Auto),
+            precision: f.precision.unwrap_or(Precision::F32),
+            out: f.out,
+            swarm,
+        })
+    }
+
+    /// Reads an experiment file; the name defaults to the file's stem.
+    pub fn load(path: &Path) -> Res<Experiment> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| InputError(format!("cannot read experiment file {}: {e}", path.display())))?;
+        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("experiment");
+        Experiment::parse(&text, &path.display().to_string(), stem)
+    }
+
+    /// The embedded default experiment.
+    pub fn default_experiment() -> Experiment {
+        Experiment::parse(DEFAULT_EXPERIMENT, "default experiment", "default").expect("the embedded default is valid")
+    }
+
+    /// The file at `path`, or the default experiment.
+    pub fn load_or_default(path: Option<&Path>) -> Res<Experiment> {
+        match path {
+            Some(p) => Experiment::load(p),
+            None => Ok(Experiment::default_experiment()),
+        }
+    }
+
+    /// Where outputs go unless the command line says otherwise.
+    pub fn out_dir(&self) -> PathBuf {
+        self.out.clone().unwrap_or_else(|| Path::new("results").join(&self.name))
+    }
+
+    /// Robot-steps of the whole experiment: the ideal twin plus one lossy run per cell.
+    pub fn robot_steps(&self) -> u64 {
+        let runs = 1 + (self.alphas.len() * self.schemes.len()) as u64;
+        self.trials * runs * (self.swarm.steps * self.swarm.robots) as u64
+    }
+}

@@ -1,0 +1,85 @@
+//! `swarmplc trace`: one trial of one (α, scheme) cell, every robot at every step.
+
+use crate::conceal::Scheme;
+use crate::engine::cpu::{ideal_twin, lossy_run, Neighbors, Observer};
+use crate::model::{initial_positions, V2};
+use crate::plan::{Cell, Plan};
+use crate::real::{fmt_num, Precision, Real};
+use crate::rng;
+use crate::spec::Experiment;
+use anyhow::Result;
+use std::io::Write;
+
+pub const TRACE_HEADER: [&str; 8] = ["step", "robot", "x_ideal", "y_ideal", "x_lossy", "y_lossy", "n1", "n2"];
+
+/// One row per step and robot.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TraceRow<R> {
+    pub step: usize,
+    pub robot: usize,
+    pub ideal: V2<R>,
+    pub lossy: V2<R>,
+    /// The lossy robot's neighbors at this step (None at the last step or when it stood still).
+    pub neighbors: Neighbors,
+}
+
+struct Recorder<'a, R> {
+    ideal: &'a [V2<R>],
+    rows: Vec<TraceRow<R>>,
+}
+
+impl<R: Real> Observer<R> for Recorder<'_, R> {
+    fn step(&mut self, s: usize, pos: &[V2<R>], neighbors: Option<&[Neighbors]>) {
+        let n = pos.len();
+        for (i, p) in pos.iter().enumerate() {
+            self.rows.push(TraceRow {
+                step: s,
+                robot: i,
+                ideal: self.ideal[s * n + i],
+                lossy: *p,
+                neighbors: neighbors.and_then(|nb| nb[i]),
+            });
+        }
+    }
+}
+
+/// Traces trial `trial` of the experiment at loss probability `alpha` with `scheme`.
+pub fn trace<R: Real>(exp: &Experiment, trial: u64, alpha: f64, scheme: Scheme) -> Result<Vec<TraceRow<R>>> {
+    let mut plan = Plan::new(exp);
+    let cell = Cell { alpha, threshold: rng::loss_threshold(alpha), scheme };
+    plan.cells = vec![cell];
+    let k = plan.consts::<R>();
+    let t = trial as u32;
+    let pos0 = initial_positions(plan.key, t, plan.swarm.robots, &k).map_err(|e| crate::error::InputError(e.to_string()))?;
+    let ideal = ideal_twin(&plan, &k, &pos0);
+    let mut rec = Recorder { ideal: &ideal, rows: Vec::new() };
+    lossy_run(&plan, &k, &cell, t, &pos0, &ideal, &mut rec);
+    Ok(rec.rows)
+}
+
+/// The trace as CSV in the precision asked for.
+pub fn write_trace(out: &mut dyn Write, exp: &Experiment, trial: u64, alpha: f64, scheme: Scheme, p: Precision) -> Result<()> {
+    fn rows<R: Real>(out: &mut dyn Write, exp: &Experiment, trial: u64, alpha: f64, scheme: Scheme) -> Result<()> {
+        let mut csv = csv::Writer::from_writer(out);
+        csv.write_record(TRACE_HEADER)?;
+        for r in trace::<R>(exp, trial, alpha, scheme)? {
+            let (n1, n2) = r.neighbors.map(|(a, b)| (a.to_string(), b.to_string())).unwrap_or_default();
+            csv.write_record([
+                r.step.to_string(),
+                r.robot.to_string(),
+                fmt_num(r.ideal[0]),
+                fmt_num(r.ideal[1]),
+                fmt_num(r.lossy[0]),
+                fmt_num(r.lossy[1]),
+                n1,
+                n2,
+            ])?;
+        }
+        csv.flush()?;
+        Ok(())
+    }
+    match p {
+        Precision::F32 => rows::<f32>(out, exp, trial, alpha, scheme),
+        Precision::F64 => rows::<f64>(out, exp, trial, alpha, scheme),
+    }
+}

@@ -1,0 +1,248 @@
+//! The binary, black-box: outputs, `predict`, `trace`, and one test per bad input (exit code 2,
+//! one line naming the field, nothing written).
+
+use std::fs;
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn swarmplc(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_swarmplc")).current_dir(dir).args(args).output().unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// Everything under `dir` except the experiment files the test wrote itself.
+fn written(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| !n.ends_with(".toml"))
+        .collect();
+    v.sort();
+    v
+}
+
+const SMALL: &str = "name = \"small\"\ntrials = 6\nschemes = [\"zoh\", \"eef\"]\n[swarm]\nsteps = 30\n[channel]\nalpha = [0.2, 0.5]\n";
+
+/// Runs `args` on an experiment file with `toml`, expects exit 2, an error line containing
+/// every one of `words`, and nothing written.
+fn refused(toml: &str, extra: &[&str], words: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    fs::write(dir.path().join("e.toml"), toml).unwrap();
+    let mut args = vec!["run", "e.toml", "--quiet"];
+    args.extend_from_slice(extra);
+    let o = swarmplc(dir.path(), &args);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{toml:?} {extra:?}: {err}");
+    let line = err.lines().next().unwrap_or("");
+    assert!(line.starts_with("error"), "{line}");
+    for w in words {
+        assert!(line.contains(w), "{toml:?}: the message {line:?} should name {w:?}");
+    }
+    assert!(written(dir.path()).is_empty(), "{toml:?} wrote {:?}", written(dir.path()));
+}
+
+#[test]
+fn a_run_writes_the_three_files_with_the_documented_columns() {
+    let dir = tempfile::tempdir().unwrap();
+    fs::write(dir.path().join("small.toml"), SMALL).unwrap();
+    let o = swarmplc(dir.path(), &["run", "small.toml", "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = dir.path().join("results/small");
+    assert_eq!(written(&out), ["curves.csv", "manifest.json", "trials.csv"]);
+    let trials = fs::read_to_string(out.join("trials.csv")).unwrap();
+    let mut lines = trials.lines();
+    assert_eq!(lines.next().unwrap(), "trial,alpha,scheme,l_mean,l_final,est_err_mean,form_err_final,converge_step,lost_fraction");
+    assert_eq!(lines.count(), 6 * 4);
+    assert!(trials.contains("\n0,0.2,zoh,") && trials.contains("\n5,0.5,eef,"));
+    let curves = fs::read_to_string(out.join("curves.csv")).unwrap();
+    let mut lines = curves.lines();
+    assert_eq!(lines.next().unwrap(), "alpha,scheme,step,trials,l_mean,l_sd,l_sem,est_err_mean,form_err_mean");
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len(), 4 * 31);
+    // Step 0: nothing lost yet, l = 0, no est_err; 6 trials.
+    assert!(rows[0].starts_with("0.2,zoh,0,6,0,0,0,,"), "{}", rows[0]);
+    let manifest: serde_json::Value = serde_json::from_str(&fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["engine"]["backend"], "cpu");
+    assert_eq!(manifest["seed"], 2015);
+    assert_eq!(manifest["robot_steps"], 6 * 5 * 30 * 10);
+    assert!(manifest["robot_steps_per_s"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn same_seed_same_bytes_and_the_seed_matters() {
+    let dir = tempfile::tempdir().unwrap();
+    fs::write(dir.path().join("small.toml"), SMALL).unwrap();
+    let read = |d: &str| fs::read(dir.path().join(d).join("trials.csv")).unwrap();
+    for (out, seed, threads) in [("a", "7", "1"), ("b", "7", "2"), ("c", "8", "2")] {
+        let o = swarmplc(dir.path(), &["run", "small.toml", "--quiet", "--out", out, "--seed", seed, "--threads", threads]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    assert_eq!(read("a"), read("b"));
+    assert_ne!(read("a"), read("c"));
+    let curves = |d: &str| fs::read(dir.path().join(d).join("curves.csv")).unwrap();
+    assert_eq!(curves("a"), curves("b"));
+}
+
+#[test]
+fn an_existing_output_folder_is_refused_unless_forced_and_replaced_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    fs::write(dir.path().join("small.toml"), SMALL).unwrap();
+    fs::create_dir(dir.path().join("out")).unwrap();
+    fs::write(dir.path().join("out/keep.txt"), "old").unwrap();
+    let o = swarmplc(dir.path(), &["run", "small.toml", "--quiet", "--out", "out"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--force"), "{}", stderr(&o));
+    assert_eq!(written(&dir.path().join("out")), ["keep.txt"], "untouched");
+    let o = swarmplc(dir.path(), &["run", "small.toml", "--quiet", "--out", "out", "--force"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(written(&dir.path().join("out")), ["curves.csv", "manifest.json", "trials.csv"]);
+    assert_eq!(written(dir.path()), ["out"], "no staging folder left behind");
+}
+
+#[test]
+fn bad_experiment_files_are_refused() {
+    refused("trials = [", &[], &["e.toml", "line 1"]);
+    refused("trails = 5\n", &[], &["unknown field", "trails"]);
+    refused("[swarm]\nrobotz = 5\n", &[], &["unknown field", "robotz"]);
+    refused("[channel]\nalpha = [0.2, 1.5]\n", &[], &["channel.alpha[1]", "0 ≤ α ≤ 1"]);
+    refused("[channel]\nalpha = [-0.1]\n", &[], &["channel.alpha[0]", "0 ≤ α ≤ 1"]);
+    refused("[channel]\nalpha = [nan]\n", &[], &["channel.alpha[0] = NaN", "0 ≤ α ≤ 1"]);
+    refused("[channel]\nalpha = []\n", &[], &["channel.alpha", "empty"]);
+    refused("[channel]\nalpha = [0.2, 0.2]\n", &[], &["channel.alpha[1]", "repeats"]);
+    refused("[swarm]\nrobots = 2\n", &[], &["swarm.robots = 2", "3 ≤ swarm.robots ≤ 1024"]);
+    refused("[swarm]\nrobots = 1025\n", &[], &["swarm.robots = 1025", "3 ≤ swarm.robots ≤ 1024"]);
+    refused("[swarm]\nsteps = 0\n", &[], &["swarm.steps = 0", "1 ≤ swarm.steps"]);
+    refused("[swarm]\ndt = 0.0\n", &[], &["swarm.dt = 0", "> 0"]);
+    refused("[swarm]\ndt = -0.1\n", &[], &["swarm.dt = -0.1", "> 0"]);
+    refused("[swarm]\ngain_distance = -1.0\n", &[], &["swarm.gain_distance = -1", "≥ 0"]);
+    refused("[swarm]\ngain_angle = -0.5\n", &[], &["swarm.gain_angle = -0.5", "≥ 0"]);
+    refused("schemes = [\"zoh\", \"eeff\"]\n", &[], &["schemes[1]", "eeff", "allowed: zoh"]);
+    refused("schemes = [\"zoh\", \"zoh\"]\n", &[], &["schemes[1]", "twice"]);
+    refused("[swarm]\nframe = \"polar\"\n", &[], &["polar", "relative", "global"]);
+    refused("trials = 0\n", &[], &["trials = 0", "1 ≤ trials"]);
+}
+
+#[test]
+fn bad_command_line_values_are_refused() {
+    refused(SMALL, &["--trials", "0"], &["trials = 0", "1 ≤ trials"]);
+    refused(SMALL, &["--backend", "gpu"], &["backend gpu", "--backend cpu"]);
+    refused(SMALL, &["--chunk", "0"], &["--chunk"]);
+    refused(SMALL, &["--backend", "tpu"], &["tpu", "--backend"]);
+    // A too-dense swarm is found while placing robots: refused, nothing left behind.
+    refused("[swarm]\nrobots = 100\ninit_side = 1.0\nmin_separation = 0.5\n", &[], &["too dense", "init_side"]);
+}
+
+#[test]
+fn an_output_path_that_is_a_file_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    fs::write(dir.path().join("small.toml"), SMALL).unwrap();
+    fs::write(dir.path().join("taken"), "x").unwrap();
+    let o = swarmplc(dir.path(), &["run", "small.toml", "--out", "taken", "--force"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("taken is a file"), "{}", stderr(&o));
+    assert_eq!(fs::read_to_string(dir.path().join("taken")).unwrap(), "x");
+}
+
+#[test]
+fn predict_prints_the_errata_values() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = swarmplc(dir.path(), &["predict", "--scheme", "ee", "0.8", "1.28"]);
+    assert!(o.status.success());
+    assert_eq!(stdout(&o), "ee\t1.568\n");
+    let o = swarmplc(dir.path(), &["predict", "--scheme", "eef", "-0.5", "-0.65", "-0.665", "-0.5855"]);
+    let v: f64 = stdout(&o).trim().split('\t').nth(1).unwrap().parse().unwrap();
+    assert!((v + 0.43985).abs() < 1e-12, "{v}");
+    let o = swarmplc(dir.path(), &["predict", "--scheme", "all", "1", "2"]);
+    let lines: Vec<String> = stdout(&o).lines().map(String::from).collect();
+    assert_eq!(lines.len(), 8);
+    assert_eq!(lines[0], "zoh\t2");
+    assert_eq!(lines[1], "linear\t3");
+    assert_eq!(lines[4], "eef\t2", "eef holds with only two samples");
+}
+
+#[test]
+fn predict_refuses_bad_samples() {
+    let dir = tempfile::tempdir().unwrap();
+    for (args, words) in [
+        (vec!["predict", "--scheme", "eef", "1", "2", "3"], vec!["eef needs at least 4 samples, got 3"]),
+        (vec!["predict", "--scheme", "linear", "1"], vec!["linear needs at least 2"]),
+        (vec!["predict", "--scheme", "ee", "1", "abc"], vec!["abc", "not a finite number"]),
+        (vec!["predict", "--scheme", "ee", "1", "nan"], vec!["nan", "not a finite number"]),
+        (vec!["predict", "--scheme", "bogus", "1", "2"], vec!["bogus", "allowed"]),
+        (vec!["predict", "--scheme", "zoh"], vec!["required"]),
+    ] {
+        let o = swarmplc(dir.path(), &args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        let line = stderr(&o).lines().next().unwrap_or("").to_string();
+        for w in words {
+            assert!(line.contains(w), "{args:?}: {line}");
+        }
+        assert!(stdout(&o).is_empty());
+    }
+}
+
+#[test]
+fn trace_writes_every_robot_at_every_step() {
+    let dir = tempfile::tempdir().unwrap();
+    fs::write(dir.path().join("small.toml"), SMALL).unwrap();
+    let o = swarmplc(dir.path(), &["trace", "small.toml", "--trial", "3", "--alpha", "0.5", "--scheme", "eef", "--out", "t.csv"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = fs::read_to_string(dir.path().join("t.csv")).unwrap();
+    let mut rows = csv::Reader::from_reader(text.as_bytes());
+    assert_eq!(rows.headers().unwrap(), vec!["step", "robot", "x_ideal", "y_ideal", "x_lossy", "y_lossy", "n1", "n2"]);
+    let rows: Vec<csv::StringRecord> = rows.records().map(|r| r.unwrap()).collect();
+    assert_eq!(rows.len(), 31 * 10);
+    // Step 0 is the common start; the last step has no neighbors.
+    assert_eq!((&rows[0][2], &rows[0][3]), (&rows[0][4], &rows[0][5]));
+    assert_eq!((&rows[309][6], &rows[309][7]), ("", ""));
+    // The trace's l_α at the last step equals the run's l_final for trial 3.
+    let l: f64 = rows[300..]
+        .iter()
+        .map(|r| {
+            let f = |i: usize| r[i].parse::<f64>().unwrap();
+            (f(2) - f(4)).hypot(f(3) - f(5))
+        })
+        .sum::<f64>()
+        / 10.0;
+    let o = swarmplc(dir.path(), &["run", "small.toml", "--quiet"]);
+    assert!(o.status.success());
+    let trials = fs::read_to_string(dir.path().join("results/small/trials.csv")).unwrap();
+    let row = trials.lines().find(|r| r.starts_with("3,0.5,eef,")).unwrap();
+    let l_final: f64 = row.split(',').nth(4).unwrap().parse().unwrap();
+    assert!((l - l_final).abs() < 1e-5 * l_final.max(1e-3), "{l} vs {l_final}");
+}
+
+#[test]
+fn trace_refuses_bad_requests() {
+    let dir = tempfile::tempdir().unwrap();
+    fs::write(dir.path().join("small.toml"), SMALL).unwrap();
+    for (args, word) in [
+        (vec!["--trial", "6", "--alpha", "0.2", "--scheme", "eef"], "--trial 6 is outside the experiment"),
+        (vec!["--trial", "0", "--alpha", "1.2", "--scheme", "eef"], "--alpha = 1.2"),
+        (vec!["--trial", "0", "--alpha", "0.2", "--scheme", "fee"], "fee"),
+    ] {
+        let mut a = vec!["trace", "small.toml", "--out", "t.csv"];
+        a.extend(args);
+        let o = swarmplc(dir.path(), &a);
+        assert_eq!(o.status.code(), Some(2), "{a:?}");
+        assert!(stderr(&o).lines().next().unwrap().contains(word), "{}", stderr(&o));
+        assert_eq!(written(dir.path()), Vec::<String>::new());
+    }
+}
+
+#[test]
+fn bench_reports_a_rate() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = swarmplc(dir.path(), &["bench", "--trials", "16", "--repeat", "1"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.contains("16 trials x 10 robots x 210 steps x 2 runs = 6.7200e4 robot-steps"), "{out}");
+    assert!(out.contains("robot-steps/s: best"));
+}
