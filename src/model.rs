@@ -126,42 +126,62 @@ pub fn dot<R: Real>(a: V2<R>, b: V2<R>) -> R {
     a[0] * b[0] + a[1] * b[1]
 }
 
-/// Step 3: the two neighbors from believed relative positions `rel` (entry `me` ignored).
+/// Believed positions of every robot relative to one robot, as separate x and y columns so
+/// the distance loops vectorise.
+#[derive(Clone, Debug)]
+pub struct Beliefs<R> {
+    pub x: Vec<R>,
+    pub y: Vec<R>,
+    dist: Vec<R>,
+}
+
+impl<R: Real> Beliefs<R> {
+    pub fn new(n: usize) -> Self {
+        Beliefs { x: vec![R::zero(); n], y: vec![R::zero(); n], dist: vec![R::zero(); n] }
+    }
+
+    #[inline(always)]
+    pub fn set(&mut self, j: usize, r: V2<R>) {
+        self.x[j] = r[0];
+        self.y[j] = r[1];
+    }
+
+    #[inline(always)]
+    pub fn get(&self, j: usize) -> V2<R> {
+        [self.x[j], self.y[j]]
+    }
+}
+
+/// Index of the smallest score, skipping `skip`; ties go to the lower index.
+#[inline(always)]
+fn argmin_except<R: Real>(score: &[R], skip: [usize; 2]) -> Option<usize> {
+    let mut best = R::infinity();
+    let mut at = None;
+    for (j, &v) in score.iter().enumerate() {
+        if j != skip[0] && j != skip[1] && v < best {
+            best = v;
+            at = Some(j);
+        }
+    }
+    at
+}
+
+/// Step 3: the two neighbors of robot `me` from its beliefs (entry `me` ignored).
 /// n1 is the nearest; n2 minimises the perimeter |r_j| + |r_j − r_n1|. Ties go to the lower
-/// index. `dist` is scratch of the same length.
-pub fn select_neighbors<R: Real>(rel: &[V2<R>], me: usize, dist: &mut [R]) -> Option<(usize, usize)> {
-    let mut n1 = usize::MAX;
-    let mut best = R::infinity();
-    for (j, r) in rel.iter().enumerate() {
-        if j == me {
-            continue;
-        }
-        let d = norm(*r);
-        dist[j] = d;
-        if d < best {
-            best = d;
-            n1 = j;
-        }
+/// index.
+pub fn select_neighbors<R: Real>(b: &mut Beliefs<R>, me: usize) -> Option<(usize, usize)> {
+    let Beliefs { x, y, dist } = b;
+    for ((d, &px), &py) in dist.iter_mut().zip(x.iter()).zip(y.iter()) {
+        *d = (px * px + py * py).sqrt();
     }
-    if n1 == usize::MAX {
-        return None;
+    let n1 = argmin_except(dist, [me, me])?;
+    let (cx, cy) = (x[n1], y[n1]);
+    // The perimeter score overwrites dist in place: each entry is read once, then replaced.
+    for ((d, &px), &py) in dist.iter_mut().zip(x.iter()).zip(y.iter()) {
+        let (ex, ey) = (px - cx, py - cy);
+        *d = *d + (ex * ex + ey * ey).sqrt();
     }
-    let c1 = rel[n1];
-    let mut n2 = usize::MAX;
-    let mut best = R::infinity();
-    for (j, r) in rel.iter().enumerate() {
-        if j == me || j == n1 {
-            continue;
-        }
-        let score = dist[j] + norm(sub(*r, c1));
-        if score < best {
-            best = score;
-            n2 = j;
-        }
-    }
-    if n2 == usize::MAX {
-        return None;
-    }
+    let n2 = argmin_except(dist, [me, n1])?;
     Some((n1, n2))
 }
 
@@ -196,25 +216,26 @@ pub fn move_delta<R: Real>(r1: V2<R>, r2: V2<R>, k: &Consts<R>) -> Option<V2<R>>
     ])
 }
 
-/// form_err: mean over robots of the mean |dist − d_u| to its two nearest robots.
-/// `dist` is n×n scratch.
-pub fn form_err<R: Real>(pos: &[V2<R>], spacing: R, dist: &mut [R]) -> R {
+/// form_err: mean over robots of the mean |dist − d_u| to its two nearest robots. The two
+/// nearest are found on squared distances (√ is monotone, so the same two values result) and
+/// only their roots are taken. `sq` is n×n scratch.
+pub fn form_err<R: Real>(pos: &[V2<R>], spacing: R, sq: &mut [R]) -> R {
     let n = pos.len();
     for i in 0..n {
         for j in (i + 1)..n {
-            let d = norm(sub(pos[j], pos[i]));
-            dist[i * n + j] = d;
-            dist[j * n + i] = d;
+            let d = sub(pos[j], pos[i]);
+            let d2 = dot(d, d);
+            sq[i * n + j] = d2;
+            sq[j * n + i] = d2;
         }
     }
     let mut total = R::zero();
     for i in 0..n {
         let (mut a, mut b) = (R::infinity(), R::infinity());
-        for j in 0..n {
+        for (j, &d) in sq[i * n..(i + 1) * n].iter().enumerate() {
             if j == i {
                 continue;
             }
-            let d = dist[i * n + j];
             if d < a {
                 b = a;
                 a = d;
@@ -222,7 +243,7 @@ pub fn form_err<R: Real>(pos: &[V2<R>], spacing: R, dist: &mut [R]) -> R {
                 b = d;
             }
         }
-        total = total + ((a - spacing).abs() + (b - spacing).abs()) * R::c(0.5);
+        total = total + ((a.sqrt() - spacing).abs() + (b.sqrt() - spacing).abs()) * R::c(0.5);
     }
     total / R::c(n as f64)
 }

@@ -2,7 +2,7 @@
 //! lossy run against it. Trials run in parallel; each is a pure function of its index.
 
 use crate::conceal::{with_memory, LinkMemory};
-use crate::model::{self, form_err, initial_positions, move_delta, select_neighbors, sub, Consts, Frame, TooDense, V2};
+use crate::model::{self, form_err, initial_positions, move_delta, select_neighbors, sub, Beliefs, Consts, Frame, TooDense, V2};
 use crate::plan::{Cell, Plan};
 use crate::real::{Precision, Real};
 use crate::results::{CellRun, TrialResult};
@@ -45,12 +45,12 @@ pub fn run_trial<R: Real>(plan: &Plan, k: &Consts<R>, trial: u64) -> Result<Tria
     Ok(TrialResult { trial, cells })
 }
 
-/// Robot i's displacement and neighbors from its beliefs `rel` (rel[i] unused).
+/// Robot i's displacement and neighbors from its beliefs (entry i unused).
 #[inline]
-fn robot_update<R: Real>(rel: &[V2<R>], i: usize, dist: &mut [R], k: &Consts<R>) -> (V2<R>, Neighbors) {
-    match select_neighbors(rel, i, dist) {
+fn robot_update<R: Real>(b: &mut Beliefs<R>, i: usize, k: &Consts<R>) -> (V2<R>, Neighbors) {
+    match select_neighbors(b, i) {
         None => ([R::zero(); 2], None),
-        Some((n1, n2)) => (move_delta(rel[n1], rel[n2], k).unwrap_or([R::zero(); 2]), Some((n1, n2))),
+        Some((n1, n2)) => (move_delta(b.get(n1), b.get(n2), k).unwrap_or([R::zero(); 2]), Some((n1, n2))),
     }
 }
 
@@ -65,16 +65,15 @@ pub fn ideal_twin<R: Real>(plan: &Plan, k: &Consts<R>, pos0: &[V2<R>]) -> Vec<V2
     let steps = plan.swarm.steps;
     let mut traj = Vec::with_capacity((steps + 1) * n);
     traj.extend_from_slice(pos0);
-    let mut rel = vec![[R::zero(); 2]; n];
-    let mut dist = vec![R::zero(); n];
+    let mut rel = Beliefs::new(n);
     let mut next = vec![[R::zero(); 2]; n];
     for s in 0..steps {
         let cur = &traj[s * n..(s + 1) * n];
         for i in 0..n {
             for j in 0..n {
-                rel[j] = sub(cur[j], cur[i]);
+                rel.set(j, sub(cur[j], cur[i]));
             }
-            next[i] = add(cur[i], robot_update(&rel, i, &mut dist, k).0);
+            next[i] = add(cur[i], robot_update(&mut rel, i, k).0);
         }
         traj.extend_from_slice(&next);
     }
@@ -122,8 +121,7 @@ fn lossy_run_with<R: Real, M: LinkMemory<R>>(
     };
     let mut pos = pos0.to_vec();
     let mut next = pos.clone();
-    let mut rel = vec![[R::zero(); 2]; n];
-    let mut dist = vec![R::zero(); n];
+    let mut rel = Beliefs::new(n);
     let mut pair_dist = vec![R::zero(); n * n];
     let mut words = vec![0u32; groups * 4];
     let mut neighbors: Vec<Neighbors> = vec![None; n];
@@ -163,16 +161,17 @@ fn lossy_run_with<R: Real, M: LinkMemory<R>>(
                     let arrived = |c: usize| (!lost).then_some(seen[c]);
                     [link[0].advance(arrived(0), k), link[1].advance(arrived(1), k)]
                 };
-                rel[j] = match frame {
+                let r = match frame {
                     Frame::Relative => belief,
                     Frame::Global => sub(belief, me),
                 };
+                rel.set(j, r);
                 if lost {
-                    err = err + model::norm(sub(rel[j], truth));
+                    err = err + model::norm(sub(r, truth));
                     lost_count += 1;
                 }
             }
-            let (delta, nb) = robot_update(&rel, i, &mut dist, k);
+            let (delta, nb) = robot_update(&mut rel, i, k);
             next[i] = add(me, delta);
             neighbors[i] = nb;
         }
