@@ -193,6 +193,11 @@ pub trait LinkMemory<R: Real>: Copy + Send + Sync {
     fn start(x: R, k: &Consts<R>) -> Self;
     /// One step: the received value, or None when the packet was lost. Returns the belief.
     fn advance(&mut self, received: Option<R>, k: &Consts<R>) -> R;
+    /// Floats of this memory in the GPU engine's layout (the history's length is implied by
+    /// the step there: min(s, 4)).
+    const WORDS: usize;
+    /// Writes those floats, in the order `shaders/conceal.wgsl` reads them.
+    fn to_words(&self, out: &mut [R]);
 }
 
 /// The last four values of a link, received or estimated, for the history schemes.
@@ -248,6 +253,11 @@ impl<R: Real, const S: u8> LinkMemory<R> for History<R, S> {
         self.push(x);
         x
     }
+
+    const WORDS: usize = 4;
+    fn to_words(&self, out: &mut [R]) {
+        out[..4].copy_from_slice(&self.h);
+    }
 }
 
 /// The EKF of MODEL.md §3 on x(s+1) = c + β(x(s) − c): state [x, c, β] and the upper
@@ -296,6 +306,12 @@ impl<R: Real> Ekf<R> {
 impl<R: Real> LinkMemory<R> for Ekf<R> {
     fn start(x: R, k: &Consts<R>) -> Self {
         Ekf::first(x, k)
+    }
+
+    const WORDS: usize = 9;
+    fn to_words(&self, out: &mut [R]) {
+        out[..3].copy_from_slice(&self.z);
+        out[3..9].copy_from_slice(&self.p);
     }
 
     /// Predicts every step, updates on every arrival. A state driven out of the float range
@@ -357,6 +373,12 @@ impl<R: Real> KfCv<R> {
 impl<R: Real> LinkMemory<R> for KfCv<R> {
     fn start(x: R, k: &Consts<R>) -> Self {
         KfCv::first(x, k)
+    }
+
+    const WORDS: usize = 5;
+    fn to_words(&self, out: &mut [R]) {
+        out[..2].copy_from_slice(&self.z);
+        out[2..5].copy_from_slice(&self.p);
     }
 
     /// As `Ekf::advance`: predict always, update on arrival, restart rather than go NaN.

@@ -152,37 +152,53 @@ impl<R: Real> Beliefs<R> {
     }
 }
 
-/// Index of the smallest score, skipping `skip`; ties go to the lower index.
+/// Index of the smallest score, skipping `skip` (ties to the lower index), with its gap to
+/// the runner-up (infinite when there is none).
 #[inline(always)]
-fn argmin_except<R: Real>(score: &[R], skip: [usize; 2]) -> Option<usize> {
-    let mut best = R::infinity();
+fn argmin_except<R: Real>(score: &[R], skip: [usize; 2]) -> Option<(usize, R)> {
+    let (mut best, mut second) = (R::infinity(), R::infinity());
     let mut at = None;
     for (j, &v) in score.iter().enumerate() {
-        if j != skip[0] && j != skip[1] && v < best {
+        if j == skip[0] || j == skip[1] {
+            continue;
+        }
+        if v < best {
+            second = best;
             best = v;
             at = Some(j);
+        } else if v < second {
+            second = v;
         }
     }
-    at
+    at.map(|j| (j, second - best))
+}
+
+/// The neighbors a robot chose, and how clear the choice was: the smaller of the gaps between
+/// the best and second-best score of n1 and of n2 (a near tie when tiny).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Selection<R> {
+    pub n1: usize,
+    pub n2: usize,
+    pub margin: R,
 }
 
 /// Step 3: the two neighbors of robot `me` from its beliefs (entry `me` ignored).
 /// n1 is the nearest; n2 minimises the perimeter |r_j| + |r_j − r_n1|. Ties go to the lower
 /// index.
-pub fn select_neighbors<R: Real>(b: &mut Beliefs<R>, me: usize) -> Option<(usize, usize)> {
+pub fn select_neighbors<R: Real>(b: &mut Beliefs<R>, me: usize) -> Option<Selection<R>> {
     let Beliefs { x, y, dist } = b;
     for ((d, &px), &py) in dist.iter_mut().zip(x.iter()).zip(y.iter()) {
         *d = (px * px + py * py).sqrt();
     }
-    let n1 = argmin_except(dist, [me, me])?;
+    let (n1, gap1) = argmin_except(dist, [me, me])?;
     let (cx, cy) = (x[n1], y[n1]);
     // The perimeter score overwrites dist in place: each entry is read once, then replaced.
     for ((d, &px), &py) in dist.iter_mut().zip(x.iter()).zip(y.iter()) {
         let (ex, ey) = (px - cx, py - cy);
         *d = *d + (ex * ex + ey * ey).sqrt();
     }
-    let n2 = argmin_except(dist, [me, n1])?;
-    Some((n1, n2))
+    let (n2, gap2) = argmin_except(dist, [me, n1])?;
+    Some(Selection { n1, n2, margin: gap1.min(gap2) })
 }
 
 /// Steps 4 and 5: the displacement of a robot at the origin whose neighbors are believed at

@@ -2,7 +2,7 @@
 //! lossy run against it. Trials run in parallel; each is a pure function of its index.
 
 use crate::conceal::{with_memory, LinkMemory};
-use crate::model::{self, form_err, initial_positions, move_delta, select_neighbors, sub, Beliefs, Consts, Frame, TooDense, V2};
+use crate::model::{self, form_err, initial_positions, move_delta, select_neighbors, sub, Beliefs, Consts, Frame, Selection, TooDense, V2};
 use crate::plan::{Cell, Plan};
 use crate::real::{Precision, Real};
 use crate::results::{CellRun, TrialResult};
@@ -45,12 +45,12 @@ pub fn run_trial<R: Real>(plan: &Plan, k: &Consts<R>, trial: u64) -> Result<Tria
     Ok(TrialResult { trial, cells })
 }
 
-/// Robot i's displacement and neighbors from its beliefs (entry i unused).
+/// Robot i's displacement and neighbor choice from its beliefs (entry i unused).
 #[inline]
-fn robot_update<R: Real>(b: &mut Beliefs<R>, i: usize, k: &Consts<R>) -> (V2<R>, Neighbors) {
+fn robot_update<R: Real>(b: &mut Beliefs<R>, i: usize, k: &Consts<R>) -> (V2<R>, Option<Selection<R>>) {
     match select_neighbors(b, i) {
         None => ([R::zero(); 2], None),
-        Some((n1, n2)) => (move_delta(b.get(n1), b.get(n2), k).unwrap_or([R::zero(); 2]), Some((n1, n2))),
+        Some(sel) => (move_delta(b.get(sel.n1), b.get(sel.n2), k).unwrap_or([R::zero(); 2]), Some(sel)),
     }
 }
 
@@ -99,60 +99,61 @@ pub fn lossy_run<R: Real>(
     with_memory!(cell.scheme, R, lossy_run_with(plan, k, cell, t, pos0, ideal, obs))
 }
 
-fn lossy_run_with<R: Real, M: LinkMemory<R>>(
-    plan: &Plan,
-    k: &Consts<R>,
-    cell: &Cell,
-    t: u32,
-    pos0: &[V2<R>],
-    ideal: &[V2<R>],
-    obs: &mut impl Observer<R>,
-) -> CellRun {
-    let n = pos0.len();
-    let steps = plan.swarm.steps;
-    let frame = plan.swarm.frame;
-    let groups = n.div_ceil(4);
-    let mut run = CellRun {
-        l: Vec::with_capacity(steps + 1),
-        est_err_sum: vec![0.0; steps + 1],
-        lost: vec![0; steps + 1],
-        form_err: Vec::with_capacity(steps + 1),
-        packets: (steps.saturating_sub(1) * n * (n - 1)) as u64,
-    };
-    let mut pos = pos0.to_vec();
-    let mut next = pos.clone();
-    let mut rel = Beliefs::new(n);
-    let mut pair_dist = vec![R::zero(); n * n];
-    let mut words = vec![0u32; groups * 4];
-    let mut neighbors: Vec<Neighbors> = vec![None; n];
-    // Link (i, j), coordinate c lives at (i·n + j)·2 + c; the diagonal is never touched.
-    let mut links: Vec<M> = vec![M::start(R::zero(), k); n * n * 2];
+/// The lossy swarm of one cell between steps: positions and link memories. A run is a
+/// sequence of `step` calls; the GPU agreement tests load such a state into the GPU engine.
+#[derive(Clone)]
+pub struct LossyState<R, M> {
+    pub pos: Vec<V2<R>>,
+    /// Link (i, j), coordinate c at (i·n + j)·2 + c; the diagonal is never touched.
+    pub links: Vec<M>,
+    /// The robots' neighbors and selection margins of the last step.
+    pub neighbors: Vec<Neighbors>,
+    pub margins: Vec<R>,
+    next: Vec<V2<R>>,
+    rel: Beliefs<R>,
+    words: Vec<u32>,
+}
 
-    run.l.push(mean_distance(&pos, &ideal[..n]).f64());
-    run.form_err.push(form_err(&pos, k.spacing, &mut pair_dist).f64());
-    for s in 0..steps {
+impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
+    pub fn new(pos0: &[V2<R>], k: &Consts<R>) -> Self {
+        let n = pos0.len();
+        LossyState {
+            pos: pos0.to_vec(),
+            links: vec![M::start(R::zero(), k); n * n * 2],
+            neighbors: vec![None; n],
+            margins: vec![R::infinity(); n],
+            next: pos0.to_vec(),
+            rel: Beliefs::new(n),
+            words: vec![0; n.div_ceil(4) * 4],
+        }
+    }
+
+    /// Step s → s + 1 of trial t. Returns the summed estimation error and the count of the
+    /// packets lost at step s.
+    pub fn step(&mut self, plan: &Plan, k: &Consts<R>, cell: &Cell, t: u32, s: usize) -> (R, u32) {
+        let n = self.pos.len();
+        let frame = plan.swarm.frame;
+        let draws = s > 0 && cell.threshold > 0;
         let mut err = R::zero();
         let mut lost_count = 0u32;
         for i in 0..n {
-            let draws = s > 0 && cell.threshold > 0;
             if draws {
-                for g in 0..groups {
-                    words[g * 4..g * 4 + 4]
-                        .copy_from_slice(&rng::loss_words(plan.key, t, s as u32, i as u32, g as u32));
+                for (g, w) in self.words.chunks_exact_mut(4).enumerate() {
+                    w.copy_from_slice(&rng::loss_words(plan.key, t, s as u32, i as u32, g as u32));
                 }
             }
-            let me = pos[i];
+            let me = self.pos[i];
             for j in 0..n {
                 if j == i {
                     continue;
                 }
-                let truth = sub(pos[j], me);
+                let truth = sub(self.pos[j], me);
                 let seen = match frame {
                     Frame::Relative => truth,
-                    Frame::Global => pos[j],
+                    Frame::Global => self.pos[j],
                 };
-                let link = &mut links[(i * n + j) * 2..(i * n + j) * 2 + 2];
-                let lost = draws && rng::bits24(words[j]) < cell.threshold;
+                let link = &mut self.links[(i * n + j) * 2..(i * n + j) * 2 + 2];
+                let lost = draws && rng::bits24(self.words[j]) < cell.threshold;
                 let belief = if s == 0 {
                     link[0] = M::start(seen[0], k);
                     link[1] = M::start(seen[1], k);
@@ -165,23 +166,57 @@ fn lossy_run_with<R: Real, M: LinkMemory<R>>(
                     Frame::Relative => belief,
                     Frame::Global => sub(belief, me),
                 };
-                rel.set(j, r);
+                self.rel.set(j, r);
                 if lost {
                     err = err + model::norm(sub(r, truth));
                     lost_count += 1;
                 }
             }
-            let (delta, nb) = robot_update(&mut rel, i, k);
-            next[i] = add(me, delta);
-            neighbors[i] = nb;
+            let (delta, sel) = robot_update(&mut self.rel, i, k);
+            self.next[i] = add(me, delta);
+            self.neighbors[i] = sel.map(|x| (x.n1, x.n2));
+            self.margins[i] = sel.map_or(R::infinity(), |x| x.margin);
         }
-        obs.step(s, &pos, Some(&neighbors));
-        std::mem::swap(&mut pos, &mut next);
-        run.est_err_sum[s] = err.f64();
-        run.lost[s] = lost_count;
-        run.l.push(mean_distance(&pos, &ideal[(s + 1) * n..(s + 2) * n]).f64());
-        run.form_err.push(form_err(&pos, k.spacing, &mut pair_dist).f64());
+        std::mem::swap(&mut self.pos, &mut self.next);
+        (err, lost_count)
     }
-    obs.step(steps, &pos, None);
+
+    /// Positions before the last step.
+    pub fn previous(&self) -> &[V2<R>] {
+        &self.next
+    }
+}
+
+fn lossy_run_with<R: Real, M: LinkMemory<R>>(
+    plan: &Plan,
+    k: &Consts<R>,
+    cell: &Cell,
+    t: u32,
+    pos0: &[V2<R>],
+    ideal: &[V2<R>],
+    obs: &mut impl Observer<R>,
+) -> CellRun {
+    let n = pos0.len();
+    let steps = plan.swarm.steps;
+    let mut run = CellRun {
+        l: Vec::with_capacity(steps + 1),
+        est_err_sum: vec![0.0; steps + 1],
+        lost: vec![0; steps + 1],
+        form_err: Vec::with_capacity(steps + 1),
+        packets: (steps.saturating_sub(1) * n * (n - 1)) as u64,
+    };
+    let mut state = LossyState::<R, M>::new(pos0, k);
+    let mut pair_sq = vec![R::zero(); n * n];
+    run.l.push(mean_distance(&state.pos, &ideal[..n]).f64());
+    run.form_err.push(form_err(&state.pos, k.spacing, &mut pair_sq).f64());
+    for s in 0..steps {
+        let (err, lost) = state.step(plan, k, cell, t, s);
+        obs.step(s, state.previous(), Some(&state.neighbors));
+        run.est_err_sum[s] = err.f64();
+        run.lost[s] = lost;
+        run.l.push(mean_distance(&state.pos, &ideal[(s + 1) * n..(s + 2) * n]).f64());
+        run.form_err.push(form_err(&state.pos, k.spacing, &mut pair_sq).f64());
+    }
+    obs.step(steps, &state.pos, None);
     run
 }
