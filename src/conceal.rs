@@ -67,6 +67,28 @@ impl Scheme {
         }
     }
 
+    /// The code the shaders know the scheme by (`History`'s const parameter for the rest).
+    pub fn code(self) -> u8 {
+        match self {
+            Scheme::Zoh => code::ZOH,
+            Scheme::Linear => code::LINEAR,
+            Scheme::Ee => code::EE,
+            Scheme::Eee => code::EEE,
+            Scheme::Eef => code::EEF,
+            Scheme::Eeef => code::EEEF,
+            Scheme::Ekf => code::EKF,
+            Scheme::KfCv => code::KFCV,
+        }
+    }
+
+    /// Floats of one link coordinate's memory (LinkMemory::WORDS of its type).
+    pub fn memory_words(self) -> usize {
+        fn words<R: Real, M: LinkMemory<R>>() -> usize {
+            M::WORDS
+        }
+        with_memory!(self, f32, words())
+    }
+
     pub fn names() -> String {
         Scheme::ALL.map(Scheme::name).join(", ")
     }
@@ -215,17 +237,12 @@ pub mod code {
     pub const EEE: u8 = 3;
     pub const EEF: u8 = 4;
     pub const EEEF: u8 = 5;
+    pub const EKF: u8 = 6;
+    pub const KFCV: u8 = 7;
 }
 
-const fn scheme_of(c: u8) -> Scheme {
-    match c {
-        code::ZOH => Scheme::Zoh,
-        code::LINEAR => Scheme::Linear,
-        code::EE => Scheme::Ee,
-        code::EEE => Scheme::Eee,
-        code::EEF => Scheme::Eef,
-        _ => Scheme::Eeef,
-    }
+fn scheme_of(c: u8) -> Scheme {
+    Scheme::ALL[c as usize]
 }
 
 impl<R: Real, const S: u8> History<R, S> {

@@ -153,10 +153,10 @@ impl<R: Real> Beliefs<R> {
 }
 
 /// Index of the smallest score, skipping `skip` (ties to the lower index), with its gap to
-/// the runner-up (infinite when there is none).
+/// the runner-up. The scan starts from the largest float, as the shader's does.
 #[inline(always)]
 fn argmin_except<R: Real>(score: &[R], skip: [usize; 2]) -> Option<(usize, R)> {
-    let (mut best, mut second) = (R::infinity(), R::infinity());
+    let (mut best, mut second) = (R::max_value(), R::max_value());
     let mut at = None;
     for (j, &v) in score.iter().enumerate() {
         if j == skip[0] || j == skip[1] {
@@ -247,7 +247,7 @@ pub fn form_err<R: Real>(pos: &[V2<R>], spacing: R, sq: &mut [R]) -> R {
     }
     let mut total = R::zero();
     for i in 0..n {
-        let (mut a, mut b) = (R::infinity(), R::infinity());
+        let (mut a, mut b) = (R::max_value(), R::max_value());
         for (j, &d) in sq[i * n..(i + 1) * n].iter().enumerate() {
             if j == i {
                 continue;
@@ -276,7 +276,7 @@ pub fn initial_positions<R: Real>(
     for i in 0..n {
         let placed = (0..crate::rng::MAX_PLACEMENT_ATTEMPTS).find_map(|m| {
             let (wx, wy) = crate::rng::placement_words(key, trial, i as u32, m);
-            let p = [k.init_side * R::c(crate::rng::uniform(wx)), k.init_side * R::c(crate::rng::uniform(wy))];
+            let p = [k.init_side * R::c(crate::rng::uniform24(wx)), k.init_side * R::c(crate::rng::uniform24(wy))];
             let clear = pos.iter().all(|q| {
                 let d = sub(p, *q);
                 dot(d, d) >= k.min_sep_sq

@@ -16,6 +16,11 @@ pub struct CellRun {
     pub packets: u64,
 }
 
+/// Packets of a run that could be lost: n·(n − 1) at each of steps 1 … S − 1.
+pub fn packets(steps: usize, robots: usize) -> u64 {
+    (steps.saturating_sub(1) * robots * (robots - 1)) as u64
+}
+
 /// A trial: its index in the experiment and one run per cell, in plan order.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TrialResult {

@@ -3,10 +3,10 @@
 //! Every random number of a trial is a pure function of (seed, counter), so any trial can be
 //! recomputed alone, on any backend, in any order. `shaders/rng.wgsl` mirrors this file.
 
-const M0: u32 = 0xD251_1F53;
-const M1: u32 = 0xCD9E_8D57;
-const W0: u32 = 0x9E37_79B9;
-const W1: u32 = 0xBB67_AE85;
+pub const PHILOX_M0: u32 = 0xD251_1F53;
+pub const PHILOX_M1: u32 = 0xCD9E_8D57;
+pub const PHILOX_W0: u32 = 0x9E37_79B9;
+pub const PHILOX_W1: u32 = 0xBB67_AE85;
 
 /// Counter word c1 that marks the initial-position stream.
 pub const INIT_STREAM_C1: u32 = 0xFFFF_FFFF;
@@ -23,8 +23,8 @@ fn mulhilo(a: u32, b: u32) -> (u32, u32) {
 
 #[inline(always)]
 fn philox_round(c: [u32; 4], k: [u32; 2]) -> [u32; 4] {
-    let (hi0, lo0) = mulhilo(M0, c[0]);
-    let (hi1, lo1) = mulhilo(M1, c[2]);
+    let (hi0, lo0) = mulhilo(PHILOX_M0, c[0]);
+    let (hi1, lo1) = mulhilo(PHILOX_M1, c[2]);
     [hi1 ^ c[1] ^ k[0], lo1, hi0 ^ c[3] ^ k[1], lo0]
 }
 
@@ -35,7 +35,7 @@ pub fn philox4x32_10(counter: [u32; 4], key: [u32; 2]) -> [u32; 4] {
     let mut k = key;
     for round in 0..10 {
         if round > 0 {
-            k = [k[0].wrapping_add(W0), k[1].wrapping_add(W1)];
+            k = [k[0].wrapping_add(PHILOX_W0), k[1].wrapping_add(PHILOX_W1)];
         }
         c = philox_round(c, k);
     }
@@ -55,7 +55,7 @@ pub fn bits24(w: u32) -> u32 {
 
 /// Uniform in [0, 1) with 24 bits, exact in f32 and f64.
 #[inline(always)]
-pub fn uniform(w: u32) -> f64 {
+pub fn uniform24(w: u32) -> f64 {
     bits24(w) as f64 * (1.0 / 16_777_216.0)
 }
 

@@ -131,7 +131,7 @@ fn first_robot_takes_the_first_draw() {
     let k = Consts::<f64>::new(&p);
     let pos = initial_positions(key_of(42), 8, 10, &k).unwrap();
     let w = philox4x32_10([8, 0xFFFF_FFFF, 0, 0x0100_0000], key_of(42));
-    assert_eq!(pos[0], [5.0 * rng::uniform(w[0]), 5.0 * rng::uniform(w[1])]);
+    assert_eq!(pos[0], [5.0 * rng::uniform24(w[0]), 5.0 * rng::uniform24(w[1])]);
 }
 
 #[test]

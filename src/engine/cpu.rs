@@ -5,7 +5,7 @@ use crate::conceal::{with_memory, LinkMemory};
 use crate::model::{self, form_err, initial_positions, move_delta, select_neighbors, sub, Beliefs, Consts, Frame, Selection, TooDense, V2};
 use crate::plan::{Cell, Plan};
 use crate::real::{Precision, Real};
-use crate::results::{CellRun, TrialResult};
+use crate::results::{packets, CellRun, TrialResult};
 use crate::rng;
 use rayon::prelude::*;
 use std::ops::Range;
@@ -143,6 +143,8 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
                 }
             }
             let me = self.pos[i];
+            // Per-robot partial sums, then over robots: the GPU adds in the same order.
+            let mut robot_err = R::zero();
             for j in 0..n {
                 if j == i {
                     continue;
@@ -168,10 +170,11 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
                 };
                 self.rel.set(j, r);
                 if lost {
-                    err = err + model::norm(sub(r, truth));
+                    robot_err = robot_err + model::norm(sub(r, truth));
                     lost_count += 1;
                 }
             }
+            err = err + robot_err;
             let (delta, sel) = robot_update(&mut self.rel, i, k);
             self.next[i] = add(me, delta);
             self.neighbors[i] = sel.map(|x| (x.n1, x.n2));
@@ -203,7 +206,7 @@ fn lossy_run_with<R: Real, M: LinkMemory<R>>(
         est_err_sum: vec![0.0; steps + 1],
         lost: vec![0; steps + 1],
         form_err: Vec::with_capacity(steps + 1),
-        packets: (steps.saturating_sub(1) * n * (n - 1)) as u64,
+        packets: packets(steps, n),
     };
     let mut state = LossyState::<R, M>::new(pos0, k);
     let mut pair_sq = vec![R::zero(); n * n];

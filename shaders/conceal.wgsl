@@ -1,0 +1,253 @@
+// The concealment schemes and link memories; mirrors src/conceal.rs name for name.
+
+fn is_finite(x: f32) -> bool {
+    return (bitcast<u32>(x) & 0x7f800000u) != 0x7f800000u;
+}
+
+fn finite_or_hold(pred: f32, x2: f32) -> f32 {
+    if (is_finite(pred)) {
+        return pred;
+    }
+    return x2;
+}
+
+fn zoh(x2: f32) -> f32 {
+    return x2;
+}
+
+fn linear(x1: f32, x2: f32) -> f32 {
+    return finite_or_hold(x2 + x2 - x1, x2);
+}
+
+fn ee(x1: f32, x2: f32, eps: f32) -> f32 {
+    if (abs(x1) < eps) {
+        return x2;
+    }
+    let r = x2 / x1;
+    var pred = x2;
+    if (r > 0.0 && r < 1.0) {
+        pred = x2 * r;
+    } else if (r > 1.0 && r < 2.0) {
+        let d = x2 - x1;
+        pred = x2 + d * (d / x1);
+    }
+    return finite_or_hold(pred, x2);
+}
+
+fn eee(x1: f32, x2: f32, eps: f32) -> f32 {
+    return finite_or_hold(x2 + x2 - ee(x1, x2, eps), x2);
+}
+
+// (in domain, b1·q); Rust returns Option.
+fn eef_correction(x0: f32, x1: f32, x2: f32, x3: f32, eps: f32) -> vec2<f32> {
+    let b2 = x0 - x1 - x1 + x2;
+    if (abs(b2) < eps) {
+        return vec2<f32>(0.0, 0.0);
+    }
+    let b1 = x1 - x2 - x2 + x3;
+    let q = b1 / b2;
+    if (q > 0.0 && q < 1.0) {
+        return vec2<f32>(1.0, b1 * q);
+    }
+    return vec2<f32>(0.0, 0.0);
+}
+
+fn eef(x0: f32, x1: f32, x2: f32, x3: f32, eps: f32) -> f32 {
+    let lin = linear(x2, x3);
+    let corr = eef_correction(x0, x1, x2, x3, eps);
+    if (corr.x > 0.0) {
+        return finite_or_hold(lin + corr.y, x3);
+    }
+    return lin;
+}
+
+fn eeef(x0: f32, x1: f32, x2: f32, x3: f32, eps: f32) -> f32 {
+    let corr = eef_correction(x0, x1, x2, x3, eps);
+    if (corr.x > 0.0) {
+        return finite_or_hold(x3 + x3 - eef(x0, x1, x2, x3, eps), x3);
+    }
+    return linear(x2, x3);
+}
+
+fn scheme_needs(scheme: u32) -> u32 {
+    switch scheme {
+        case SCHEME_LINEAR, SCHEME_EE, SCHEME_EEE: { return 2u; }
+        case SCHEME_EEF, SCHEME_EEEF: { return 4u; }
+        default: { return 1u; }
+    }
+}
+
+fn predict_history(scheme: u32, h: array<f32, 4>, len: u32, eps: f32) -> f32 {
+    let x2 = h[3];
+    if (len < scheme_needs(scheme)) {
+        return x2;
+    }
+    switch scheme {
+        case SCHEME_LINEAR: { return linear(h[2], x2); }
+        case SCHEME_EE: { return ee(h[2], x2, eps); }
+        case SCHEME_EEE: { return eee(h[2], x2, eps); }
+        case SCHEME_EEF: { return eef(h[0], h[1], h[2], x2, eps); }
+        case SCHEME_EEEF: { return eeef(h[0], h[1], h[2], x2, eps); }
+        default: { return zoh(x2); }
+    }
+}
+
+// One link coordinate's memory, in the words of LinkMemory::to_words: a history
+// [x(s−4) .. x(s−1)], or the EKF's z[3] then P's upper triangle[6], or kf-cv's z[2], p[3].
+struct Mem {
+    w: array<f32, 9>,
+}
+
+fn memory_words(scheme: u32) -> u32 {
+    switch scheme {
+        case SCHEME_EKF: { return 9u; }
+        case SCHEME_KFCV: { return 5u; }
+        default: { return 4u; }
+    }
+}
+
+fn ekf_first(x: f32) -> Mem {
+    var m: Mem;
+    m.w = array<f32, 9>(x, x, P.ekf_beta0, P.ekf_p0_0, 0.0, 0.0, P.ekf_p0_1, 0.0, P.ekf_p0_2);
+    return m;
+}
+
+fn ekf_predict(m: ptr<function, Mem>) {
+    let x = (*m).w[0];
+    let c = (*m).w[1];
+    let b = (*m).w[2];
+    let p00 = (*m).w[3];
+    let p01 = (*m).w[4];
+    let p02 = (*m).w[5];
+    let p11 = (*m).w[6];
+    let p12 = (*m).w[7];
+    let p22 = (*m).w[8];
+    let g = x - c;
+    let f0 = b;
+    let f1 = 1.0 - b;
+    let f2 = g;
+    let v0 = p00 * f0 + p01 * f1 + p02 * f2;
+    let v1 = p01 * f0 + p11 * f1 + p12 * f2;
+    let v2 = p02 * f0 + p12 * f1 + p22 * f2;
+    (*m).w[0] = c + b * g;
+    (*m).w[3] = f0 * v0 + f1 * v1 + f2 * v2 + P.ekf_q0;
+    (*m).w[4] = v1;
+    (*m).w[5] = v2;
+    (*m).w[6] = p11 + P.ekf_q1;
+    (*m).w[7] = p12;
+    (*m).w[8] = p22 + P.ekf_q2;
+}
+
+fn ekf_update(m: ptr<function, Mem>, y: f32) {
+    let p00 = (*m).w[3];
+    let p01 = (*m).w[4];
+    let p02 = (*m).w[5];
+    let p11 = (*m).w[6];
+    let p12 = (*m).w[7];
+    let p22 = (*m).w[8];
+    let s = p00 + P.ekf_r;
+    let k0 = p00 / s;
+    let k1 = p01 / s;
+    let k2 = p02 / s;
+    let innov = y - (*m).w[0];
+    (*m).w[0] = (*m).w[0] + k0 * innov;
+    (*m).w[1] = (*m).w[1] + k1 * innov;
+    (*m).w[2] = min(max((*m).w[2] + k2 * innov, 0.0), 1.0);
+    (*m).w[3] = p00 - k0 * p00;
+    (*m).w[4] = p01 - k0 * p01;
+    (*m).w[5] = p02 - k0 * p02;
+    (*m).w[6] = p11 - k1 * p01;
+    (*m).w[7] = p12 - k1 * p02;
+    (*m).w[8] = p22 - k2 * p02;
+}
+
+fn kfcv_first(x: f32) -> Mem {
+    var m: Mem;
+    m.w[0] = x;
+    m.w[2] = P.kfcv_p0_0;
+    m.w[4] = P.kfcv_p0_1;
+    return m;
+}
+
+fn kfcv_predict(m: ptr<function, Mem>) {
+    let p00 = (*m).w[2];
+    let p01 = (*m).w[3];
+    let p11 = (*m).w[4];
+    let q = P.kfcv_q;
+    (*m).w[0] = (*m).w[0] + (*m).w[1];
+    (*m).w[2] = p00 + p01 + p01 + p11 + q * (1.0 / 3.0);
+    (*m).w[3] = p01 + p11 + q * 0.5;
+    (*m).w[4] = p11 + q;
+}
+
+fn kfcv_update(m: ptr<function, Mem>, y: f32) {
+    let p00 = (*m).w[2];
+    let p01 = (*m).w[3];
+    let p11 = (*m).w[4];
+    let s = p00 + P.kfcv_r;
+    let k0 = p00 / s;
+    let k1 = p01 / s;
+    let innov = y - (*m).w[0];
+    (*m).w[0] = (*m).w[0] + k0 * innov;
+    (*m).w[1] = (*m).w[1] + k1 * innov;
+    (*m).w[2] = p00 - k0 * p00;
+    (*m).w[3] = p01 - k0 * p01;
+    (*m).w[4] = p11 - k1 * p01;
+}
+
+// Unused words are zero, so all nine can be checked (written out: llvmpipe counts every
+// loop iteration of an invocation against one limit).
+fn mem_is_finite(m: ptr<function, Mem>) -> bool {
+    let w = (*m).w;
+    return is_finite(w[0]) && is_finite(w[1]) && is_finite(w[2]) && is_finite(w[3]) && is_finite(w[4])
+        && is_finite(w[5]) && is_finite(w[6]) && is_finite(w[7]) && is_finite(w[8]);
+}
+
+// LinkMemory::start.
+fn memory_start(scheme: u32, x: f32) -> Mem {
+    switch scheme {
+        case SCHEME_EKF: { return ekf_first(x); }
+        case SCHEME_KFCV: { return kfcv_first(x); }
+        default: {
+            var m: Mem;
+            m.w[3] = x;
+            return m;
+        }
+    }
+}
+
+// A filter predicts every step and updates on arrival, restarting rather than going NaN
+// (Ekf::advance, KfCv::advance).
+fn filter_advance(scheme: u32, m: ptr<function, Mem>, received: bool, x: f32) -> f32 {
+    let last = (*m).w[0];
+    if (scheme == SCHEME_EKF) { ekf_predict(m); } else { kfcv_predict(m); }
+    if (!mem_is_finite(m)) {
+        *m = memory_start(scheme, last);
+    }
+    let prior = (*m).w[0];
+    if (!received) {
+        return prior;
+    }
+    if (scheme == SCHEME_EKF) { ekf_update(m, x); } else { kfcv_update(m, x); }
+    if (!mem_is_finite(m)) {
+        *m = memory_start(scheme, x);
+    }
+    return x;
+}
+
+// LinkMemory::advance: `len` is the history's valid length, min(s, 4) at step s.
+fn memory_advance(scheme: u32, m: ptr<function, Mem>, received: bool, x: f32, len: u32) -> f32 {
+    if (scheme == SCHEME_EKF || scheme == SCHEME_KFCV) {
+        return filter_advance(scheme, m, received, x);
+    }
+    let h = array<f32, 4>((*m).w[0], (*m).w[1], (*m).w[2], (*m).w[3]);
+    var v = x;
+    if (!received) {
+        v = predict_history(scheme, h, len, P.eps);
+    }
+    (*m).w[0] = h[1];
+    (*m).w[1] = h[2];
+    (*m).w[2] = h[3];
+    (*m).w[3] = v;
+    return v;
+}
