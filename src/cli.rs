@@ -1,12 +1,13 @@
 //! The command line: parse, call the library, print.
 
-use crate::bench::{bench_cpu, bench_experiment};
+use crate::bench::{bench, bench_experiment, BenchRow};
+use crate::engine::{Engine, EngineRequest, DEFAULT_GPU_MEMORY_MIB};
 use crate::conceal::{predict_after, Scheme};
 use crate::error::{input, InputError};
 use crate::model::Consts;
 use crate::output::write_atomic;
 use crate::real::{fmt_num, Precision, Real};
-use crate::runner::{run_experiment, RunOptions, DEFAULT_CHUNK};
+use crate::runner::{run_experiment, with_threads, RunOptions};
 use crate::spec::{check_alpha, check_trials, Backend, Experiment};
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -46,9 +47,12 @@ pub enum Command {
         /// Worker threads (default: every core). Results do not depend on it.
         #[arg(long)]
         threads: Option<usize>,
-        /// Trials per chunk. Results do not depend on it.
-        #[arg(long, default_value_t = DEFAULT_CHUNK)]
-        chunk: u64,
+        /// Trials per chunk (default: 256 on the CPU, what fits --gpu-memory on the GPU).
+        /// Results do not depend on it.
+        #[arg(long)]
+        chunk: Option<u64>,
+        #[command(flatten)]
+        gpu: GpuArgs,
     },
     /// A scheme's next value after the samples X (oldest first).
     Predict {
@@ -77,22 +81,55 @@ pub enum Command {
         #[arg(long, value_enum)]
         precision: Option<Precision>,
     },
-    /// Robot-steps per second on the paper configuration (n = 10, 210 steps, alpha = 0.2).
+    /// Robot-steps per second on the paper configuration (n = 10, 210 steps, alpha = 0.2),
+    /// for each batch size and engine.
     Bench {
         #[arg(long, value_enum, default_value = "cpu")]
-        backend: Backend,
-        #[arg(long, default_value_t = 4096)]
-        trials: i128,
+        backend: BenchBackend,
+        /// Batch sizes, comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "4096")]
+        trials: Vec<i128>,
         #[arg(long, default_value = "eef")]
         scheme: Scheme,
         #[arg(long, value_enum, default_value = "f32")]
         precision: Precision,
         #[arg(long)]
         threads: Option<usize>,
-        /// Repetitions; the best and the median are printed.
+        /// Repetitions; the best is printed.
         #[arg(long, default_value_t = 3)]
         repeat: usize,
+        #[command(flatten)]
+        gpu: GpuArgs,
     },
+    /// Every GPU adapter wgpu can see, with the limits that matter here.
+    Adapters,
+    /// Runs the GPU and the CPU engine on the same trials and prints their agreement, check by
+    /// check; exit code 1 when a check fails.
+    Validate {
+        file: Option<PathBuf>,
+        #[arg(long, default_value_t = 256)]
+        trials: i128,
+        #[command(flatten)]
+        gpu: GpuArgs,
+    },
+}
+
+#[derive(clap::Args, Clone, Debug)]
+pub struct GpuArgs {
+    /// GPU adapter to use: a case-insensitive part of its name (see `swarmplc adapters`;
+    /// WGPU_ADAPTER_NAME does the same, WGPU_BACKEND picks the API).
+    #[arg(long)]
+    adapter: Option<String>,
+    /// GPU memory a chunk of trials may use, MiB.
+    #[arg(long, default_value_t = DEFAULT_GPU_MEMORY_MIB)]
+    gpu_memory: u64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BenchBackend {
+    Cpu,
+    Gpu,
+    Both,
 }
 
 fn finite_number(s: &str) -> Result<f64, String> {
@@ -104,7 +141,7 @@ fn finite_number(s: &str) -> Result<f64, String> {
 
 pub fn main(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Run { file, backend, trials, seed, out, force, quiet, precision, threads, chunk } => {
+        Command::Run { file, backend, trials, seed, out, force, quiet, precision, threads, chunk, gpu } => {
             let mut exp = Experiment::load_or_default(file.as_deref())?;
             if let Some(t) = trials {
                 exp.trials = check_trials(t)?;
@@ -114,11 +151,11 @@ pub fn main(cli: Cli) -> Result<()> {
             }
             exp.backend = backend.unwrap_or(exp.backend);
             exp.precision = precision.unwrap_or(exp.precision);
-            if chunk == 0 {
+            if chunk == Some(0) {
                 return input("--chunk 0 is not allowed: a chunk holds at least 1 trial");
             }
             let target = out.unwrap_or_else(|| exp.out_dir());
-            let opts = RunOptions { chunk, threads, quiet };
+            let opts = RunOptions { chunk, threads, quiet, ..gpu.options()? };
             let report = run_experiment(&exp, &target, force, &opts)?;
             if !quiet {
                 eprintln!(
@@ -173,26 +210,85 @@ pub fn main(cli: Cli) -> Result<()> {
             let p = precision.unwrap_or(exp.precision);
             write_atomic(&out, |w| crate::trace::write_trace(w, &exp, trial, alpha, scheme, p))
         }
-        Command::Bench { backend, trials, scheme, precision, threads, repeat } => {
-            if backend == Backend::Gpu {
-                crate::runner::choose_engine(backend, false)?;
+        Command::Bench { backend, trials, scheme, precision, threads, repeat, gpu } => {
+            let sizes: Vec<u64> = trials.into_iter().map(check_trials).collect::<Result<_, _>>()?;
+            let opts = RunOptions { threads, ..gpu.options()? };
+            let mut engines = Vec::new();
+            if backend != BenchBackend::Gpu {
+                engines.push(Engine::Cpu);
             }
-            let exp = bench_experiment(check_trials(trials)?, scheme);
-            let r = bench_cpu(&exp, precision, threads, repeat)?;
-            println!(
-                "cpu {} {}: {} trials x {} robots x 210 steps x 2 runs = {:.4e} robot-steps, {} threads",
-                precision.name(),
-                scheme,
-                exp.trials,
-                exp.swarm.robots,
-                r.robot_steps as f64,
-                r.threads
-            );
-            let secs: Vec<String> = r.seconds.iter().map(|s| format!("{s:.3}")).collect();
-            println!("  wall s per repetition: {}", secs.join(" "));
-            println!("  robot-steps/s: best {:.4e}, median {:.4e}", r.best_rate(), r.median_rate());
+            if backend != BenchBackend::Cpu {
+                let req = EngineRequest { backend: Backend::Gpu, adapter: opts.adapter.clone(), precision, quiet: true };
+                engines.push(Engine::open(&req)?);
+            }
+            for e in &engines {
+                println!("{}: {}", e.name(), with_threads(threads, || e.device())?);
+            }
+            println!("scheme {scheme}, {}, alpha 0.2, 10 robots, 210 steps; a trial is 2 runs (ideal twin + lossy); best of {repeat}", precision.name());
+            println!("{:>7} {:>6} {:>12} {:>9} {:>14} {:>9} {:>10} {:>11}", "trials", "engine", "robot-steps", "wall_s", "robot-steps/s", "upload_s", "compute_s", "readback_s");
+            for &n in &sizes {
+                let exp = bench_experiment(n, scheme);
+                let rows: Vec<BenchRow> = engines.iter().map(|e| bench(e, &exp, precision, &opts, repeat)).collect::<Result<_>>()?;
+                for r in &rows {
+                    let gpu_split = if r.engine == "gpu" {
+                        format!("{:>9.4} {:>10.4} {:>11.4}", r.upload_s, r.compute_s, r.readback_s)
+                    } else {
+                        format!("{:>9} {:>10} {:>11}", "-", "-", "-")
+                    };
+                    println!("{:>7} {:>6} {:>12.4e} {:>9.4} {:>14.4e} {}", r.trials, r.engine, r.robot_steps as f64, r.best_s, r.rate(), gpu_split);
+                }
+                if rows.len() == 2 {
+                    println!("{:>7} gpu/cpu rate ratio {:.3}", n, rows[1].rate() / rows[0].rate());
+                }
+            }
             Ok(())
         }
+        Command::Adapters => {
+            let all = crate::engine::gpu::list_adapters();
+            if all.is_empty() {
+                println!("no adapters found (for a software adapter: apt-get install mesa-vulkan-drivers libvulkan1)");
+            }
+            for a in all {
+                println!("{}\n  backend {}, type {}, driver {} {}", a.name, a.backend, a.device_type, a.driver, a.driver_info);
+                println!(
+                    "  max_storage_buffer_binding_size {} MiB, max_buffer_size {} MiB, max_compute_workgroups_per_dimension {}, max_storage_buffers_per_shader_stage {}",
+                    a.max_storage_buffer_binding_size >> 20,
+                    a.max_buffer_size >> 20,
+                    a.max_compute_workgroups_per_dimension,
+                    a.max_storage_buffers_per_shader_stage
+                );
+            }
+            Ok(())
+        }
+        Command::Validate { file, trials, gpu } => {
+            let exp = Experiment::load_or_default(file.as_deref())?;
+            let trials = check_trials(trials)?;
+            let g = crate::engine::gpu::Gpu::open(gpu.adapter.as_deref(), false)
+                .map_err(|e| InputError(format!("validate needs a GPU adapter: {e}")))?;
+            let v = crate::validate::validate(&g, &exp, trials)?;
+            println!("GPU {} against the CPU f32 engine, {} ({trials} trials)", v.device, exp.name);
+            for c in &v.checks {
+                println!("{}  {}: {}", if c.passed { "PASS" } else { "FAIL" }, c.name, c.detail);
+            }
+            println!("full-run agreement (l_alpha within 1e-3 at every step; reported, not a check):");
+            for (cell, frac) in &v.full_run {
+                println!("  {cell}: {:.1} % of trials", 100.0 * frac);
+            }
+            if v.passed() {
+                Ok(())
+            } else {
+                Err(anyhow::anyhow!("validation failed: see the FAIL lines above"))
+            }
+        }
+    }
+}
+
+impl GpuArgs {
+    fn options(&self) -> Result<RunOptions, InputError> {
+        if self.gpu_memory == 0 {
+            return Err(InputError::new("--gpu-memory 0 is not allowed: give the MiB a chunk may use, at least 1"));
+        }
+        Ok(RunOptions { adapter: self.adapter.clone(), gpu_memory: self.gpu_memory << 20, ..RunOptions::default() })
     }
 }
 

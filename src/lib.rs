@@ -16,3 +16,4 @@ pub mod output;
 pub mod runner;
 pub mod tables;
 pub mod trace;
+pub mod validate;

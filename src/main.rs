@@ -3,6 +3,13 @@ use std::process::ExitCode;
 use swarmplc::error::InputError;
 
 fn main() -> ExitCode {
+    // Mesa's Vulkan drivers look for a Wayland display when probed and print an error line
+    // when XDG_RUNTIME_DIR is unset (headless machines, CI). Nothing here draws; pointing it at
+    // the temporary folder keeps stderr to this program's own messages. Set before any thread
+    // exists.
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
+        std::env::set_var("XDG_RUNTIME_DIR", std::env::temp_dir());
+    }
     let cli = swarmplc::cli::Cli::parse();
     match swarmplc::cli::main(cli) {
         Ok(()) => ExitCode::SUCCESS,

@@ -83,3 +83,16 @@ pub fn placement_words(key: [u32; 2], trial: u32, robot: u32, attempt: u32) -> (
     let w = philox4x32_10([trial, INIT_STREAM_C1, robot, INIT_STREAM_C3 + attempt], key);
     (w[0], w[1])
 }
+
+/// Random123's known-answer vectors (tests/data/philox_kat.txt): (counter, key, expected).
+pub fn kat_vectors() -> Vec<([u32; 4], [u32; 2], [u32; 4])> {
+    let hex = |s: &str| u32::from_str_radix(s, 16).expect("hex word");
+    include_str!("../tests/data/philox_kat.txt")
+        .lines()
+        .filter(|l| l.starts_with("philox4x32 10 "))
+        .map(|l| {
+            let v: Vec<u32> = l.split_whitespace().skip(2).map(hex).collect();
+            ([v[0], v[1], v[2], v[3]], [v[4], v[5]], [v[6], v[7], v[8], v[9]])
+        })
+        .collect()
+}

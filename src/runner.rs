@@ -1,8 +1,8 @@
 //! Runs an experiment chunk by chunk: the engine fills trials, the aggregates fold them in
 //! trial order, `trials.csv` streams to disk, so memory is bounded by the chunk.
 
-use crate::engine::cpu;
-use crate::error::InputError;
+use crate::engine::gpu::GpuTiming;
+use crate::engine::{Engine, EngineRequest, DEFAULT_GPU_MEMORY_MIB};
 use crate::output::{write_atomic, Staged};
 use crate::plan::Plan;
 use crate::real::Precision;
@@ -17,20 +17,20 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// Trials per chunk unless told otherwise: enough to keep every core busy, small enough that
-/// a chunk of per-step series stays a few tens of MiB.
-pub const DEFAULT_CHUNK: u64 = 256;
-
 #[derive(Clone, Debug)]
 pub struct RunOptions {
-    pub chunk: u64,
+    /// Trials per chunk (default: the engine's); results do not depend on it.
+    pub chunk: Option<u64>,
     pub threads: Option<usize>,
     pub quiet: bool,
+    pub adapter: Option<String>,
+    /// GPU memory a chunk may use, bytes.
+    pub gpu_memory: u64,
 }
 
 impl Default for RunOptions {
     fn default() -> Self {
-        RunOptions { chunk: DEFAULT_CHUNK, threads: None, quiet: true }
+        RunOptions { chunk: None, threads: None, quiet: true, adapter: None, gpu_memory: DEFAULT_GPU_MEMORY_MIB << 20 }
     }
 }
 
@@ -40,30 +40,10 @@ pub struct EngineInfo {
     pub backend: &'static str,
     pub device: String,
     pub threads: usize,
-}
-
-/// Resolves the requested backend to an engine. Until the GPU engine exists `gpu` is refused
-/// and `auto` means the CPU engine.
-pub fn choose_engine(requested: Backend, quiet: bool) -> Result<&'static str, InputError> {
-    match requested {
-        Backend::Cpu => Ok("cpu"),
-        Backend::Auto => {
-            if !quiet {
-                eprintln!("backend auto: using the CPU engine (this build has no GPU engine)");
-            }
-            Ok("cpu")
-        }
-        Backend::Gpu => Err(InputError::new(
-            "backend gpu is not available: this build has no GPU engine yet; use --backend cpu or auto",
-        )),
-    }
-}
-
-fn cpu_name() -> String {
-    std::fs::read_to_string("/proc/cpuinfo")
-        .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("model name")).and_then(|l| l.split(':').nth(1)).map(|m| m.trim().to_string()))
-        .unwrap_or_else(|| std::env::consts::ARCH.to_string())
+    pub chunk_trials: u64,
+    pub gpu_upload_s: f64,
+    pub gpu_compute_s: f64,
+    pub gpu_readback_s: f64,
 }
 
 /// Runs `body` on a pool of `threads` (all cores when None).
@@ -72,19 +52,31 @@ pub fn with_threads<T: Send>(threads: Option<usize>, body: impl FnOnce() -> T + 
     Ok(pool.install(body))
 }
 
-/// Runs every trial of the plan through the CPU engine, handing each chunk to `sink` in order.
+/// Runs every trial of the plan on `engine`, handing each chunk to `sink` in trial order.
 pub fn run_chunks(
+    engine: &Engine,
     plan: &Plan,
     precision: Precision,
     opts: &RunOptions,
     mut sink: impl FnMut(&[TrialResult]) -> Result<()> + Send,
 ) -> Result<EngineInfo> {
     with_threads(opts.threads, || -> Result<EngineInfo> {
-        for range in plan.chunks(opts.chunk) {
-            let trials = cpu::run_chunk(plan, precision, range).map_err(|e| InputError(e.to_string()))?;
+        let chunk = engine.chunk_size(plan, opts.chunk, opts.gpu_memory)?;
+        let mut timing = GpuTiming::default();
+        for range in plan.chunks(chunk) {
+            let (trials, t) = engine.run_chunk(plan, precision, range)?;
+            timing += t;
             sink(&trials)?;
         }
-        Ok(EngineInfo { backend: "cpu", device: cpu_name(), threads: rayon::current_num_threads() })
+        Ok(EngineInfo {
+            backend: engine.name(),
+            device: engine.device(),
+            threads: rayon::current_num_threads(),
+            chunk_trials: chunk,
+            gpu_upload_s: timing.upload_s,
+            gpu_compute_s: timing.compute_s,
+            gpu_readback_s: timing.readback_s,
+        })
     })?
 }
 
@@ -97,7 +89,6 @@ struct Manifest<'a> {
     precision: &'static str,
     backend_requested: Backend,
     engine: EngineInfo,
-    chunk_trials: u64,
     wall_time_s: f64,
     robot_steps: u64,
     robot_steps_per_s: f64,
@@ -114,7 +105,13 @@ pub struct RunReport {
 /// Runs the experiment and writes `trials.csv`, `curves.csv`, `manifest.json` into the folder
 /// `target`, which appears only when the run has succeeded.
 pub fn run_experiment(exp: &Experiment, target: &Path, force: bool, opts: &RunOptions) -> Result<RunReport> {
-    choose_engine(exp.backend, opts.quiet)?;
+    crate::output::check_target(target, force, "--out")?;
+    let engine = Engine::open(&EngineRequest {
+        backend: exp.backend,
+        adapter: opts.adapter.clone(),
+        precision: exp.precision,
+        quiet: opts.quiet,
+    })?;
     let out = Staged::begin(target, force)?;
     let plan = Plan::new(exp);
     let bar = if opts.quiet { ProgressBar::hidden() } else { ProgressBar::with_draw_target(Some(exp.trials), ProgressDrawTarget::stderr()) };
@@ -128,7 +125,7 @@ pub fn run_experiment(exp: &Experiment, target: &Path, force: bool, opts: &RunOp
     let mut writer = TrialsWriter::new(BufWriter::new(file), &plan)?;
     let mut curves = Curves::new(plan.cells.len(), plan.swarm.steps);
     let start = Instant::now();
-    let engine = run_chunks(&plan, exp.precision, opts, |trials| {
+    let engine = run_chunks(&engine, &plan, exp.precision, opts, |trials| {
         writer.write(&plan, trials)?;
         trials.iter().for_each(|t| curves.add(t));
         bar.inc(trials.len() as u64);
@@ -148,7 +145,6 @@ pub fn run_experiment(exp: &Experiment, target: &Path, force: bool, opts: &RunOp
         precision: exp.precision.name(),
         backend_requested: exp.backend,
         engine,
-        chunk_trials: opts.chunk,
         wall_time_s: wall_s,
         robot_steps,
         robot_steps_per_s: robot_steps as f64 / wall_s,

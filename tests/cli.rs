@@ -132,7 +132,6 @@ fn bad_experiment_files_are_refused() {
 #[test]
 fn bad_command_line_values_are_refused() {
     refused(SMALL, &["--trials", "0"], &["trials = 0", "1 ≤ trials"]);
-    refused(SMALL, &["--backend", "gpu"], &["backend gpu", "--backend cpu"]);
     refused(SMALL, &["--chunk", "0"], &["--chunk"]);
     refused(SMALL, &["--backend", "tpu"], &["tpu", "--backend"]);
     // A too-dense swarm is found while placing robots: refused, nothing left behind.
@@ -240,9 +239,15 @@ fn trace_refuses_bad_requests() {
 #[test]
 fn bench_reports_a_rate() {
     let dir = tempfile::tempdir().unwrap();
-    let o = swarmplc(dir.path(), &["bench", "--trials", "16", "--repeat", "1"]);
+    let o = swarmplc(dir.path(), &["bench", "--trials", "16,32", "--repeat", "1"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let out = stdout(&o);
-    assert!(out.contains("16 trials x 10 robots x 210 steps x 2 runs = 6.7200e4 robot-steps"), "{out}");
-    assert!(out.contains("robot-steps/s: best"));
+    // A row per batch size: 16 trials × 2 runs × 10 robots × 210 steps robot-steps.
+    let row = |trials: &str, steps: &str| {
+        out.lines().any(|l| {
+            let w: Vec<&str> = l.split_whitespace().collect();
+            w.len() >= 5 && w[0] == trials && w[1] == "cpu" && w[2] == steps && w[4].parse::<f64>().is_ok_and(|r| r > 0.0)
+        })
+    };
+    assert!(row("16", "6.7200e4") && row("32", "1.3440e5"), "{out}");
 }

@@ -263,9 +263,11 @@ fn kf_cv_extrapolates_a_line_and_ekf_a_converging_exponential() {
 }
 
 #[test]
-fn scheme_names_round_trip() {
-    for s in Scheme::ALL {
+fn scheme_names_and_codes_round_trip() {
+    for (i, s) in Scheme::ALL.into_iter().enumerate() {
         assert_eq!(s.name().parse::<Scheme>().unwrap(), s);
+        // History<_, CODE> finds its scheme at ALL[CODE]; the shaders know it by the code.
+        assert_eq!(s.code() as usize, i);
     }
     assert!("foo".parse::<Scheme>().unwrap_err().contains("allowed: zoh, linear"));
 }

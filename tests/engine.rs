@@ -166,7 +166,7 @@ fn run_bytes(exp: &Experiment, precision: Precision, opts: RunOptions) -> Vec<u8
     let mut bytes = Vec::new();
     let mut w = swarmplc::tables::TrialsWriter::new(&mut bytes, &plan).unwrap();
     let mut curves = swarmplc::results::Curves::new(plan.cells.len(), plan.swarm.steps);
-    run_chunks(&plan, precision, &opts, |ts| {
+    run_chunks(&swarmplc::engine::Engine::Cpu, &plan, precision, &opts, |ts| {
         w.write(&plan, ts)?;
         ts.iter().for_each(|t| curves.add(t));
         Ok(())
@@ -180,9 +180,9 @@ fn run_bytes(exp: &Experiment, precision: Precision, opts: RunOptions) -> Vec<u8
 #[test]
 fn same_bytes_whatever_the_thread_count_or_chunk_size() {
     let exp = experiment("trials = 37\nschemes = [\"eef\", \"ekf\"]\n[swarm]\nsteps = 60\n[channel]\nalpha = [0.3]\n");
-    let base = run_bytes(&exp, Precision::F32, RunOptions { chunk: 256, threads: Some(1), quiet: true });
+    let base = run_bytes(&exp, Precision::F32, RunOptions { chunk: Some(256), threads: Some(1), ..RunOptions::default() });
     for (chunk, threads) in [(1, 2), (5, 2), (16, 1), (37, 3)] {
-        let other = run_bytes(&exp, Precision::F32, RunOptions { chunk, threads: Some(threads), quiet: true });
+        let other = run_bytes(&exp, Precision::F32, RunOptions { chunk: Some(chunk), threads: Some(threads), ..RunOptions::default() });
         assert!(base == other, "chunk {chunk} threads {threads} changed the output");
     }
 }

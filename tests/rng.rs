@@ -3,28 +3,12 @@
 use swarmplc::model::{initial_positions, Consts, SwarmParams};
 use swarmplc::rng::{self, is_lost, key_of, loss_threshold, philox4x32_10};
 
-fn hex(s: &str) -> u32 {
-    u32::from_str_radix(s, 16).unwrap()
-}
-
-/// Each line of tests/data/philox_kat.txt: name rounds counter[4] key[2] expected[4].
-pub fn kat_vectors() -> Vec<([u32; 4], [u32; 2], [u32; 4])> {
-    include_str!("data/philox_kat.txt")
-        .lines()
-        .filter(|l| l.starts_with("philox4x32"))
-        .map(|l| {
-            let w: Vec<&str> = l.split_whitespace().collect();
-            assert_eq!(w[1], "10");
-            let v: Vec<u32> = w[2..].iter().map(|s| hex(s)).collect();
-            ([v[0], v[1], v[2], v[3]], [v[4], v[5]], [v[6], v[7], v[8], v[9]])
-        })
-        .collect()
-}
-
 #[test]
 fn philox_reproduces_the_known_answer_vectors() {
-    let kats = kat_vectors();
+    // tests/data/philox_kat.txt, Random123's file, parsed by rng::kat_vectors.
+    let kats = rng::kat_vectors();
     assert_eq!(kats.len(), 3);
+    assert_eq!(kats[0].2, [0x6627e8d5, 0xe169c58d, 0xbc57ac4c, 0x9b00dbd8]);
     for (ctr, key, want) in kats {
         assert_eq!(philox4x32_10(ctr, key), want, "counter {ctr:08x?} key {key:08x?}");
     }

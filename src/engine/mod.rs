@@ -1,3 +1,120 @@
-//! The engines: each turns a plan and a range of trial indices into `TrialResult`s.
+//! The engines: each turns a plan and a range of trial indices into `TrialResult`s, the same
+//! record whichever engine made it.
 pub mod cpu;
 pub mod gpu;
+
+use crate::error::InputError;
+use crate::plan::Plan;
+use crate::real::Precision;
+use crate::results::TrialResult;
+use crate::spec::Backend;
+use anyhow::Result;
+use gpu::{Gpu, GpuTiming};
+use std::ops::Range;
+
+/// Trials per CPU chunk unless told otherwise: enough to keep every core busy, small enough
+/// that a chunk of per-step series stays a few tens of MiB.
+pub const CPU_CHUNK: u64 = 256;
+/// GPU memory a run may use unless told otherwise (`--gpu-memory`, MiB).
+pub const DEFAULT_GPU_MEMORY_MIB: u64 = 1024;
+
+/// The engine a run uses.
+pub enum Engine {
+    Cpu,
+    Gpu(Box<Gpu>),
+}
+
+/// Which engine to open and how.
+#[derive(Clone, Debug)]
+pub struct EngineRequest {
+    pub backend: Backend,
+    pub adapter: Option<String>,
+    pub precision: Precision,
+    pub quiet: bool,
+}
+
+impl Engine {
+    /// cpu: the CPU engine. gpu: any adapter, software ones included, or a clear error.
+    /// auto: a hardware GPU when there is one (and the precision is f32), else the CPU engine;
+    /// says which on stderr.
+    pub fn open(req: &EngineRequest) -> Result<Engine, InputError> {
+        let f32_only = |what: &str| {
+            InputError(format!("{what}: the GPU engine computes in f32; use --precision f32, or --backend cpu for f64"))
+        };
+        match req.backend {
+            Backend::Cpu => Ok(Engine::Cpu),
+            Backend::Gpu => {
+                if req.precision == Precision::F64 {
+                    return Err(f32_only("--backend gpu with --precision f64"));
+                }
+                let g = Gpu::open(req.adapter.as_deref(), false)
+                    .map_err(|e| InputError(format!("--backend gpu: {e}; use --backend cpu or auto")))?;
+                Ok(Engine::Gpu(Box::new(g)))
+            }
+            Backend::Auto => {
+                let choice = if req.precision == Precision::F64 {
+                    Err("precision f64".to_string())
+                } else {
+                    Gpu::open(req.adapter.as_deref(), true).map_err(|e| e.to_string())
+                };
+                let engine = match choice {
+                    Ok(g) => Engine::Gpu(Box::new(g)),
+                    Err(why) => {
+                        if !req.quiet {
+                            eprintln!("backend auto: using the CPU engine ({why})");
+                        }
+                        return Ok(Engine::Cpu);
+                    }
+                };
+                if !req.quiet {
+                    eprintln!("backend auto: using the GPU engine on {}", engine.device());
+                }
+                Ok(engine)
+            }
+        }
+    }
+
+    pub fn name(&self) -> &'static str {
+        match self {
+            Engine::Cpu => "cpu",
+            Engine::Gpu(_) => "gpu",
+        }
+    }
+
+    /// The device in words.
+    pub fn device(&self) -> String {
+        match self {
+            Engine::Cpu => cpu_name(),
+            Engine::Gpu(g) => g.describe(),
+        }
+    }
+
+    /// Trials per chunk: `requested`, capped on the GPU by what fits `gpu_memory` bytes.
+    pub fn chunk_size(&self, plan: &Plan, requested: Option<u64>, gpu_memory: u64) -> Result<u64> {
+        match self {
+            Engine::Cpu => Ok(requested.unwrap_or(CPU_CHUNK)),
+            Engine::Gpu(g) => {
+                let most = g.max_chunk(plan, gpu_memory)?;
+                Ok(requested.map_or(most, |r| r.min(most)))
+            }
+        }
+    }
+
+    /// Runs trials `range` (no more than `chunk_size`).
+    pub fn run_chunk(&self, plan: &Plan, precision: Precision, range: Range<u64>) -> Result<(Vec<TrialResult>, GpuTiming)> {
+        match self {
+            Engine::Cpu => {
+                let trials = cpu::run_chunk(plan, precision, range).map_err(|e| InputError(e.to_string()))?;
+                Ok((trials, GpuTiming::default()))
+            }
+            Engine::Gpu(g) => g.run_chunk(plan, range),
+        }
+    }
+}
+
+fn cpu_name() -> String {
+    let model = std::fs::read_to_string("/proc/cpuinfo").ok().and_then(|s| {
+        s.lines().find(|l| l.starts_with("model name")).and_then(|l| l.split(':').nth(1)).map(|m| m.trim().to_string())
+    });
+    format!("{} ({} threads)", model.unwrap_or_else(|| std::env::consts::ARCH.to_string()), rayon::current_num_threads())
+}

@@ -1,0 +1,181 @@
+//! The GPU engine against the CPU reference (on lavapipe in CI). Tests that need an adapter
+//! fail under CI=true when none is found, and skip with a notice elsewhere.
+
+use std::fs;
+use std::path::Path;
+use std::process::Command;
+use swarmplc::conceal::Scheme;
+use swarmplc::engine::cpu;
+use swarmplc::engine::gpu::Gpu;
+use swarmplc::plan::Plan;
+use swarmplc::real::Precision;
+use swarmplc::rng;
+use swarmplc::spec::Experiment;
+use swarmplc::validate::{curves, draws, early_steps, validate};
+
+fn gpu() -> Option<Gpu> {
+    match Gpu::open(None, false) {
+        Ok(g) => Some(g),
+        Err(e) if std::env::var("CI").as_deref() == Ok("true") => panic!("CI=true and no GPU adapter: {e}"),
+        Err(e) => {
+            eprintln!("skipping: no GPU adapter ({e})");
+            None
+        }
+    }
+}
+
+fn experiment(text: &str) -> Experiment {
+    Experiment::parse(text, "test", "test").unwrap()
+}
+
+#[test]
+fn wgsl_philox_reproduces_the_known_answer_vectors() {
+    let Some(g) = gpu() else { return };
+    let kats = rng::kat_vectors();
+    assert_eq!(kats.len(), 3);
+    let got = g.philox(&kats.iter().map(|(c, k, _)| (*c, *k)).collect::<Vec<_>>()).unwrap();
+    for ((c, k, want), got) in kats.iter().zip(got) {
+        assert_eq!(&got, want, "counter {c:08x?} key {k:08x?}");
+    }
+    // And the loss-draw counters of a few packets, against the Rust generator.
+    let cases: Vec<([u32; 4], [u32; 2])> = (0..64).map(|i| ([i, 7 * i + 1, i % 10, i / 4], rng::key_of(2015))).collect();
+    let got = g.philox(&cases).unwrap();
+    for ((c, k), w) in cases.iter().zip(got) {
+        assert_eq!(w, rng::philox4x32_10(*c, *k));
+    }
+}
+
+#[test]
+fn wgsl_schemes_give_the_errata_values() {
+    let Some(g) = gpu() else { return };
+    let plan = Plan::new(&experiment("trials = 1\n"));
+    let x = |t: i32| (1.5 * 0.7f64.powi(t) + 0.3 * t as f64 - 2.0) as f32;
+    let got = g.predict_after(&plan, &[(Scheme::Ee, vec![0.8, 1.28]), (Scheme::Eef, (0..4).map(x).collect())]).unwrap();
+    assert!((got[0] - 1.568).abs() < 2e-6, "{}", got[0]);
+    assert!((got[1] + 0.43985).abs() < 2e-6, "{}", got[1]);
+}
+
+#[test]
+fn gpu_agrees_with_cpu_on_the_default_experiment() {
+    let Some(g) = gpu() else { return };
+    let v = validate(&g, &Experiment::default_experiment(), 256).unwrap();
+    for c in &v.checks {
+        eprintln!("{} {}: {}", if c.passed { "PASS" } else { "FAIL" }, c.name, c.detail);
+    }
+    for (cell, frac) in &v.full_run {
+        eprintln!("full run {cell}: {:.1} %", 100.0 * frac);
+    }
+    assert_eq!(v.checks.len(), 7);
+    for c in &v.checks {
+        assert!(c.passed, "{}: {}", c.name, c.detail);
+    }
+}
+
+#[test]
+fn the_agreement_checks_catch_disagreement() {
+    // No GPU needed: CPU results against perturbed copies of themselves.
+    let exp = experiment("trials = 40\nschemes = [\"zoh\", \"eef\"]\n[swarm]\nsteps = 40\n[channel]\nalpha = [0.3]\n");
+    let plan = Plan::new(&exp);
+    let c = cpu::run_chunk(&plan, Precision::F32, 0..40).unwrap();
+    assert!(draws(&c, &c).passed && early_steps(&c, &c).passed && curves(&plan, &c, &c).passed);
+    let mut lost = c.clone();
+    lost[3].cells[1].lost[7] += 1;
+    assert!(!draws(&lost, &c).passed);
+    // 2 of 80 (trial, cell) pairs off by 2e-3 at step 12: 97.5 % < 99 %.
+    let mut early = c.clone();
+    early[0].cells[0].l[12] += 2e-3;
+    early[1].cells[1].l[12] += 2e-3;
+    let e = early_steps(&early, &c);
+    assert!(!e.passed && e.detail.starts_with("78 of 80"), "{}", e.detail);
+    // Every trial of one cell three times as far at step 20: beyond 2 % and 3 standard errors.
+    let mut high = c.clone();
+    high.iter_mut().for_each(|t| t.cells[1].l[20] *= 3.0);
+    assert!(!curves(&plan, &high, &c).passed);
+}
+
+#[test]
+fn gpu_chunks_do_not_change_a_result() {
+    let Some(g) = gpu() else { return };
+    let plan = Plan::new(&experiment("trials = 12\nschemes = [\"eef\", \"ekf\"]\n[swarm]\nsteps = 40\n[channel]\nalpha = [0.5]\n"));
+    let (whole, _) = g.run_chunk(&plan, 0..12).unwrap();
+    let mut parts = g.run_chunk(&plan, 0..5).unwrap().0;
+    parts.extend(g.run_chunk(&plan, 5..12).unwrap().0);
+    assert!(whole == parts, "trial results depend on the chunk");
+    // The budget caps the chunk. One trial here (3 runs, 10 robots, 2 cells, 41 steps, 9-word
+    // memories) needs positions 2·3·10·8 + beliefs 3·100·8 + links 2·100·2·9·4 + series
+    // 2·41·16 (twice, with its readback copy) + per-robot terms 2·2·10·8 = 20 224 bytes.
+    assert_eq!(g.max_chunk(&plan, 20_224 * 7).unwrap(), 7);
+    assert_eq!(g.max_chunk(&plan, 20_224 * 7 - 1).unwrap(), 6);
+    assert!(g.max_chunk(&plan, 100).is_err(), "a budget below one trial is refused");
+}
+
+fn swarmplc(dir: &Path, args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_swarmplc")).current_dir(dir).args(args).output().unwrap()
+}
+
+const SMALL: &str = "name = \"small\"\ntrials = 20\nschemes = [\"zoh\", \"eef\", \"kf-cv\"]\n[swarm]\nsteps = 60\n[channel]\nalpha = [0.2, 0.5]\n";
+
+#[test]
+fn run_with_the_gpu_backend_writes_what_the_cpu_backend_writes() {
+    let Some(_) = gpu() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    fs::write(dir.path().join("small.toml"), SMALL).unwrap();
+    for (backend, out) in [("cpu", "c"), ("gpu", "g"), ("gpu", "g2")] {
+        let mut args = vec!["run", "small.toml", "--quiet", "--trials", "60", "--backend", backend, "--out", out];
+        if out == "g2" {
+            args.extend(["--gpu-memory", "1"]); // 1 MiB holds 24 of these trials: 3 chunks
+        }
+        let o = swarmplc(dir.path(), &args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let read = |d: &str, f: &str| fs::read_to_string(dir.path().join(d).join(f)).unwrap();
+    let manifest: serde_json::Value = serde_json::from_str(&read("g", "manifest.json")).unwrap();
+    assert_eq!(manifest["engine"]["backend"], "gpu");
+    assert_ne!(manifest["engine"]["device"], "");
+    let chunked: serde_json::Value = serde_json::from_str(&read("g2", "manifest.json")).unwrap();
+    assert_eq!(chunked["engine"]["chunk_trials"], 24, "1 MiB forces several chunks");
+    assert_eq!(read("g", "trials.csv"), read("g2", "trials.csv"), "chunking changed the GPU output");
+    let rows = |d: &str| -> Vec<Vec<String>> {
+        read(d, "trials.csv").lines().skip(1).map(|l| l.split(',').map(String::from).collect()).collect()
+    };
+    let (c, g) = (rows("c"), rows("g"));
+    assert_eq!(c.len(), 60 * 6);
+    let mut close = 0;
+    for (a, b) in c.iter().zip(&g) {
+        assert_eq!((&a[0], &a[1], &a[2], &a[8]), (&b[0], &b[1], &b[2], &b[8]), "trial, cell and realised losses match exactly");
+        let (x, y): (f64, f64) = (a[3].parse().unwrap(), b[3].parse().unwrap());
+        close += ((x - y).abs() <= 1e-3) as usize;
+    }
+    assert!(close as f64 >= 0.99 * c.len() as f64, "l_mean within 1e-3 in only {close} of {} rows", c.len());
+}
+
+#[test]
+fn bad_gpu_requests_are_refused() {
+    let Some(_) = gpu() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    fs::write(dir.path().join("small.toml"), SMALL).unwrap();
+    for (args, words) in [
+        (vec!["--backend", "gpu", "--precision", "f64"], "computes in f32"),
+        (vec!["--backend", "gpu", "--adapter", "no-such-adapter"], "no adapter matches \"no-such-adapter\""),
+        (vec!["--backend", "gpu", "--gpu-memory", "0"], "--gpu-memory 0"),
+    ] {
+        let mut a = vec!["run", "small.toml", "--quiet"];
+        a.extend(args);
+        let o = swarmplc(dir.path(), &a);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{a:?}: {err}");
+        assert!(err.lines().any(|l| l.starts_with("error") && l.contains(words)), "{a:?}: {err}");
+        assert!(!dir.path().join("results").exists());
+    }
+}
+
+#[test]
+fn adapters_lists_the_adapter_in_use() {
+    let Some(g) = gpu() else { return };
+    let o = swarmplc(Path::new("."), &["adapters"]);
+    assert!(o.status.success());
+    let out = String::from_utf8_lossy(&o.stdout);
+    let name = g.describe();
+    let short = name.split(" (").next().unwrap();
+    assert!(out.contains(short) && out.contains("max_storage_buffer_binding_size"), "{out}");
+}
