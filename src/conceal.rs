@@ -314,42 +314,25 @@ impl<R: Real> Ekf<R> {
         self.z[2] = self.z[2].max(R::zero()).min(R::one());
         self.p = [p00 - kg[0] * p00, p01 - kg[0] * p01, p02 - kg[0] * p02, p11 - kg[1] * p01, p12 - kg[1] * p02, p22 - kg[2] * p02];
     }
-
-    fn is_finite(&self) -> bool {
-        self.z.iter().chain(self.p.iter()).all(|v| v.is_finite())
-    }
 }
 
-impl<R: Real> LinkMemory<R> for Ekf<R> {
-    fn start(x: R, k: &Consts<R>) -> Self {
+impl<R: Real> Filter<R> for Ekf<R> {
+    const WORDS: usize = 9;
+    fn first(x: R, k: &Consts<R>) -> Self {
         Ekf::first(x, k)
     }
-
-    const WORDS: usize = 9;
+    fn predict(&mut self, k: &Consts<R>) {
+        Ekf::predict(self, k)
+    }
+    fn update(&mut self, y: R, k: &Consts<R>) {
+        Ekf::update(self, y, k)
+    }
+    fn estimate(&self) -> R {
+        self.z[0]
+    }
     fn to_words(&self, out: &mut [R]) {
         out[..3].copy_from_slice(&self.z);
         out[3..9].copy_from_slice(&self.p);
-    }
-
-    /// Predicts every step, updates on every arrival. A state driven out of the float range
-    /// (histories near ±f32::MAX) restarts from the last finite value instead of going NaN.
-    fn advance(&mut self, received: Option<R>, k: &Consts<R>) -> R {
-        let last = self.z[0];
-        self.predict(k);
-        if !self.is_finite() {
-            *self = Ekf::first(last, k);
-        }
-        let prior = self.z[0];
-        match received {
-            Some(y) => {
-                self.update(y, k);
-                if !self.is_finite() {
-                    *self = Ekf::first(y, k);
-                }
-                y
-            }
-            None => prior,
-        }
     }
 }
 
@@ -381,43 +364,85 @@ impl<R: Real> KfCv<R> {
         self.z = [self.z[0] + kg[0] * innov, self.z[1] + kg[1] * innov];
         self.p = [p00 - kg[0] * p00, p01 - kg[0] * p01, p11 - kg[1] * p01];
     }
-
-    fn is_finite(&self) -> bool {
-        self.z.iter().chain(self.p.iter()).all(|v| v.is_finite())
-    }
 }
 
-impl<R: Real> LinkMemory<R> for KfCv<R> {
-    fn start(x: R, k: &Consts<R>) -> Self {
+impl<R: Real> Filter<R> for KfCv<R> {
+    const WORDS: usize = 5;
+    fn first(x: R, k: &Consts<R>) -> Self {
         KfCv::first(x, k)
     }
-
-    const WORDS: usize = 5;
+    fn predict(&mut self, k: &Consts<R>) {
+        KfCv::predict(self, k)
+    }
+    fn update(&mut self, y: R, k: &Consts<R>) {
+        KfCv::update(self, y, k)
+    }
+    fn estimate(&self) -> R {
+        self.z[0]
+    }
     fn to_words(&self, out: &mut [R]) {
         out[..2].copy_from_slice(&self.z);
         out[2..5].copy_from_slice(&self.p);
     }
+}
 
-    /// As `Ekf::advance`: predict always, update on arrival, restart rather than go NaN.
-    fn advance(&mut self, received: Option<R>, k: &Consts<R>) -> R {
-        let last = self.z[0];
-        self.predict(k);
-        if !self.is_finite() {
-            *self = KfCv::first(last, k);
-        }
-        let prior = self.z[0];
-        match received {
-            Some(y) => {
-                self.update(y, k);
-                if !self.is_finite() {
-                    *self = KfCv::first(y, k);
-                }
-                y
-            }
-            None => prior,
-        }
+/// A Kalman-type link memory: it predicts every step and updates on every arrival.
+pub trait Filter<R: Real>: Copy + Send + Sync {
+    const WORDS: usize;
+    fn first(x: R, k: &Consts<R>) -> Self;
+    fn predict(&mut self, k: &Consts<R>);
+    fn update(&mut self, y: R, k: &Consts<R>);
+    fn estimate(&self) -> R;
+    /// State then covariance, as `LinkMemory::to_words`.
+    fn to_words(&self, out: &mut [R]);
+
+    fn is_finite(&self) -> bool {
+        let mut w = [R::zero(); 9];
+        self.to_words(&mut w);
+        w.iter().all(|v| v.is_finite())
     }
 }
+
+/// Predicts every step, updates on every arrival. A state driven out of the float range
+/// (histories near ±f32::MAX) restarts from the last finite value instead of going NaN.
+fn filter_advance<R: Real, F: Filter<R>>(f: &mut F, received: Option<R>, k: &Consts<R>) -> R {
+    let last = f.estimate();
+    f.predict(k);
+    if !f.is_finite() {
+        *f = F::first(last, k);
+    }
+    let prior = f.estimate();
+    match received {
+        Some(y) => {
+            f.update(y, k);
+            if !f.is_finite() {
+                *f = F::first(y, k);
+            }
+            y
+        }
+        None => prior,
+    }
+}
+
+/// The link memory of a filter type (a blanket impl would overlap `History`'s).
+macro_rules! filter_memory {
+    ($t:ident) => {
+        impl<R: Real> LinkMemory<R> for $t<R> {
+            fn start(x: R, k: &Consts<R>) -> Self {
+                <Self as Filter<R>>::first(x, k)
+            }
+            fn advance(&mut self, received: Option<R>, k: &Consts<R>) -> R {
+                filter_advance(self, received, k)
+            }
+            const WORDS: usize = <Self as Filter<R>>::WORDS;
+            fn to_words(&self, out: &mut [R]) {
+                Filter::to_words(self, out)
+            }
+        }
+    };
+}
+filter_memory!(Ekf);
+filter_memory!(KfCv);
 
 /// The scheme's next value after `samples` (oldest first): the first starts the memory, each
 /// later one arrives, then one packet is lost. This is `swarmplc predict`.
