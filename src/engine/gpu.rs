@@ -20,6 +20,9 @@ const WORKGROUP: u32 = 64;
 const PHASE_STEP: u32 = 0;
 const PHASE_METRICS: u32 = 1;
 const PHASE_REDUCE: u32 = 2;
+/// Trials per chunk at most: the host holds a chunk's per-step series while it folds them, so
+/// this bounds host memory too; 65 536 trials of 10 robots are 1.3 M invocations a dispatch.
+pub const MAX_CHUNK: u64 = 65_536;
 /// Steps encoded per submission, so a long run is not one command buffer.
 const STEPS_PER_SUBMIT: usize = 64;
 
@@ -412,7 +415,7 @@ impl Gpu {
         let per = Gpu::per_trial_bytes(plan);
         let binding = self.limits.max_storage_buffer_binding_size.min(self.limits.max_buffer_size);
         let total: u64 = per.iter().sum::<u64>() + per[3];
-        let mut t = (budget / total).min(binding / per.iter().max().unwrap());
+        let mut t = (budget / total).min(binding / per.iter().max().unwrap()).min(MAX_CHUNK);
         // Invocation indices are u32.
         let invocations_per_trial = (plan.cells.len() as u64 + 1) * plan.swarm.robots as u64;
         t = t.min(u32::MAX as u64 / invocations_per_trial);
