@@ -41,7 +41,7 @@ pub fn bench(engine: &Engine, exp: &Experiment, precision: Precision, opts: &Run
     for _ in 0..repeat.max(1) {
         let start = Instant::now();
         let mut checksum = 0.0;
-        let info = run_chunks(engine, &plan, precision, opts, |trials| {
+        let info = run_chunks(engine, &plan, plan.trials.start, precision, opts, |trials| {
             // Touch the results so the work cannot be skipped.
             checksum += trials.iter().map(|t| t.cells[0].l[plan.swarm.steps]).sum::<f64>();
             Ok(())

@@ -7,7 +7,8 @@ use crate::error::{input, InputError};
 use crate::model::Consts;
 use crate::output::write_atomic;
 use crate::real::{fmt_num, Precision, Real};
-use crate::runner::{run_experiment, with_threads, RunOptions};
+use crate::plan::Shard;
+use crate::runner::{run_experiment, with_threads, RunOptions, RunRequest};
 use crate::spec::{check_alpha, check_trials, Backend, Experiment};
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -44,6 +45,13 @@ pub enum Command {
         quiet: bool,
         #[arg(long, value_enum)]
         precision: Option<Precision>,
+        /// Finish an interrupted run of the same command (its checkpointed chunks are kept).
+        #[arg(long)]
+        resume: bool,
+        /// Run only shard K of N (trials ⌊K·T/N⌋ .. ⌊(K+1)·T/N⌋ − 1) into its own folder;
+        /// `swarmplc merge` combines the shards.
+        #[arg(long)]
+        shard: Option<String>,
         /// Worker threads (default: every core). Results do not depend on it.
         #[arg(long)]
         threads: Option<usize>,
@@ -101,6 +109,16 @@ pub enum Command {
         #[command(flatten)]
         gpu: GpuArgs,
     },
+    /// Combines the shard folders of one experiment into the output of one unsharded run.
+    Merge {
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
+        /// Replace an existing output folder.
+        #[arg(long)]
+        force: bool,
+    },
     /// Every GPU adapter wgpu can see, with the limits that matter here.
     Adapters,
     /// Runs the GPU and the CPU engine on the same trials and prints their agreement, check by
@@ -141,7 +159,7 @@ fn finite_number(s: &str) -> Result<f64, String> {
 
 pub fn main(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Run { file, backend, trials, seed, out, force, quiet, precision, threads, chunk, gpu } => {
+        Command::Run { file, backend, trials, seed, out, force, quiet, resume, shard, precision, threads, chunk, gpu } => {
             let mut exp = Experiment::load_or_default(file.as_deref())?;
             if let Some(t) = trials {
                 exp.trials = check_trials(t)?;
@@ -154,9 +172,13 @@ pub fn main(cli: Cli) -> Result<()> {
             if chunk == Some(0) {
                 return input("--chunk 0 is not allowed: a chunk holds at least 1 trial");
             }
-            let target = out.unwrap_or_else(|| exp.out_dir());
+            let shard: Option<Shard> = shard.map(|s| s.parse().map_err(InputError)).transpose()?;
+            let target = out.unwrap_or_else(|| match shard {
+                Some(s) => exp.out_dir().with_file_name(format!("{}.shard-{}-of-{}", exp.name, s.index, s.count)),
+                None => exp.out_dir(),
+            });
             let opts = RunOptions { chunk, threads, quiet, ..gpu.options()? };
-            let report = run_experiment(&exp, &target, force, &opts)?;
+            let report = run_experiment(RunRequest { exp: &exp, target: &target, force, resume, shard, opts })?;
             if !quiet {
                 eprintln!(
                     "wrote {}: {} trials, {:.3e} robot-steps in {:.2} s ({:.3e} robot-steps/s)",
@@ -241,6 +263,11 @@ pub fn main(cli: Cli) -> Result<()> {
                     println!("{:>7} gpu/cpu rate ratio {:.3}", n, rows[1].rate() / rows[0].rate());
                 }
             }
+            Ok(())
+        }
+        Command::Merge { dirs, out, force } => {
+            let done = crate::merge::merge(&dirs, &out, force)?;
+            eprintln!("merged {} shards into {}", dirs.len(), done.display());
             Ok(())
         }
         Command::Adapters => {

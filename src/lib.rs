@@ -4,8 +4,10 @@
 pub mod conceal;
 pub mod engine;
 pub mod error;
+pub mod merge;
 pub mod model;
 pub mod plan;
+pub mod provenance;
 pub mod real;
 pub mod results;
 pub mod rng;

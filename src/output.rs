@@ -1,6 +1,7 @@
 //! Output folders that appear whole or not at all: every file is written into a hidden
-//! staging folder beside the target, which is renamed into place when the run succeeds. An
-//! interrupted or failed run leaves the previous results untouched.
+//! staging folder beside the target (`.NAME.partial`), which is renamed into place when the run
+//! succeeds. An interrupted or failed run leaves the previous results untouched; once it has
+//! checkpointed a chunk, its staging folder stays for `--resume`.
 
 use crate::error::InputError;
 use anyhow::{Context, Result};
@@ -13,11 +14,16 @@ pub struct Staged {
     /// Parent folders this run created, deepest first: removed again if the run fails.
     created: Vec<PathBuf>,
     committed: bool,
+    resuming: bool,
+    /// Set once the stage holds a checkpoint: a failure then keeps it.
+    keep: bool,
 }
 
-fn sibling(target: &Path, tag: &str) -> PathBuf {
+/// `.NAME.TAG` beside `target` (with this process's id when `unique`).
+fn sibling(target: &Path, tag: &str, unique: bool) -> PathBuf {
     let name = target.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
-    target.with_file_name(format!(".{name}.{tag}-{}", std::process::id()))
+    let pid = if unique { format!("-{}", std::process::id()) } else { String::new() };
+    target.with_file_name(format!(".{name}.{tag}{pid}"))
 }
 
 /// Refuses an output path that exists (unless `force`) or is not a folder.
@@ -37,21 +43,51 @@ pub fn check_target(target: &Path, force: bool, flag: &str) -> Result<(), InputE
 }
 
 impl Staged {
-    /// Checks the target and creates the staging folder (so an unwritable place fails now,
-    /// before any trial runs).
-    pub fn begin(target: &Path, force: bool) -> Result<Staged> {
+    /// Checks the target and prepares the staging folder (so an unwritable place fails now,
+    /// before any trial runs). With `resume`, an interrupted run's staging folder is reused.
+    pub fn begin(target: &Path, force: bool, resume: bool) -> Result<Staged> {
         check_target(target, force, "--out")?;
+        let stage = sibling(target, "partial", false);
+        if stage.exists() && !resume {
+            if !force {
+                return Err(InputError(format!(
+                    "an interrupted run left {}: pass --resume to finish it, or --force to start over",
+                    stage.display()
+                ))
+                .into());
+            }
+            fs::remove_dir_all(&stage).with_context(|| format!("cannot clear {}", stage.display()))?;
+        }
+        if resume && !stage.is_dir() {
+            return Err(InputError(format!("--resume: there is no interrupted run to finish ({} does not exist)", stage.display())).into());
+        }
         let created: Vec<PathBuf> =
             target.ancestors().skip(1).filter(|p| !p.as_os_str().is_empty() && !p.exists()).map(Path::to_path_buf).collect();
         if let Some(parent) = created.first() {
             fs::create_dir_all(parent).with_context(|| format!("cannot create {}", parent.display()))?;
         }
-        let stage = sibling(target, "partial");
-        if stage.exists() {
-            fs::remove_dir_all(&stage).with_context(|| format!("cannot clear {}", stage.display()))?;
+        let staged = Staged { target: target.to_path_buf(), stage, created, committed: false, resuming: resume, keep: resume };
+        if !resume {
+            fs::create_dir(&staged.stage).with_context(|| format!("cannot write to {}", staged.stage.display()))?;
         }
-        fs::create_dir(&stage).with_context(|| format!("cannot write to {}", stage.display()))?;
-        Ok(Staged { target: target.to_path_buf(), stage, created, committed: false })
+        Ok(staged)
+    }
+
+    pub fn resuming(&self) -> bool {
+        self.resuming
+    }
+
+    /// From now on a failure keeps the staging folder (it holds a checkpoint).
+    pub fn keep_on_failure(&mut self) {
+        self.keep = true;
+    }
+
+    pub fn kept(&self) -> bool {
+        self.keep
+    }
+
+    pub fn stage(&self) -> &Path {
+        &self.stage
     }
 
     /// Where to write `file` now.
@@ -65,7 +101,7 @@ impl Staged {
 
     /// Moves the finished folder into place, replacing an old one.
     pub fn commit(mut self) -> Result<PathBuf> {
-        let old = sibling(&self.target, "old");
+        let old = sibling(&self.target, "old", true);
         let had_old = self.target.exists();
         if had_old {
             fs::rename(&self.target, &old).with_context(|| format!("cannot move aside {}", self.target.display()))?;
@@ -81,7 +117,7 @@ impl Staged {
 
 impl Drop for Staged {
     fn drop(&mut self) {
-        if !self.committed {
+        if !self.committed && !self.keep {
             let _ = fs::remove_dir_all(&self.stage);
             for dir in &self.created {
                 let _ = fs::remove_dir(dir); // only succeeds while empty
@@ -92,7 +128,7 @@ impl Drop for Staged {
 
 /// Writes one file through a temporary name beside it, so the file is whole or absent.
 pub fn write_atomic(path: &Path, write: impl FnOnce(&mut dyn std::io::Write) -> Result<()>) -> Result<()> {
-    let tmp = sibling(path, "partial");
+    let tmp = sibling(path, "partial", true);
     let result = (|| {
         let mut f = std::io::BufWriter::new(fs::File::create(&tmp).with_context(|| format!("cannot write {}", tmp.display()))?);
         write(&mut f)?;

@@ -22,7 +22,35 @@ pub struct Plan {
     pub swarm: SwarmParams,
     pub cells: Vec<Cell>,
     pub key: [u32; 2],
-    pub trials: u64,
+    /// Trial indices to run: indices are global, so a trial is the same in every split.
+    pub trials: Range<u64>,
+}
+
+/// Shard K of N: trials ⌊K·T/N⌋ .. ⌊(K+1)·T/N⌋ − 1 of T.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Shard {
+    pub index: u64,
+    pub count: u64,
+}
+
+impl Shard {
+    pub fn range(self, trials: u64) -> Range<u64> {
+        let at = |k: u64| ((k as u128 * trials as u128) / self.count as u128) as u64;
+        at(self.index)..at(self.index + 1)
+    }
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Shard, String> {
+        let bad = || format!("--shard {s} is not allowed: write K/N with 0 ≤ K < N, e.g. 0/4");
+        let (k, n) = s.split_once('/').ok_or_else(bad)?;
+        let (index, count) = (k.trim().parse::<u64>().map_err(|_| bad())?, n.trim().parse::<u64>().map_err(|_| bad())?);
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
 }
 
 impl Plan {
@@ -34,16 +62,31 @@ impl Plan {
                 exp.schemes.iter().map(move |&scheme| Cell { alpha, threshold: rng::loss_threshold(alpha), scheme })
             })
             .collect();
-        Plan { swarm: exp.swarm.clone(), cells, key: rng::key_of(exp.seed), trials: exp.trials }
+        Plan { swarm: exp.swarm.clone(), cells, key: rng::key_of(exp.seed), trials: 0..exp.trials }
+    }
+
+    /// The plan of one shard of the experiment.
+    pub fn shard(exp: &Experiment, shard: Option<Shard>) -> Plan {
+        let mut plan = Plan::new(exp);
+        if let Some(s) = shard {
+            plan.trials = s.range(exp.trials);
+        }
+        plan
+    }
+
+    /// Robot-steps of the plan: the ideal twin plus one lossy run per cell, every trial.
+    pub fn robot_steps(&self) -> u64 {
+        let runs = 1 + self.cells.len() as u64;
+        (self.trials.end - self.trials.start) * runs * (self.swarm.steps * self.swarm.robots) as u64
     }
 
     pub fn consts<R: Real>(&self) -> Consts<R> {
         Consts::new(&self.swarm)
     }
 
-    /// Trials [0, trials) in consecutive chunks of at most `size`.
-    pub fn chunks(&self, size: u64) -> impl Iterator<Item = Range<u64>> {
-        let (n, size) = (self.trials, size.max(1));
-        (0..n.div_ceil(size)).map(move |c| c * size..((c + 1) * size).min(n))
+    /// Trials `from`.. to the end of the plan in consecutive chunks of at most `size`.
+    pub fn chunks_from(&self, from: u64, size: u64) -> impl Iterator<Item = Range<u64>> {
+        let (end, size) = (self.trials.end, size.max(1));
+        (0..(end - from).div_ceil(size)).map(move |c| from + c * size..(from + (c + 1) * size).min(end))
     }
 }

@@ -74,8 +74,10 @@ impl CellRun {
     }
 }
 
-/// Welford's running mean and sum of squared deviations, in f64.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+/// Welford's running mean and sum of squared deviations, in f64. Serialised as
+/// [n, mean, m2]; JSON keeps f64 exactly (shortest round-trip text).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(into = "(u64, f64, f64)", from = "(u64, f64, f64)")]
 pub struct Welford {
     pub n: u64,
     pub mean: f64,
@@ -88,6 +90,22 @@ impl Welford {
         let d = x - self.mean;
         self.mean += d / self.n as f64;
         self.m2 += d * (x - self.mean);
+    }
+
+    /// Combines two disjoint samples (Chan, Golub and LeVeque's parallel formula).
+    pub fn merge(&mut self, o: &Welford) {
+        if o.n == 0 {
+            return;
+        }
+        if self.n == 0 {
+            *self = *o;
+            return;
+        }
+        let n = self.n + o.n;
+        let d = o.mean - self.mean;
+        self.mean += d * (o.n as f64 / n as f64);
+        self.m2 += o.m2 + d * d * (self.n as f64 * o.n as f64 / n as f64);
+        self.n = n;
     }
 
     pub fn mean(&self) -> Option<f64> {
@@ -104,9 +122,21 @@ impl Welford {
     }
 }
 
+impl From<Welford> for (u64, f64, f64) {
+    fn from(w: Welford) -> Self {
+        (w.n, w.mean, w.m2)
+    }
+}
+
+impl From<(u64, f64, f64)> for Welford {
+    fn from((n, mean, m2): (u64, f64, f64)) -> Self {
+        Welford { n, mean, m2 }
+    }
+}
+
 /// Per step of one cell: l_α over trials, est_err over the trials that lost a packet at that
 /// step, form_err over trials.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CellCurve {
     pub l: Vec<Welford>,
     pub est_err: Vec<Welford>,
@@ -115,7 +145,7 @@ pub struct CellCurve {
 
 /// The aggregates of every cell; fed trial by trial in trial order, so the bytes out do not
 /// depend on how trials were chunked or threaded.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Curves {
     pub cells: Vec<CellCurve>,
 }
@@ -124,6 +154,15 @@ impl Curves {
     pub fn new(cells: usize, steps: usize) -> Curves {
         let w = vec![Welford::default(); steps + 1];
         Curves { cells: vec![CellCurve { l: w.clone(), est_err: w.clone(), form_err: w }; cells] }
+    }
+
+    /// Adds the aggregates of disjoint trials of the same cells.
+    pub fn merge(&mut self, o: &Curves) {
+        for (a, b) in self.cells.iter_mut().zip(&o.cells) {
+            for (x, y) in [(&mut a.l, &b.l), (&mut a.est_err, &b.est_err), (&mut a.form_err, &b.form_err)] {
+                x.iter_mut().zip(y).for_each(|(p, q)| p.merge(q));
+            }
+        }
     }
 
     pub fn add(&mut self, trial: &TrialResult) {

@@ -1,10 +1,13 @@
 //! Runs an experiment chunk by chunk: the engine fills trials, the aggregates fold them in
-//! trial order, `trials.csv` streams to disk, so memory is bounded by the chunk.
+//! trial order, `trials.csv` streams to disk, so memory is bounded by the chunk. After every
+//! chunk a checkpoint records where the run stands, so an interrupted run resumes to the same
+//! bytes.
 
 use crate::engine::gpu::GpuTiming;
 use crate::engine::{Engine, EngineRequest, DEFAULT_GPU_MEMORY_MIB};
 use crate::output::{write_atomic, Staged};
-use crate::plan::Plan;
+use crate::plan::{Plan, Shard};
+use crate::provenance::{read_json, same_experiment, Accumulators, Checkpoint, ACCUMULATORS, CHECKPOINT};
 use crate::real::Precision;
 use crate::results::{Curves, TrialResult};
 use crate::spec::{Backend, Experiment};
@@ -12,10 +15,14 @@ use crate::tables::{write_curves, TrialsWriter};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
-use std::fs::File;
-use std::io::BufWriter;
+use std::fs::{File, OpenOptions};
+use std::io::{BufWriter, Seek};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+/// Tests set this to a chunk number to make a run fail right after that chunk's checkpoint,
+/// as a lost device would.
+pub const FAULT_AFTER_CHUNK: &str = "SWARMPLC_FAULT_AFTER_CHUNK";
 
 #[derive(Clone, Debug)]
 pub struct RunOptions {
@@ -52,10 +59,11 @@ pub fn with_threads<T: Send>(threads: Option<usize>, body: impl FnOnce() -> T + 
     Ok(pool.install(body))
 }
 
-/// Runs every trial of the plan on `engine`, handing each chunk to `sink` in trial order.
+/// Runs the plan's trials from `from` on `engine`, handing each chunk to `sink` in trial order.
 pub fn run_chunks(
     engine: &Engine,
     plan: &Plan,
+    from: u64,
     precision: Precision,
     opts: &RunOptions,
     mut sink: impl FnMut(&[TrialResult]) -> Result<()> + Send,
@@ -63,7 +71,7 @@ pub fn run_chunks(
     with_threads(opts.threads, || -> Result<EngineInfo> {
         let chunk = engine.chunk_size(plan, opts.chunk, opts.gpu_memory)?;
         let mut timing = GpuTiming::default();
-        for range in plan.chunks(chunk) {
+        for range in plan.chunks_from(from, chunk) {
             let (trials, t) = engine.run_chunk(plan, precision, range)?;
             timing += t;
             sink(&trials)?;
@@ -86,13 +94,16 @@ struct Manifest<'a> {
     experiment: &'a Experiment,
     seed: u64,
     trials: u64,
+    shard: Option<Shard>,
+    trial_range: [u64; 2],
     precision: &'static str,
     backend_requested: Backend,
     engine: EngineInfo,
+    resumed_at_trial: Option<u64>,
     wall_time_s: f64,
     robot_steps: u64,
     robot_steps_per_s: f64,
-    files: [&'static str; 3],
+    files: [&'static str; 4],
 }
 
 /// What a finished run reports back.
@@ -102,55 +113,131 @@ pub struct RunReport {
     pub robot_steps: u64,
 }
 
-/// Runs the experiment and writes `trials.csv`, `curves.csv`, `manifest.json` into the folder
-/// `target`, which appears only when the run has succeeded.
-pub fn run_experiment(exp: &Experiment, target: &Path, force: bool, opts: &RunOptions) -> Result<RunReport> {
-    crate::output::check_target(target, force, "--out")?;
+/// A run as the command line asks for it.
+pub struct RunRequest<'a> {
+    pub exp: &'a Experiment,
+    pub target: &'a Path,
+    pub force: bool,
+    pub resume: bool,
+    pub shard: Option<Shard>,
+    pub opts: RunOptions,
+}
+
+/// Where a run starts: from scratch, or from a checkpoint.
+struct Start {
+    next_trial: u64,
+    trials: File,
+    curves: Curves,
+    resumed: bool,
+}
+
+fn start(out: &Staged, plan: &Plan, experiment: &serde_json::Value, shard: Option<Shard>) -> Result<Start> {
+    let path = out.path("trials.csv");
+    let checkpoint = out.path(CHECKPOINT);
+    if out.resuming() && checkpoint.exists() {
+        let c: Checkpoint = read_json(&checkpoint)?;
+        same_experiment("the interrupted run", &c.experiment, experiment)?;
+        if c.shard != shard {
+            return Err(crate::error::InputError(format!("the interrupted run is shard {:?}, this request {:?}", c.shard, shard)).into());
+        }
+        // Rows past the checkpoint belong to a chunk that did not finish: cut them.
+        let mut trials = OpenOptions::new().write(true).open(&path).with_context(|| format!("cannot reopen {}", path.display()))?;
+        trials.set_len(c.trials_csv_bytes)?;
+        trials.seek(std::io::SeekFrom::End(0))?;
+        return Ok(Start { next_trial: c.next_trial, trials, curves: c.curves, resumed: true });
+    }
+    let mut trials = File::create(&path).with_context(|| format!("cannot write {}", path.display()))?;
+    crate::tables::write_trials_header(&mut trials)?;
+    Ok(Start { next_trial: plan.trials.start, trials, curves: Curves::new(plan.cells.len(), plan.swarm.steps), resumed: false })
+}
+
+/// Runs the experiment (or one shard of it) and writes `trials.csv`, `curves.csv`,
+/// `accumulators.json` and `manifest.json` into the folder `target`, which appears only when
+/// the run has succeeded. A run that fails after its first chunk keeps its finished chunks
+/// for `--resume`.
+pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
+    let RunRequest { exp, target, force, resume, shard, opts } = req;
+    let mut out = Staged::begin(target, force, resume)?;
     let engine = Engine::open(&EngineRequest {
         backend: exp.backend,
         adapter: opts.adapter.clone(),
         precision: exp.precision,
         quiet: opts.quiet,
     })?;
-    let out = Staged::begin(target, force)?;
-    let plan = Plan::new(exp);
-    let bar = if opts.quiet { ProgressBar::hidden() } else { ProgressBar::with_draw_target(Some(exp.trials), ProgressDrawTarget::stderr()) };
+    let plan = Plan::shard(exp, shard);
+    let experiment = serde_json::to_value(exp)?;
+    let Start { next_trial, trials, mut curves, resumed } = start(&out, &plan, &experiment, shard)?;
+    if resumed {
+        out.keep_on_failure();
+    }
+    let total = plan.trials.end - plan.trials.start;
+    let bar = if opts.quiet { ProgressBar::hidden() } else { ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr()) };
     bar.set_style(
         ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} trials  {per_sec}  ETA {eta}")
             .expect("valid template")
             .progress_chars("=> "),
     );
-    let trials_path = out.path("trials.csv");
-    let file = File::create(&trials_path).with_context(|| format!("cannot write {}", trials_path.display()))?;
-    let mut writer = TrialsWriter::new(BufWriter::new(file), &plan)?;
-    let mut curves = Curves::new(plan.cells.len(), plan.swarm.steps);
-    let start = Instant::now();
-    let engine = run_chunks(&engine, &plan, exp.precision, opts, |trials| {
+    bar.set_position(next_trial - plan.trials.start);
+    let mut writer = TrialsWriter::new(BufWriter::new(trials), &plan);
+    let fault: Option<usize> = std::env::var(FAULT_AFTER_CHUNK).ok().and_then(|v| v.parse().ok());
+    let (mut chunks_done, mut done) = (0usize, next_trial);
+    let begun = Instant::now();
+    let result = run_chunks(&engine, &plan, next_trial, exp.precision, &opts, |trials| {
         writer.write(&plan, trials)?;
         trials.iter().for_each(|t| curves.add(t));
+        done = trials.last().map_or(done, |t| t.trial + 1);
+        // The rows reach the disk before the checkpoint that counts them.
+        let file = writer.flush()?.get_mut();
+        file.sync_data()?;
+        let bytes = file.stream_position()?;
+        let c = Checkpoint { experiment: experiment.clone(), shard, next_trial: done, trials_csv_bytes: bytes, curves: curves.clone() };
+        write_atomic(&out.path(CHECKPOINT), |w| Ok(serde_json::to_writer(w, &c)?))?;
+        out.keep_on_failure();
         bar.inc(trials.len() as u64);
+        chunks_done += 1;
+        if fault == Some(chunks_done) {
+            anyhow::bail!("injected fault after chunk {chunks_done} ({FAULT_AFTER_CHUNK})");
+        }
         Ok(())
+    });
+    let engine_info = result.map_err(|e| {
+        if out.kept() {
+            e.context(format!(
+                "the run stopped after trial {} of {}..{}; the finished chunks are kept in {}: rerun the same command with --resume to finish it",
+                done,
+                plan.trials.start,
+                plan.trials.end,
+                out.stage().display()
+            ))
+        } else {
+            e
+        }
     })?;
-    let wall_s = start.elapsed().as_secs_f64();
+    let wall_s = begun.elapsed().as_secs_f64();
     bar.finish_and_clear();
-    use std::io::Write;
-    writer.finish()?.flush()?;
+    writer.flush()?;
     write_atomic(&out.path("curves.csv"), |w| write_curves(w, &plan, &curves))?;
-    let robot_steps = exp.robot_steps();
+    let acc = Accumulators { experiment, shard, first_trial: plan.trials.start, end_trial: plan.trials.end, curves };
+    write_atomic(&out.path(ACCUMULATORS), |w| Ok(serde_json::to_writer(w, &acc)?))?;
+    let robot_steps = Plan { trials: next_trial..plan.trials.end, ..plan.clone() }.robot_steps();
     let manifest = Manifest {
         swarmplc_version: env!("CARGO_PKG_VERSION"),
         experiment: exp,
         seed: exp.seed,
         trials: exp.trials,
+        shard,
+        trial_range: [plan.trials.start, plan.trials.end],
         precision: exp.precision.name(),
         backend_requested: exp.backend,
-        engine,
+        engine: engine_info,
+        resumed_at_trial: resumed.then_some(next_trial),
         wall_time_s: wall_s,
         robot_steps,
         robot_steps_per_s: robot_steps as f64 / wall_s,
-        files: ["trials.csv", "curves.csv", "manifest.json"],
+        files: ["trials.csv", "curves.csv", ACCUMULATORS, "manifest.json"],
     };
     write_atomic(&out.path("manifest.json"), |w| Ok(serde_json::to_writer_pretty(w, &manifest)?))?;
+    std::fs::remove_file(out.path(CHECKPOINT)).ok();
     let out = out.commit()?;
     Ok(RunReport { out, wall_s, robot_steps })
 }

@@ -32,14 +32,15 @@ pub enum ChannelModel {
     Bernoulli,
 }
 
-/// A validated experiment: everything a run needs, defaults resolved.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+/// A validated experiment: everything a run needs, defaults resolved. Its JSON form (in every
+/// manifest, checkpoint and accumulators file) reads back to the same experiment.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Experiment {
     pub name: String,
     pub description: String,
     pub trials: u64,
     pub seed: u64,
-    #[serde(serialize_with = "scheme_names")]
+    #[serde(serialize_with = "scheme_names", deserialize_with = "scheme_parse")]
     pub schemes: Vec<Scheme>,
     pub channel: ChannelModel,
     pub alphas: Vec<f64>,
@@ -51,6 +52,11 @@ pub struct Experiment {
 
 fn scheme_names<S: Serializer>(v: &[Scheme], s: S) -> Result<S::Ok, S::Error> {
     s.collect_seq(v.iter().map(|x| x.name()))
+}
+
+fn scheme_parse<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<Scheme>, D::Error> {
+    let names: Vec<String> = Deserialize::deserialize(d)?;
+    names.iter().map(|n| n.parse().map_err(serde::de::Error::custom)).collect()
 }
 
 #[derive(Deserialize)]

@@ -15,22 +15,30 @@ pub const CURVES_HEADER: [&str; 9] =
 
 /// Streams `trials.csv` one chunk at a time.
 pub struct TrialsWriter<W: Write> {
-    csv: csv::Writer<W>,
+    out: W,
     converged_below: f64,
 }
 
+pub fn write_trials_header(out: &mut impl Write) -> Result<()> {
+    let mut csv = csv::Writer::from_writer(out);
+    csv.write_record(TRIALS_HEADER)?;
+    csv.flush()?;
+    Ok(())
+}
+
 impl<W: Write> TrialsWriter<W> {
-    pub fn new(out: W, plan: &Plan) -> Result<Self> {
-        let mut csv = csv::Writer::from_writer(out);
-        csv.write_record(TRIALS_HEADER)?;
-        Ok(TrialsWriter { csv, converged_below: CONVERGED_PER_SPACING * plan.swarm.spacing })
+    /// Rows only: `write_trials_header` starts a file, a resumed run appends.
+    pub fn new(out: W, plan: &Plan) -> Self {
+        TrialsWriter { out, converged_below: CONVERGED_PER_SPACING * plan.swarm.spacing }
     }
 
+    /// Writes the rows of `trials` (formatted whole, then handed to `W` in one piece).
     pub fn write(&mut self, plan: &Plan, trials: &[TrialResult]) -> Result<()> {
+        let mut csv = csv::Writer::from_writer(Vec::new());
         for t in trials {
             for (cell, run) in plan.cells.iter().zip(&t.cells) {
                 let s = run.summary(self.converged_below);
-                self.csv.write_record([
+                csv.write_record([
                     t.trial.to_string(),
                     fmt_num(cell.alpha),
                     cell.scheme.to_string(),
@@ -43,11 +51,15 @@ impl<W: Write> TrialsWriter<W> {
                 ])?;
             }
         }
+        let rows = csv.into_inner().map_err(|e| anyhow::anyhow!("cannot format trials.csv rows: {}", e.error()))?;
+        self.out.write_all(&rows)?;
         Ok(())
     }
 
-    pub fn finish(self) -> Result<W> {
-        self.csv.into_inner().map_err(|e| anyhow::anyhow!("cannot finish trials.csv: {}", e.error()))
+    /// Pushes every row written so far through to `W`, and returns it.
+    pub fn flush(&mut self) -> Result<&mut W> {
+        self.out.flush()?;
+        Ok(&mut self.out)
     }
 }
 

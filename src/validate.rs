@@ -168,7 +168,7 @@ fn cpu_states<R: Real, M: LinkMemory<R>>(plan: &Plan, cell: &Cell, trials: u32, 
 }
 
 fn one_step(gpu: &Gpu, plan: &Plan) -> Result<Check> {
-    let trials = plan.trials.min(256) as u32;
+    let trials = (plan.trials.end - plan.trials.start).min(256) as u32;
     let (mut checked, mut ties, mut bad, mut worst) = (0usize, 0usize, 0usize, 0f64);
     for cell in &plan.cells {
         let mut one = plan.clone();
