@@ -179,3 +179,56 @@ fn adapters_lists_the_adapter_in_use() {
     let short = name.split(" (").next().unwrap();
     assert!(out.contains(short) && out.contains("max_storage_buffer_binding_size"), "{out}");
 }
+
+#[test]
+fn a_gpu_run_that_fails_mid_way_resumes_to_the_same_bytes() {
+    let Some(_) = gpu() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    fs::write(d.join("small.toml"), SMALL).unwrap();
+    let run = |out: &str, extra: &[&str], fault: bool| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_swarmplc"));
+        c.current_dir(d).args(["run", "small.toml", "--quiet", "--backend", "gpu", "--chunk", "6", "--out", out]).args(extra);
+        if fault {
+            c.env("SWARMPLC_FAULT_AFTER_CHUNK", "2");
+        }
+        c.output().unwrap()
+    };
+    let o = run("f", &[], true);
+    assert_eq!(o.status.code(), Some(1), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--resume"));
+    assert!(run("f", &["--resume"], false).status.success());
+    assert!(run("whole", &[], false).status.success());
+    for f in ["trials.csv", "curves.csv"] {
+        assert_eq!(fs::read(d.join("f").join(f)).unwrap(), fs::read(d.join("whole").join(f)).unwrap(), "{f}");
+    }
+}
+
+#[test]
+fn without_any_adapter_gpu_is_an_error_and_auto_falls_back() {
+    // Point the Vulkan loader at a driver that does not exist: wgpu then sees no adapter.
+    let dir = tempfile::tempdir().unwrap();
+    fs::write(dir.path().join("small.toml"), SMALL).unwrap();
+    let run = |backend: &str| {
+        Command::new(env!("CARGO_BIN_EXE_swarmplc"))
+            .current_dir(dir.path())
+            .args(["run", "small.toml", "--backend", backend, "--out", backend])
+            .env("VK_ICD_FILENAMES", "/nonexistent/icd.json")
+            .env("VK_DRIVER_FILES", "/nonexistent/icd.json")
+            .env("WGPU_BACKEND", "vulkan")
+            .output()
+            .unwrap()
+    };
+    let o = run("gpu");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("--backend gpu: no GPU adapter found") && err.contains("--backend cpu"), "{err}");
+    assert!(!dir.path().join("gpu").exists());
+    let o = run("auto");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("backend auto: using the CPU engine"), "{err}");
+    let m: serde_json::Value = serde_json::from_str(&fs::read_to_string(dir.path().join("auto/manifest.json")).unwrap()).unwrap();
+    assert_eq!(m["engine"]["backend"], "cpu");
+    assert_eq!(m["backend_requested"], "auto");
+}
