@@ -55,6 +55,9 @@ pub enum Command {
         /// Worker threads (default: every core). Results do not depend on it.
         #[arg(long)]
         threads: Option<usize>,
+        /// Bootstrap resamples of the confidence intervals in summary.csv and pairs.csv.
+        #[arg(long, default_value_t = crate::report::DEFAULT_BOOTSTRAP)]
+        bootstrap: usize,
         /// Trials per chunk (default: 256 on the CPU, what fits --gpu-memory on the GPU).
         /// Results do not depend on it.
         #[arg(long)]
@@ -118,6 +121,14 @@ pub enum Command {
         /// Replace an existing output folder.
         #[arg(long)]
         force: bool,
+        #[arg(long, default_value_t = crate::report::DEFAULT_BOOTSTRAP)]
+        bootstrap: usize,
+    },
+    /// Rebuilds summary.csv and pairs.csv of a finished run from its trials.csv.
+    Report {
+        dir: PathBuf,
+        #[arg(long, default_value_t = crate::report::DEFAULT_BOOTSTRAP)]
+        bootstrap: usize,
     },
     /// Every GPU adapter wgpu can see, with the limits that matter here.
     Adapters,
@@ -159,7 +170,7 @@ fn finite_number(s: &str) -> Result<f64, String> {
 
 pub fn main(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Run { file, backend, trials, seed, out, force, quiet, resume, shard, precision, threads, chunk, gpu } => {
+        Command::Run { file, backend, trials, seed, out, force, quiet, resume, shard, precision, threads, bootstrap, chunk, gpu } => {
             let mut exp = Experiment::load_or_default(file.as_deref())?;
             if let Some(t) = trials {
                 exp.trials = check_trials(t)?;
@@ -177,7 +188,7 @@ pub fn main(cli: Cli) -> Result<()> {
                 Some(s) => exp.out_dir().with_file_name(format!("{}.shard-{}-of-{}", exp.name, s.index, s.count)),
                 None => exp.out_dir(),
             });
-            let opts = RunOptions { chunk, threads, quiet, ..gpu.options()? };
+            let opts = RunOptions { chunk, threads, quiet, bootstrap, ..gpu.options()? };
             let report = run_experiment(RunRequest { exp: &exp, target: &target, force, resume, shard, opts })?;
             if !quiet {
                 eprintln!(
@@ -265,8 +276,13 @@ pub fn main(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Merge { dirs, out, force } => {
-            let done = crate::merge::merge(&dirs, &out, force)?;
+        Command::Report { dir, bootstrap } => {
+            crate::report::rebuild(&dir, bootstrap)?;
+            eprintln!("rebuilt {}/summary.csv and pairs.csv", dir.display());
+            Ok(())
+        }
+        Command::Merge { dirs, out, force, bootstrap } => {
+            let done = crate::merge::merge(&dirs, &out, force, bootstrap)?;
             eprintln!("merged {} shards into {}", dirs.len(), done.display());
             Ok(())
         }

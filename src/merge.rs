@@ -1,6 +1,6 @@
 //! `swarmplc merge`: shards of one experiment combined into exactly the output of one
-//! unsharded run: the same `trials.csv` rows in the same order, and `curves.csv` from the
-//! shards' exact accumulators merged with the parallel formula.
+//! unsharded run: the same `trials.csv` rows in the same order, `curves.csv` from the shards'
+//! exact accumulators merged with the parallel formula, and the statistics rebuilt.
 
 use crate::error::InputError;
 use crate::output::{write_atomic, Staged};
@@ -68,7 +68,7 @@ fn check_set(parts: &mut [Part]) -> Result<(), InputError> {
 }
 
 /// Merges the shard folders `dirs` into `target`.
-pub fn merge(dirs: &[PathBuf], target: &Path, force: bool) -> Result<PathBuf> {
+pub fn merge(dirs: &[PathBuf], target: &Path, force: bool, bootstrap: usize) -> Result<PathBuf> {
     if dirs.is_empty() {
         return Err(InputError::new("merge: give the shard folders to merge").into());
     }
@@ -92,6 +92,7 @@ pub fn merge(dirs: &[PathBuf], target: &Path, force: bool) -> Result<PathBuf> {
         Ok(())
     })?;
     write_atomic(&out.path("curves.csv"), |w| write_curves(w, &plan, &curves))?;
+    crate::report::write_stats(&out.path("trials.csv"), &exp, out.stage(), bootstrap)?;
     let acc = Accumulators { experiment: parts[0].acc.experiment.clone(), shard: None, first_trial: 0, end_trial: exp.trials, curves };
     write_atomic(&out.path(ACCUMULATORS), |w| Ok(serde_json::to_writer(w, &acc)?))?;
     let merged_from: Vec<serde_json::Value> = parts
@@ -106,7 +107,7 @@ pub fn merge(dirs: &[PathBuf], target: &Path, force: bool) -> Result<PathBuf> {
         "shard": null,
         "trial_range": [0, exp.trials],
         "merged_from": merged_from,
-        "files": ["trials.csv", "curves.csv", ACCUMULATORS, "manifest.json"],
+        "files": ["trials.csv", "curves.csv", "summary.csv", "pairs.csv", ACCUMULATORS, "manifest.json"],
     });
     write_atomic(&out.path("manifest.json"), |w| Ok(serde_json::to_writer_pretty(w, &manifest)?))?;
     out.keep_on_failure();

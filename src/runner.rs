@@ -33,11 +33,20 @@ pub struct RunOptions {
     pub adapter: Option<String>,
     /// GPU memory a chunk may use, bytes.
     pub gpu_memory: u64,
+    /// Bootstrap resamples of the statistics.
+    pub bootstrap: usize,
 }
 
 impl Default for RunOptions {
     fn default() -> Self {
-        RunOptions { chunk: None, threads: None, quiet: true, adapter: None, gpu_memory: DEFAULT_GPU_MEMORY_MIB << 20 }
+        RunOptions {
+            chunk: None,
+            threads: None,
+            quiet: true,
+            adapter: None,
+            gpu_memory: DEFAULT_GPU_MEMORY_MIB << 20,
+            bootstrap: crate::report::DEFAULT_BOOTSTRAP,
+        }
     }
 }
 
@@ -103,7 +112,7 @@ struct Manifest<'a> {
     wall_time_s: f64,
     robot_steps: u64,
     robot_steps_per_s: f64,
-    files: [&'static str; 4],
+    files: [&'static str; 6],
 }
 
 /// What a finished run reports back.
@@ -217,6 +226,7 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
     bar.finish_and_clear();
     writer.flush()?;
     write_atomic(&out.path("curves.csv"), |w| write_curves(w, &plan, &curves))?;
+    with_threads(opts.threads, || crate::report::write_stats(&out.path("trials.csv"), exp, out.stage(), opts.bootstrap))??;
     let acc = Accumulators { experiment, shard, first_trial: plan.trials.start, end_trial: plan.trials.end, curves };
     write_atomic(&out.path(ACCUMULATORS), |w| Ok(serde_json::to_writer(w, &acc)?))?;
     let robot_steps = Plan { trials: next_trial..plan.trials.end, ..plan.clone() }.robot_steps();
@@ -234,7 +244,7 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
         wall_time_s: wall_s,
         robot_steps,
         robot_steps_per_s: robot_steps as f64 / wall_s,
-        files: ["trials.csv", "curves.csv", ACCUMULATORS, "manifest.json"],
+        files: ["trials.csv", "curves.csv", "summary.csv", "pairs.csv", ACCUMULATORS, "manifest.json"],
     };
     write_atomic(&out.path("manifest.json"), |w| Ok(serde_json::to_writer_pretty(w, &manifest)?))?;
     std::fs::remove_file(out.path(CHECKPOINT)).ok();

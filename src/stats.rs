@@ -1,0 +1,118 @@
+//! Summaries and paired comparisons of per-trial values: median, interquartile mean, seeded
+//! percentile bootstrap, the Wilcoxon signed-rank test (normal approximation with tie
+//! correction, no continuity correction: scipy's `wilcoxon(d, method="approx")`) and Holm's
+//! adjustment. Checked against scipy and statsmodels fixtures (tests/data/stats_fixtures.json).
+
+use crate::rng;
+use rayon::prelude::*;
+
+/// Counter word c3 of the bootstrap's random stream (the engines use 0x01… for placement).
+pub const BOOTSTRAP_STREAM: u32 = 0x0400_0000;
+
+pub fn mean(x: &[f64]) -> Option<f64> {
+    (!x.is_empty()).then(|| x.iter().sum::<f64>() / x.len() as f64)
+}
+
+/// Sample standard deviation (n − 1).
+pub fn sd(x: &[f64]) -> Option<f64> {
+    let m = mean(x)?;
+    (x.len() > 1).then(|| (x.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (x.len() - 1) as f64).sqrt())
+}
+
+fn sorted(x: &[f64]) -> Vec<f64> {
+    let mut v = x.to_vec();
+    v.sort_by(f64::total_cmp);
+    v
+}
+
+/// The q-quantile of sorted values by linear interpolation (numpy's default).
+pub fn quantile_sorted(v: &[f64], q: f64) -> f64 {
+    let h = (v.len() - 1) as f64 * q;
+    let (lo, frac) = (h.floor() as usize, h - h.floor());
+    if lo + 1 < v.len() {
+        v[lo] + frac * (v[lo + 1] - v[lo])
+    } else {
+        v[lo]
+    }
+}
+
+pub fn median(x: &[f64]) -> Option<f64> {
+    (!x.is_empty()).then(|| quantile_sorted(&sorted(x), 0.5))
+}
+
+/// Interquartile mean: the mean after cutting ⌊n/4⌋ values from each end (scipy's
+/// `trim_mean(x, 0.25)`).
+pub fn iqm(x: &[f64]) -> Option<f64> {
+    let v = sorted(x);
+    let cut = v.len() / 4;
+    mean(&v[cut..v.len() - cut])
+}
+
+/// Two-sided p of the Wilcoxon signed-rank test on paired differences `d`; exact zeros are
+/// dropped. None when every difference is zero.
+pub fn wilcoxon_p(d: &[f64]) -> Option<f64> {
+    let mut a: Vec<(f64, bool)> = d.iter().filter(|&&x| x != 0.0).map(|&x| (x.abs(), x > 0.0)).collect();
+    let n = a.len();
+    if n == 0 {
+        return None;
+    }
+    a.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let (mut r_plus, mut ties) = (0.0, 0.0);
+    let mut i = 0;
+    while i < n {
+        let j = (i..n).find(|&j| a[j].0 != a[i].0).unwrap_or(n);
+        let rank = (i + j + 1) as f64 / 2.0; // average of ranks i+1 ..= j
+        r_plus += rank * a[i..j].iter().filter(|x| x.1).count() as f64;
+        let t = (j - i) as f64;
+        ties += t * t * t - t;
+        i = j;
+    }
+    let nf = n as f64;
+    let var = nf * (nf + 1.0) * (2.0 * nf + 1.0) / 24.0 - ties / 48.0;
+    if var <= 0.0 {
+        return Some(1.0);
+    }
+    let z = (r_plus - nf * (nf + 1.0) / 4.0) / var.sqrt();
+    Some(libm::erfc(z.abs() / std::f64::consts::SQRT_2).min(1.0))
+}
+
+/// Holm's step-down adjustment of a family of p-values (statsmodels' `multipletests(p,
+/// method="holm")`), in the input's order.
+pub fn holm(p: &[f64]) -> Vec<f64> {
+    let m = p.len();
+    let mut order: Vec<usize> = (0..m).collect();
+    order.sort_by(|&a, &b| p[a].total_cmp(&p[b]));
+    let mut out = vec![0.0; m];
+    let mut running = 0.0f64;
+    for (rank, &i) in order.iter().enumerate() {
+        running = running.max(((m - rank) as f64 * p[i]).min(1.0));
+        out[i] = running;
+    }
+    out
+}
+
+/// 95 % percentile-bootstrap interval of the mean of `x`: `resamples` resamples drawn from the
+/// Philox stream (key, `stream`), so the same inputs give the same interval.
+pub fn bootstrap_ci(x: &[f64], resamples: usize, key: [u32; 2], stream: u32) -> Option<(f64, f64)> {
+    let n = x.len();
+    if n == 0 || resamples == 0 {
+        return None;
+    }
+    // Resamples in parallel, collected in order: the interval does not depend on threads.
+    let means: Vec<f64> = (0..resamples as u32)
+        .into_par_iter()
+        .map(|b| {
+            let mut total = 0.0;
+            for g in 0..n.div_ceil(4) {
+                let w = rng::philox4x32_10([stream, b, g as u32, BOOTSTRAP_STREAM], key);
+                // A 32-bit word scaled to an index in 0..n (bias below 2⁻³² · n).
+                for &word in &w[..(n - 4 * g).min(4)] {
+                    total += x[((word as u64 * n as u64) >> 32) as usize];
+                }
+            }
+            total / n as f64
+        })
+        .collect();
+    let s = sorted(&means);
+    Some((quantile_sorted(&s, 0.025), quantile_sorted(&s, 0.975)))
+}

@@ -1,0 +1,158 @@
+//! Statistics against scipy and statsmodels (fixtures made by tests/fixtures/make_stats_fixtures.py),
+//! and the report tables against values recomputed from trials.csv.
+
+use std::fs;
+use std::path::Path;
+use std::process::Command;
+use swarmplc::stats::{bootstrap_ci, holm, iqm, mean, median, sd, wilcoxon_p};
+
+fn fixtures() -> serde_json::Value {
+    serde_json::from_str(include_str!("data/stats_fixtures.json")).unwrap()
+}
+
+fn close(a: f64, b: f64, rel: f64) -> bool {
+    (a - b).abs() <= rel * b.abs().max(1e-300)
+}
+
+fn floats(v: &serde_json::Value) -> Vec<f64> {
+    v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+}
+
+#[test]
+fn summaries_and_wilcoxon_match_scipy() {
+    let f = fixtures();
+    let cases = f["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 7);
+    for c in cases {
+        let x = floats(&c["x"]);
+        for (name, got) in [("median", median(&x)), ("iqm", iqm(&x)), ("mean", mean(&x)), ("sd", sd(&x))] {
+            let want = c[name].as_f64().unwrap();
+            assert!(close(got.unwrap(), want, 1e-12), "{name} of {x:?}: {got:?} vs {want}");
+        }
+        let (got, want) = (wilcoxon_p(&x).unwrap(), c["wilcoxon_p"].as_f64().unwrap());
+        assert!(close(got, want, 1e-9), "wilcoxon of {x:?}: {got} vs {want}");
+    }
+}
+
+#[test]
+fn holm_matches_statsmodels() {
+    let f = fixtures();
+    let got = holm(&floats(&f["holm"]["p"]));
+    for (g, w) in got.iter().zip(floats(&f["holm"]["adjusted"])) {
+        assert!(close(*g, w, 1e-12), "{got:?}");
+    }
+}
+
+#[test]
+fn wilcoxon_has_no_p_for_identical_samples() {
+    assert_eq!(wilcoxon_p(&[0.0; 10]), None);
+}
+
+#[test]
+fn bootstrap_interval_is_seeded_and_about_the_normal_interval() {
+    // 400 values of a known spread: the percentile interval of the mean is close to
+    // mean ± 1.96·sd/√n.
+    let x: Vec<f64> = (0..400).map(|i| ((i * 7919) % 400) as f64 / 400.0).collect();
+    let key = swarmplc::rng::key_of(3);
+    let (lo, hi) = bootstrap_ci(&x, 2000, key, 0).unwrap();
+    assert_eq!(bootstrap_ci(&x, 2000, key, 0), Some((lo, hi)), "same seed, same interval");
+    assert_ne!(bootstrap_ci(&x, 2000, key, 1), Some((lo, hi)), "another stream, another interval");
+    let (m, s) = (mean(&x).unwrap(), sd(&x).unwrap());
+    let half = 1.96 * s / 20.0;
+    assert!(lo < m && m < hi);
+    assert!(((hi - lo) / (2.0 * half) - 1.0).abs() < 0.1, "{lo} {hi} vs ±{half}");
+    assert!(((lo + hi) / 2.0 - m).abs() < 0.1 * half);
+}
+
+fn swarmplc(dir: &Path, args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_swarmplc")).current_dir(dir).args(args).output().unwrap()
+}
+
+const EXP: &str = "name = \"st\"\ntrials = 60\nschemes = [\"zoh\", \"linear\", \"eef\"]\n[swarm]\nsteps = 60\n[channel]\nalpha = [0.0, 0.4]\n";
+
+type Rows = Vec<Vec<String>>;
+
+fn table(path: &Path) -> (Vec<String>, Rows) {
+    let text = fs::read_to_string(path).unwrap();
+    let mut lines = text.lines().map(|l| l.split(',').map(String::from).collect::<Vec<_>>());
+    (lines.next().unwrap(), lines.collect())
+}
+
+#[test]
+fn report_tables_agree_with_trials_csv() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    fs::write(d.join("st.toml"), EXP).unwrap();
+    let o = swarmplc(d, &["run", "st.toml", "--quiet", "--backend", "cpu", "--bootstrap", "500"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = d.join("results/st");
+    let (_, trials) = table(&out.join("trials.csv"));
+    let l_mean = |alpha: &str, scheme: &str| -> Vec<f64> {
+        trials.iter().filter(|r| r[1] == alpha && r[2] == scheme).map(|r| r[3].parse().unwrap()).collect()
+    };
+    let (head, summary) = table(&out.join("summary.csv"));
+    assert_eq!(head.len(), 19);
+    assert_eq!(summary.len(), 6);
+    for r in &summary {
+        let x = l_mean(&r[0], &r[1]);
+        assert_eq!(r[2], "60");
+        assert!(close(r[3].parse().unwrap(), x.iter().sum::<f64>() / 60.0, 1e-12));
+        let (lo, hi): (f64, f64) = (r[7].parse().unwrap(), r[8].parse().unwrap());
+        assert!(lo <= r[3].parse().unwrap() && r[3].parse::<f64>().unwrap() <= hi, "{r:?}");
+    }
+    // Ranks are 1..=3 within each α.
+    for alpha in ["0.4"] {
+        let mut ranks: Vec<&str> = summary.iter().filter(|r| r[0] == alpha).map(|r| r[18].as_str()).collect();
+        ranks.sort();
+        assert_eq!(ranks, ["1", "2", "3"]);
+    }
+    let (head, pairs) = table(&out.join("pairs.csv"));
+    assert_eq!(head.len(), 13);
+    assert_eq!(pairs.len(), 2 * 3);
+    for r in &pairs {
+        let (a, b) = (l_mean(&r[0], &r[1]), l_mean(&r[0], &r[2]));
+        let d: Vec<f64> = a.iter().zip(&b).map(|(x, y)| x - y).collect();
+        let (wins, ties) = (d.iter().filter(|&&v| v < 0.0).count(), d.iter().filter(|&&v| v == 0.0).count());
+        assert_eq!((r[10].parse::<usize>().unwrap(), r[11].parse::<usize>().unwrap()), (wins, ties));
+        assert_eq!(r[10].parse::<usize>().unwrap() + r[11].parse::<usize>().unwrap() + r[12].parse::<usize>().unwrap(), 60);
+        assert!(close(r[9].parse().unwrap(), (wins as f64 + ties as f64 / 2.0) / 60.0, 1e-12));
+        if r[0] == "0" {
+            // Without loss every scheme is the ideal twin: all ties, no test.
+            assert_eq!((r[4].as_str(), r[7].as_str(), r[8].as_str(), ties), ("0", "", "", 60));
+        } else {
+            assert!(close(r[4].parse().unwrap(), d.iter().sum::<f64>() / 60.0, 1e-9));
+            let p: f64 = r[7].parse().unwrap();
+            assert!(close(p, wilcoxon_p(&d).unwrap(), 1e-12));
+            assert!(r[8].parse::<f64>().unwrap() >= p, "Holm never lowers a p-value");
+        }
+    }
+    // `report` rebuilds the same bytes from trials.csv alone.
+    let before = fs::read(out.join("pairs.csv")).unwrap();
+    fs::remove_file(out.join("pairs.csv")).unwrap();
+    let o = swarmplc(d, &["report", "results/st", "--bootstrap", "500"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(fs::read(out.join("pairs.csv")).unwrap(), before);
+    let o = swarmplc(d, &["report", "."]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("is not a swarmplc result folder"));
+}
+
+#[test]
+fn merged_shards_rebuild_the_same_statistics() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    fs::write(d.join("st.toml"), EXP).unwrap();
+    let run = |extra: &[&str]| {
+        let mut a = vec!["run", "st.toml", "--quiet", "--backend", "cpu", "--bootstrap", "300"];
+        a.extend(extra);
+        assert!(swarmplc(d, &a).status.success());
+    };
+    run(&[]);
+    run(&["--shard", "0/2"]);
+    run(&["--shard", "1/2"]);
+    let o = swarmplc(d, &["merge", "results/st.shard-0-of-2", "results/st.shard-1-of-2", "--out", "merged", "--bootstrap", "300"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["summary.csv", "pairs.csv"] {
+        assert_eq!(fs::read(d.join("merged").join(f)).unwrap(), fs::read(d.join("results/st").join(f)).unwrap(), "{f}");
+    }
+}
