@@ -62,11 +62,12 @@ fn eef(x0: f32, x1: f32, x2: f32, x3: f32, eps: f32) -> f32 {
 }
 
 fn eeef(x0: f32, x1: f32, x2: f32, x3: f32, eps: f32) -> f32 {
+    let lin = linear(x2, x3);
     let corr = eef_correction(x0, x1, x2, x3, eps);
     if (corr.x > 0.0) {
-        return finite_or_hold(x3 + x3 - eef(x0, x1, x2, x3, eps), x3);
+        return finite_or_hold(x3 + x3 - finite_or_hold(lin + corr.y, x3), x3);
     }
-    return linear(x2, x3);
+    return lin;
 }
 
 fn scheme_needs(scheme: u32) -> u32 {

@@ -62,3 +62,49 @@ pub fn bench(engine: &Engine, exp: &Experiment, precision: Precision, opts: &Run
     }
     Ok(best.expect("at least one repetition"))
 }
+
+/// What one scheme costs: a concealment (a lost packet's estimate), the upkeep of an arrival,
+/// and the floats each link keeps (both coordinates).
+#[derive(Clone, Debug)]
+pub struct SchemeCost {
+    pub scheme: Scheme,
+    pub ns_conceal: f64,
+    pub ns_arrival: f64,
+    pub words_per_link: usize,
+}
+
+/// Times `calls` concealments and as many arrivals per scheme, single threaded, on memories
+/// that have seen eight samples of a converging motion.
+pub fn scheme_costs(calls: usize) -> Vec<SchemeCost> {
+    fn cost<R: crate::real::Real, M: crate::conceal::LinkMemory<R>>(calls: usize) -> (f64, f64) {
+        let k = crate::model::Consts::<R>::new(&crate::model::SwarmParams::defaults(10));
+        let x = |i: usize, t: usize| R::c(0.5 + (i % 17) as f64 * 0.1 + 0.8f64.powi(t as i32) * (1.0 + (i % 5) as f64 * 0.3));
+        let memories: Vec<M> = (0..1024)
+            .map(|i| {
+                let mut m = M::start(x(i, 0), &k);
+                (1..8).for_each(|t| {
+                    m.advance(Some(x(i, t)), &k);
+                });
+                m
+            })
+            .collect();
+        let time = |received: Option<R>| {
+            let start = Instant::now();
+            let mut acc = R::zero();
+            for c in 0..calls {
+                let mut m = std::hint::black_box(memories[c & 1023]);
+                acc = acc + m.advance(received, &k);
+            }
+            std::hint::black_box(acc);
+            start.elapsed().as_secs_f64() * 1e9 / calls as f64
+        };
+        (time(None), time(Some(R::c(1.0))))
+    }
+    Scheme::ALL
+        .into_iter()
+        .map(|s| {
+            let (ns_conceal, ns_arrival) = crate::conceal::with_memory!(s, f32, cost(calls));
+            SchemeCost { scheme: s, ns_conceal, ns_arrival, words_per_link: 2 * s.memory_words() }
+        })
+        .collect()
+}

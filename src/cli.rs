@@ -109,6 +109,10 @@ pub enum Command {
         /// Repetitions; the best is printed.
         #[arg(long, default_value_t = 3)]
         repeat: usize,
+        /// Instead: what each scheme costs (ns per concealment and per arrival, memory per
+        /// link) and its robot-steps per second on the CPU engine at the first --trials size.
+        #[arg(long)]
+        schemes: bool,
         #[command(flatten)]
         gpu: GpuArgs,
     },
@@ -243,9 +247,12 @@ pub fn main(cli: Cli) -> Result<()> {
             let p = precision.unwrap_or(exp.precision);
             write_atomic(&out, |w| crate::trace::write_trace(w, &exp, trial, alpha, scheme, p))
         }
-        Command::Bench { backend, trials, scheme, precision, threads, repeat, gpu } => {
+        Command::Bench { backend, trials, scheme, precision, threads, repeat, schemes, gpu } => {
             let sizes: Vec<u64> = trials.into_iter().map(check_trials).collect::<Result<_, _>>()?;
             let opts = RunOptions { threads, ..gpu.options()? };
+            if schemes {
+                return bench_schemes(sizes[0], precision, &opts, repeat);
+            }
             let mut engines = Vec::new();
             if backend != BenchBackend::Gpu {
                 engines.push(Engine::Cpu);
@@ -324,6 +331,27 @@ pub fn main(cli: Cli) -> Result<()> {
             }
         }
     }
+}
+
+/// `bench --schemes`: the cost table of BENCHMARKS.md.
+fn bench_schemes(trials: u64, precision: Precision, opts: &RunOptions, repeat: usize) -> Result<()> {
+    let costs = crate::bench::scheme_costs(20_000_000);
+    println!("per scheme, f32, one thread; robot-steps/s on the CPU engine, {trials} trials, alpha 0.2, best of {repeat}");
+    println!("{:>7} {:>13} {:>12} {:>15} {:>14} {:>16}", "scheme", "ns/conceal", "ns/arrival", "words/link", "robot-steps/s", "ns/robot-step");
+    for c in costs {
+        let row = bench(&Engine::Cpu, &bench_experiment(trials, c.scheme), precision, opts, repeat)?;
+        let threads = opts.threads.unwrap_or_else(rayon::current_num_threads);
+        println!(
+            "{:>7} {:>13.2} {:>12.2} {:>15} {:>14.4e} {:>16.1}",
+            c.scheme.name(),
+            c.ns_conceal,
+            c.ns_arrival,
+            c.words_per_link,
+            row.rate(),
+            1e9 * threads as f64 / row.rate()
+        );
+    }
+    Ok(())
 }
 
 impl GpuArgs {

@@ -185,9 +185,10 @@ pub fn eef<R: Real>(x0: R, x1: R, x2: R, x3: R, eps: R) -> R {
 /// eef reflected about x3; out of eef's domain it is eef's fallback (linear).
 #[inline]
 pub fn eeef<R: Real>(x0: R, x1: R, x2: R, x3: R, eps: R) -> R {
+    let lin = linear(x2, x3);
     match eef_correction(x0, x1, x2, x3, eps) {
-        Some(_) => finite_or_hold(x3 + x3 - eef(x0, x1, x2, x3, eps), x3),
-        None => linear(x2, x3),
+        Some(corr) => finite_or_hold(x3 + x3 - finite_or_hold(lin + corr, x3), x3),
+        None => lin,
     }
 }
 

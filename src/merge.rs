@@ -92,7 +92,7 @@ pub fn merge(dirs: &[PathBuf], target: &Path, force: bool, bootstrap: usize) -> 
         Ok(())
     })?;
     write_atomic(&out.path("curves.csv"), |w| write_curves(w, &plan, &curves))?;
-    crate::report::write_stats(&out.path("trials.csv"), &exp, out.stage(), bootstrap)?;
+    crate::report::write_report(out.stage(), &exp, bootstrap)?;
     let acc = Accumulators { experiment: parts[0].acc.experiment.clone(), shard: None, first_trial: 0, end_trial: exp.trials, curves };
     write_atomic(&out.path(ACCUMULATORS), |w| Ok(serde_json::to_writer(w, &acc)?))?;
     let merged_from: Vec<serde_json::Value> = parts
@@ -107,7 +107,7 @@ pub fn merge(dirs: &[PathBuf], target: &Path, force: bool, bootstrap: usize) -> 
         "shard": null,
         "trial_range": [0, exp.trials],
         "merged_from": merged_from,
-        "files": ["trials.csv", "curves.csv", "summary.csv", "pairs.csv", ACCUMULATORS, "manifest.json"],
+        "files": ["trials.csv", "curves.csv", "summary.csv", "pairs.csv", "report.html", ACCUMULATORS, "manifest.json"],
     });
     write_atomic(&out.path("manifest.json"), |w| Ok(serde_json::to_writer_pretty(w, &manifest)?))?;
     out.keep_on_failure();

@@ -1,6 +1,6 @@
 //! `summary.csv` and `pairs.csv` from `trials.csv`: read back one α at a time (all its
-//! schemes, every trial), never the whole table at once. `swarmplc report DIR` rebuilds them
-//! without rerunning a trial.
+//! schemes, every trial), never the whole table at once. `swarmplc report DIR` rebuilds them,
+//! the figures and `report.html` without rerunning a trial.
 
 use crate::output::write_atomic;
 use crate::real::{fmt_num, fmt_opt};
@@ -129,10 +129,18 @@ pub fn write_stats(trials_csv: &Path, exp: &Experiment, dir: &Path, bootstrap: u
     Ok(())
 }
 
-/// `swarmplc report DIR`: rebuilds the statistics of a finished run from its own files.
+/// The statistics, figures and page of the result folder `dir` (which holds `trials.csv` and
+/// `curves.csv`).
+pub fn write_report(dir: &Path, exp: &Experiment, bootstrap: usize) -> Result<()> {
+    write_stats(&dir.join("trials.csv"), exp, dir, bootstrap)?;
+    crate::page::write_page(dir, exp)
+}
+
+/// `swarmplc report DIR`: rebuilds the statistics, figures and page of a finished run from
+/// its own files.
 pub fn rebuild(dir: &Path, bootstrap: usize) -> Result<()> {
     let manifest: serde_json::Value = crate::provenance::read_json(&dir.join("manifest.json"))
         .map_err(|e| crate::error::InputError(format!("{} is not a swarmplc result folder: {e:#}", dir.display())))?;
     let exp: Experiment = serde_json::from_value(manifest["experiment"].clone()).context("manifest.json: experiment")?;
-    write_stats(&dir.join("trials.csv"), &exp, dir, bootstrap)
+    write_report(dir, &exp, bootstrap)
 }

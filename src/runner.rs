@@ -112,7 +112,7 @@ struct Manifest<'a> {
     wall_time_s: f64,
     robot_steps: u64,
     robot_steps_per_s: f64,
-    files: [&'static str; 6],
+    files: [&'static str; 7],
 }
 
 /// What a finished run reports back.
@@ -226,7 +226,7 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
     bar.finish_and_clear();
     writer.flush()?;
     write_atomic(&out.path("curves.csv"), |w| write_curves(w, &plan, &curves))?;
-    with_threads(opts.threads, || crate::report::write_stats(&out.path("trials.csv"), exp, out.stage(), opts.bootstrap))??;
+    with_threads(opts.threads, || crate::report::write_report(out.stage(), exp, opts.bootstrap))??;
     let acc = Accumulators { experiment, shard, first_trial: plan.trials.start, end_trial: plan.trials.end, curves };
     write_atomic(&out.path(ACCUMULATORS), |w| Ok(serde_json::to_writer(w, &acc)?))?;
     let robot_steps = Plan { trials: next_trial..plan.trials.end, ..plan.clone() }.robot_steps();
@@ -244,7 +244,7 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
         wall_time_s: wall_s,
         robot_steps,
         robot_steps_per_s: robot_steps as f64 / wall_s,
-        files: ["trials.csv", "curves.csv", "summary.csv", "pairs.csv", ACCUMULATORS, "manifest.json"],
+        files: ["trials.csv", "curves.csv", "summary.csv", "pairs.csv", "report.html", ACCUMULATORS, "manifest.json"],
     };
     write_atomic(&out.path("manifest.json"), |w| Ok(serde_json::to_writer_pretty(w, &manifest)?))?;
     std::fs::remove_file(out.path(CHECKPOINT)).ok();

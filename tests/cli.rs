@@ -55,7 +55,7 @@ fn a_run_writes_its_files_with_the_documented_columns() {
     let o = swarmplc(dir.path(), &["run", "small.toml", "--quiet"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let out = dir.path().join("results/small");
-    assert_eq!(written(&out), ["accumulators.json", "curves.csv", "manifest.json", "pairs.csv", "summary.csv", "trials.csv"]);
+    assert_eq!(written(&out), ["accumulators.json", "curves.csv", "fig_est_err_vs_alpha.svg", "fig_l_alpha_0.2.svg", "fig_l_alpha_0.5.svg", "fig_l_mean_vs_alpha.svg", "manifest.json", "pairs.csv", "report.html", "summary.csv", "trials.csv"]);
     let trials = fs::read_to_string(out.join("trials.csv")).unwrap();
     let mut lines = trials.lines();
     assert_eq!(lines.next().unwrap(), "trial,alpha,scheme,l_mean,l_final,est_err_mean,form_err_final,converge_step,lost_fraction");
@@ -102,7 +102,7 @@ fn an_existing_output_folder_is_refused_unless_forced_and_replaced_whole() {
     assert_eq!(written(&dir.path().join("out")), ["keep.txt"], "untouched");
     let o = swarmplc(dir.path(), &["run", "small.toml", "--quiet", "--out", "out", "--force"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert_eq!(written(&dir.path().join("out")), ["accumulators.json", "curves.csv", "manifest.json", "pairs.csv", "summary.csv", "trials.csv"]);
+    assert_eq!(written(&dir.path().join("out")), ["accumulators.json", "curves.csv", "fig_est_err_vs_alpha.svg", "fig_l_alpha_0.2.svg", "fig_l_alpha_0.5.svg", "fig_l_mean_vs_alpha.svg", "manifest.json", "pairs.csv", "report.html", "summary.csv", "trials.csv"]);
     assert_eq!(written(dir.path()), ["out"], "no staging folder left behind");
 }
 

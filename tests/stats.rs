@@ -156,3 +156,31 @@ fn merged_shards_rebuild_the_same_statistics() {
         assert_eq!(fs::read(d.join("merged").join(f)).unwrap(), fs::read(d.join("results/st").join(f)).unwrap(), "{f}");
     }
 }
+
+#[test]
+fn the_report_page_is_self_contained_and_states_the_paper_claims() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let exp = "name = \"pc\"\ntrials = 40\nschemes = [\"ee\", \"eee\", \"eef\", \"eeef\", \"ekf\"]\n[swarm]\nsteps = 80\n[channel]\nalpha = [0.2, 0.5]\n";
+    fs::write(d.join("pc.toml"), exp).unwrap();
+    let o = swarmplc(d, &["run", "pc.toml", "--quiet", "--backend", "cpu", "--bootstrap", "200"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = d.join("results/pc");
+    let page = fs::read_to_string(out.join("report.html")).unwrap();
+    // Offline: no address but the SVG namespace.
+    assert!(!page.replace("http://www.w3.org/2000/svg", "").contains("http"));
+    assert_eq!(page.matches("<svg").count(), 4, "two curve plots and two sweep plots, inline");
+    // One row per (better, worse, α) claim, plus the α, lattice and cost claims.
+    let (_, pairs) = table(&out.join("pairs.csv"));
+    assert_eq!(page.matches("keeps the swarm closer to the lossless one than").count(), 2 * 3 * 2);
+    for r in pairs.iter().filter(|r| r[1] == "eef" && r[2] == "ekf") {
+        let (d, p): (f64, f64) = (r[4].parse().unwrap(), r[8].parse().unwrap());
+        let want = if p >= 0.05 { "not shown" } else if d < 0.0 { "supported" } else { "contradicted" };
+        let row = page.split("<tr>").find(|row| row.contains(&format!("than ekf (α = {})", r[0]))).unwrap();
+        assert!(row.contains(want), "{row} should say {want}");
+    }
+    assert!(page.contains("larger α hurts every scheme") && page.contains("form its lattice faster"));
+    for f in ["fig_l_alpha_0.2.svg", "fig_l_alpha_0.5.svg", "fig_l_mean_vs_alpha.svg", "fig_est_err_vs_alpha.svg"] {
+        assert!(fs::read_to_string(out.join(f)).unwrap().starts_with("<svg"), "{f}");
+    }
+}
