@@ -91,6 +91,9 @@ pub enum Command {
         force: bool,
         #[arg(long, value_enum)]
         precision: Option<Precision>,
+        /// Also draw the formation at these steps (comma-separated) into FILE with .svg.
+        #[arg(long, value_delimiter = ',')]
+        snapshot: Vec<usize>,
     },
     /// Robot-steps per second on the paper configuration (n = 10, 210 steps, alpha = 0.2),
     /// for each batch size and engine.
@@ -113,6 +116,10 @@ pub enum Command {
         /// link) and its robot-steps per second on the CPU engine at the first --trials size.
         #[arg(long)]
         schemes: bool,
+        /// With --schemes: a result folder whose summary.csv gives each scheme's accuracy;
+        /// writes fig_cost_vs_accuracy.svg into it.
+        #[arg(long, requires = "schemes")]
+        accuracy: Option<PathBuf>,
         #[command(flatten)]
         gpu: GpuArgs,
     },
@@ -229,7 +236,7 @@ pub fn main(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Trace { file, trial, alpha, scheme, out, force, precision } => {
+        Command::Trace { file, trial, alpha, scheme, out, force, precision, snapshot } => {
             let exp = Experiment::load_or_default(file.as_deref())?;
             if trial >= exp.trials {
                 return input(format!(
@@ -244,14 +251,25 @@ pub fn main(cli: Cli) -> Result<()> {
             if out.exists() && !force {
                 return input(format!("--out {} exists: pass --force to replace it", out.display()));
             }
+            if let Some(&s) = snapshot.iter().find(|&&s| s > exp.swarm.steps) {
+                return input(format!("--snapshot {s} is outside the run: allowed 0 ≤ step ≤ {}", exp.swarm.steps));
+            }
             let p = precision.unwrap_or(exp.precision);
-            write_atomic(&out, |w| crate::trace::write_trace(w, &exp, trial, alpha, scheme, p))
+            let mut svg = None;
+            write_atomic(&out, |w| {
+                svg = crate::trace::write_trace(w, &exp, trial, alpha, scheme, p, &snapshot)?;
+                Ok(())
+            })?;
+            match svg {
+                Some(svg) => write_atomic(&out.with_extension("svg"), |w| Ok(w.write_all(svg.as_bytes())?)),
+                None => Ok(()),
+            }
         }
-        Command::Bench { backend, trials, scheme, precision, threads, repeat, schemes, gpu } => {
+        Command::Bench { backend, trials, scheme, precision, threads, repeat, schemes, accuracy, gpu } => {
             let sizes: Vec<u64> = trials.into_iter().map(check_trials).collect::<Result<_, _>>()?;
             let opts = RunOptions { threads, ..gpu.options()? };
             if schemes {
-                return bench_schemes(sizes[0], precision, &opts, repeat);
+                return bench_schemes(sizes[0], precision, &opts, repeat, accuracy.as_deref());
             }
             let mut engines = Vec::new();
             if backend != BenchBackend::Gpu {
@@ -334,10 +352,16 @@ pub fn main(cli: Cli) -> Result<()> {
 }
 
 /// `bench --schemes`: the cost table of BENCHMARKS.md.
-fn bench_schemes(trials: u64, precision: Precision, opts: &RunOptions, repeat: usize) -> Result<()> {
+fn bench_schemes(trials: u64, precision: Precision, opts: &RunOptions, repeat: usize, accuracy: Option<&std::path::Path>) -> Result<()> {
+    if let Some(dir) = accuracy.filter(|d| !d.join("summary.csv").is_file()) {
+        return input(format!("--accuracy {}: no summary.csv there; give a result folder of swarmplc run", dir.display()));
+    }
     let costs = crate::bench::scheme_costs(20_000_000);
     println!("per scheme, f32, one thread; robot-steps/s on the CPU engine, {trials} trials, alpha 0.2, best of {repeat}");
     println!("{:>7} {:>13} {:>12} {:>15} {:>14} {:>16}", "scheme", "ns/conceal", "ns/arrival", "words/link", "robot-steps/s", "ns/robot-step");
+    if let Some(dir) = accuracy {
+        println!("wrote {}", crate::page::write_cost_plot(dir, &costs)?.display());
+    }
     for c in costs {
         let row = bench(&Engine::Cpu, &bench_experiment(trials, c.scheme), precision, opts, repeat)?;
         let threads = opts.threads.unwrap_or_else(rayon::current_num_threads);

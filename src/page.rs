@@ -10,20 +10,20 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
-type Table = (Vec<String>, Vec<Vec<String>>);
+pub type Table = (Vec<String>, Vec<Vec<String>>);
 
-fn read_table(path: &Path) -> Result<Table> {
+pub fn read_table(path: &Path) -> Result<Table> {
     let mut r = csv::Reader::from_path(path).with_context(|| format!("cannot read {}", path.display()))?;
     let head = r.headers()?.iter().map(String::from).collect();
     let rows = r.records().map(|x| x.map(|x| x.iter().map(String::from).collect())).collect::<Result<_, _>>()?;
     Ok((head, rows))
 }
 
-fn col(t: &Table, name: &str) -> usize {
+pub fn col(t: &Table, name: &str) -> usize {
     t.0.iter().position(|h| h == name).unwrap_or_else(|| panic!("column {name}"))
 }
 
-fn num(s: &str) -> f64 {
+pub fn num(s: &str) -> f64 {
     s.parse().unwrap_or(f64::NAN)
 }
 
@@ -233,4 +233,30 @@ pub fn write_page(dir: &Path, exp: &Experiment) -> Result<()> {
         version = env!("CARGO_PKG_VERSION"),
     );
     write_atomic(&dir.join("report.html"), |w| Ok(w.write_all(page.as_bytes())?))
+}
+
+/// Cost against accuracy: each scheme at its nanoseconds per concealment, its mean l_mean at
+/// every α of the result folder `dir` (one point per α, joined).
+pub fn write_cost_plot(dir: &Path, costs: &[crate::bench::SchemeCost]) -> Result<std::path::PathBuf> {
+    let summary = read_table(&dir.join("summary.csv"))?;
+    let (a, sc, m) = (col(&summary, "alpha"), col(&summary, "scheme"), col(&summary, "l_mean_mean"));
+    let series = costs
+        .iter()
+        .filter_map(|c| {
+            let points: Vec<(f64, f64)> =
+                summary.1.iter().filter(|r| r[sc] == c.scheme.name()).map(|r| (c.ns_conceal, num(&r[m]))).collect();
+            let alphas: Vec<&str> = summary.1.iter().filter(|r| r[sc] == c.scheme.name()).map(|r| r[a].as_str()).collect();
+            (!points.is_empty()).then(|| Series { name: format!("{} (α {})", c.scheme.name(), alphas.join(", ")), points, band: Vec::new() })
+        })
+        .collect();
+    let plot = LinePlot {
+        title: "cost against accuracy: ns per concealment and mean l_mean at each α".into(),
+        x_label: "ns per concealment (f32, one core)".into(),
+        y_label: "mean l_mean (units of d_u)".into(),
+        series,
+    };
+    let path = dir.join("fig_cost_vs_accuracy.svg");
+    let svg = plot.svg();
+    write_atomic(&path, |w| Ok(w.write_all(svg.as_bytes())?))?;
+    Ok(path)
 }

@@ -124,3 +124,52 @@ impl LinePlot {
         s
     }
 }
+
+/// The swarm at one step: ideal and lossy robots and the lossy robots' neighbor edges.
+pub struct Snapshot {
+    pub step: usize,
+    pub ideal: Vec<(f64, f64)>,
+    pub lossy: Vec<(f64, f64)>,
+    pub edges: Vec<(usize, usize)>,
+}
+
+/// Side-by-side formation snapshots on one shared, equal-aspect scale: hollow circles are the
+/// ideal twin, filled dots the lossy swarm, lines the neighbors each lossy robot chose.
+pub fn snapshots_svg(title: &str, shots: &[Snapshot]) -> String {
+    let (cell, pad) = (300.0, 24.0);
+    let all = shots.iter().flat_map(|s| s.ideal.iter().chain(&s.lossy));
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    for &(x, y) in all.filter(|p| p.0.is_finite() && p.1.is_finite()) {
+        (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+    }
+    let span = (x1 - x0).max(y1 - y0).max(1e-9);
+    let scale = (cell - 2.0 * pad) / span;
+    let width = cell * shots.len().max(1) as f64;
+    let mut s = String::new();
+    let _ = write!(
+        s,
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{width}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">\
+         <rect width=\"{width}\" height=\"{h}\" fill=\"white\"/><text x=\"8\" y=\"16\">{t}</text>",
+        h = cell + 30.0,
+        t = escape(title)
+    );
+    for (k, shot) in shots.iter().enumerate() {
+        let ox = k as f64 * cell;
+        let p = |(x, y): (f64, f64)| (ox + pad + (x - x0) * scale, 30.0 + cell - pad - (y - y0) * scale);
+        let _ = write!(s, "<rect x=\"{:.1}\" y=\"30\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"#ccc\"/><text x=\"{:.1}\" y=\"46\">step {}</text>", ox + 2.0, cell - 4.0, cell - 4.0, ox + 8.0, shot.step);
+        for &(i, j) in &shot.edges {
+            let (a, b) = (p(shot.lossy[i]), p(shot.lossy[j]));
+            let _ = write!(s, "<line x1=\"{:.1}\" y1=\"{:.1}\" x2=\"{:.1}\" y2=\"{:.1}\" stroke=\"{}\" stroke-opacity=\"0.6\"/>", a.0, a.1, b.0, b.1, COLOURS[1]);
+        }
+        for &q in &shot.ideal {
+            let c = p(q);
+            let _ = write!(s, "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"5\" fill=\"none\" stroke=\"{}\"/>", c.0, c.1, COLOURS[0]);
+        }
+        for &q in &shot.lossy {
+            let c = p(q);
+            let _ = write!(s, "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"3\" fill=\"{}\"/>", c.0, c.1, COLOURS[1]);
+        }
+    }
+    s.push_str("</svg>\n");
+    s
+}

@@ -57,12 +57,22 @@ pub fn trace<R: Real>(exp: &Experiment, trial: u64, alpha: f64, scheme: Scheme) 
     Ok(rec.rows)
 }
 
-/// The trace as CSV in the precision asked for.
-pub fn write_trace(out: &mut dyn Write, exp: &Experiment, trial: u64, alpha: f64, scheme: Scheme, p: Precision) -> Result<()> {
-    fn rows<R: Real>(out: &mut dyn Write, exp: &Experiment, trial: u64, alpha: f64, scheme: Scheme) -> Result<()> {
+/// The trace as CSV in the precision asked for, and the SVG snapshots of `snapshot_steps`
+/// (None when no steps are asked for).
+pub fn write_trace(
+    out: &mut dyn Write,
+    exp: &Experiment,
+    trial: u64,
+    alpha: f64,
+    scheme: Scheme,
+    p: Precision,
+    snapshot_steps: &[usize],
+) -> Result<Option<String>> {
+    fn rows<R: Real>(out: &mut dyn Write, exp: &Experiment, trial: u64, alpha: f64, scheme: Scheme, steps: &[usize]) -> Result<Option<String>> {
         let mut csv = csv::Writer::from_writer(out);
         csv.write_record(TRACE_HEADER)?;
-        for r in trace::<R>(exp, trial, alpha, scheme)? {
+        let trace = trace::<R>(exp, trial, alpha, scheme)?;
+        for r in &trace {
             let (n1, n2) = r.neighbors.map(|(a, b)| (a.to_string(), b.to_string())).unwrap_or_default();
             csv.write_record([
                 r.step.to_string(),
@@ -76,10 +86,28 @@ pub fn write_trace(out: &mut dyn Write, exp: &Experiment, trial: u64, alpha: f64
             ])?;
         }
         csv.flush()?;
-        Ok(())
+        let title = format!("{} trial {trial}, alpha {alpha}, {scheme}: ideal (rings), lossy (dots), neighbors (lines)", exp.name);
+        Ok((!steps.is_empty()).then(|| crate::plot::snapshots_svg(&title, &snapshots(&trace, steps))))
     }
     match p {
-        Precision::F32 => rows::<f32>(out, exp, trial, alpha, scheme),
-        Precision::F64 => rows::<f64>(out, exp, trial, alpha, scheme),
+        Precision::F32 => rows::<f32>(out, exp, trial, alpha, scheme, snapshot_steps),
+        Precision::F64 => rows::<f64>(out, exp, trial, alpha, scheme, snapshot_steps),
     }
+}
+
+/// The formation at `steps` of the trace (steps beyond the run are skipped).
+pub fn snapshots<R: Real>(rows: &[TraceRow<R>], steps: &[usize]) -> Vec<crate::plot::Snapshot> {
+    let xy = |v: V2<R>| (v[0].f64(), v[1].f64());
+    steps
+        .iter()
+        .filter_map(|&s| {
+            let at: Vec<&TraceRow<R>> = rows.iter().filter(|r| r.step == s).collect();
+            (!at.is_empty()).then(|| crate::plot::Snapshot {
+                step: s,
+                ideal: at.iter().map(|r| xy(r.ideal)).collect(),
+                lossy: at.iter().map(|r| xy(r.lossy)).collect(),
+                edges: at.iter().filter_map(|r| r.neighbors.map(|(a, b)| [(r.robot, a), (r.robot, b)])).flatten().collect(),
+            })
+        })
+        .collect()
 }

@@ -251,3 +251,40 @@ fn bench_reports_a_rate() {
     };
     assert!(row("16", "6.7200e4") && row("32", "1.3440e5"), "{out}");
 }
+
+#[test]
+fn trace_draws_formation_snapshots() {
+    let dir = tempfile::tempdir().unwrap();
+    fs::write(dir.path().join("small.toml"), SMALL).unwrap();
+    let args = ["trace", "small.toml", "--trial", "1", "--alpha", "0.2", "--scheme", "zoh", "--out", "t.csv", "--snapshot", "0,10,30"];
+    let o = swarmplc(dir.path(), &args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let svg = fs::read_to_string(dir.path().join("t.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("step 0") && svg.contains("step 10") && svg.contains("step 30"));
+    // 10 robots: 10 rings (ideal) and 10 dots (lossy) per panel; 20 neighbor edges at steps 0 and 10.
+    assert_eq!(svg.matches("r=\"5\"").count(), 30);
+    assert_eq!(svg.matches("<line").count(), 40);
+    let mut bad = args.to_vec();
+    bad[11] = "0,31";
+    bad.push("--force");
+    let o = swarmplc(dir.path(), &bad);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--snapshot 31 is outside the run"), "{}", stderr(&o));
+}
+
+#[test]
+fn bench_schemes_plots_cost_against_accuracy() {
+    let dir = tempfile::tempdir().unwrap();
+    fs::write(dir.path().join("small.toml"), SMALL).unwrap();
+    assert!(swarmplc(dir.path(), &["run", "small.toml", "--quiet", "--backend", "cpu", "--bootstrap", "50"]).status.success());
+    let o = swarmplc(dir.path(), &["bench", "--schemes", "--trials", "4", "--repeat", "1", "--accuracy", "results/small"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    for s in ["zoh", "linear", "ee", "eee", "eef", "eeef", "ekf", "kf-cv"] {
+        assert!(out.lines().any(|l| l.split_whitespace().next() == Some(s)), "{s} missing:\n{out}");
+    }
+    let svg = fs::read_to_string(dir.path().join("results/small/fig_cost_vs_accuracy.svg")).unwrap();
+    // The run has zoh and eef at α 0.2 and 0.5: two series of two points.
+    assert!(svg.contains("zoh (α 0.2, 0.5)") && svg.contains("eef (α 0.2, 0.5)"));
+    assert_eq!(svg.matches("<circle").count(), 4);
+}
