@@ -276,7 +276,7 @@ pub fn main(cli: Cli) -> Result<()> {
                 engines.push(Engine::Cpu);
             }
             if backend != BenchBackend::Cpu {
-                let req = EngineRequest { backend: Backend::Gpu, adapter: opts.adapter.clone(), precision, quiet: true };
+                let req = EngineRequest { backend: Backend::Gpu, gpu_unsupported: None, adapter: opts.adapter.clone(), precision, quiet: true };
                 engines.push(Engine::open(&req)?);
             }
             for e in &engines {

@@ -216,6 +216,8 @@ pub trait LinkMemory<R: Real>: Copy + Send + Sync {
     fn start(x: R, k: &Consts<R>) -> Self;
     /// One step: the received value, or None when the packet was lost. Returns the belief.
     fn advance(&mut self, received: Option<R>, k: &Consts<R>) -> R;
+    /// A lost packet past the conceal horizon: the last value again, extrapolating no further.
+    fn hold(&mut self) -> R;
     /// Floats of this memory in the GPU engine's layout (the history's length is implied by
     /// the step there: min(s, 4)).
     const WORDS: usize;
@@ -268,6 +270,12 @@ impl<R: Real, const S: u8> LinkMemory<R> for History<R, S> {
             Some(x) => x,
             None => predict_history(scheme_of(S), &self.h, self.len as usize, k.eps),
         };
+        self.push(x);
+        x
+    }
+
+    fn hold(&mut self) -> R {
+        let x = self.h[3];
         self.push(x);
         x
     }
@@ -434,6 +442,10 @@ macro_rules! filter_memory {
             }
             fn advance(&mut self, received: Option<R>, k: &Consts<R>) -> R {
                 filter_advance(self, received, k)
+            }
+            /// The current estimate, without predicting further.
+            fn hold(&mut self) -> R {
+                self.estimate()
             }
             const WORDS: usize = <Self as Filter<R>>::WORDS;
             fn to_words(&self, out: &mut [R]) {

@@ -31,6 +31,12 @@ pub struct SwarmParams {
     pub init_side: f64,
     pub min_separation: f64,
     pub frame: Frame,
+    /// Consecutive estimates a link may make before further losses hold (None: no limit).
+    #[serde(default)]
+    pub conceal_horizon: Option<u32>,
+    /// Communication range: a robot further away is not in C_i (None: unlimited).
+    #[serde(default)]
+    pub range: Option<f64>,
 }
 
 impl SwarmParams {
@@ -46,6 +52,8 @@ impl SwarmParams {
             init_side: 2.0 * (robots as f64).sqrt(),
             min_separation: 0.1,
             frame: Frame::Relative,
+            conceal_horizon: None,
+            range: None,
         }
     }
 }
@@ -76,6 +84,8 @@ pub struct Consts<R> {
     pub apex: R,
     pub min_sep_sq: R,
     pub init_side: R,
+    /// Communication range (None: unlimited).
+    pub range: Option<R>,
     /// e^(−aT): the EKF's first β.
     pub ekf_beta0: R,
     pub ekf_q: [R; 3],
@@ -97,6 +107,7 @@ impl<R: Real> Consts<R> {
             apex: R::c(0.75f64.sqrt() * p.spacing),
             min_sep_sq: R::c(p.min_separation * p.min_separation),
             init_side: R::c(p.init_side),
+            range: p.range.map(R::c),
             ekf_beta0: R::c((-p.gain_distance * p.dt).exp()),
             // x and c are lengths (d_u²); β is a pure number.
             ekf_q: [R::c(EKF_Q[0] * s2), R::c(EKF_Q[1] * s2), R::c(EKF_Q[2])],
@@ -132,12 +143,16 @@ pub fn dot<R: Real>(a: V2<R>, b: V2<R>) -> R {
 pub struct Beliefs<R> {
     pub x: Vec<R>,
     pub y: Vec<R>,
+    /// Robots in C_i (all of them without a communication range).
+    pub present: Vec<bool>,
+    /// Whether some robot is absent this step.
+    pub any_absent: bool,
     dist: Vec<R>,
 }
 
 impl<R: Real> Beliefs<R> {
     pub fn new(n: usize) -> Self {
-        Beliefs { x: vec![R::zero(); n], y: vec![R::zero(); n], dist: vec![R::zero(); n] }
+        Beliefs { x: vec![R::zero(); n], y: vec![R::zero(); n], present: vec![true; n], any_absent: false, dist: vec![R::zero(); n] }
     }
 
     #[inline(always)]
@@ -150,6 +165,19 @@ impl<R: Real> Beliefs<R> {
     pub fn get(&self, j: usize) -> V2<R> {
         [self.x[j], self.y[j]]
     }
+
+    /// Marks robot j in or out of C_i for this step.
+    #[inline(always)]
+    pub fn set_present(&mut self, j: usize, present: bool) {
+        self.present[j] = present;
+        self.any_absent |= !present;
+    }
+}
+
+/// Whether a robot at relative position `truth` is within communication range.
+#[inline(always)]
+pub fn in_range<R: Real>(truth: V2<R>, range: Option<R>) -> bool {
+    range.is_none_or(|r| norm(truth) <= r)
 }
 
 /// Index of the smallest score, skipping `skip` (ties to the lower index), with its gap to
@@ -186,9 +214,15 @@ pub struct Selection<R> {
 /// n1 is the nearest; n2 minimises the perimeter |r_j| + |r_j − r_n1|. Ties go to the lower
 /// index.
 pub fn select_neighbors<R: Real>(b: &mut Beliefs<R>, me: usize) -> Option<Selection<R>> {
-    let Beliefs { x, y, dist } = b;
+    let Beliefs { x, y, dist, present, any_absent } = b;
     for ((d, &px), &py) in dist.iter_mut().zip(x.iter()).zip(y.iter()) {
         *d = (px * px + py * py).sqrt();
+    }
+    // Robots out of range score the largest float: the scans (strict <) never pick them.
+    if *any_absent {
+        dist.iter_mut().zip(present.iter()).filter(|(_, p)| !**p).for_each(|(d, _)| *d = R::max_value());
+        *any_absent = false;
+        present.iter_mut().for_each(|p| *p = true);
     }
     let (n1, gap1) = argmin_except(dist, [me, me])?;
     let (cx, cy) = (x[n1], y[n1]);

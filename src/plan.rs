@@ -4,7 +4,7 @@ use crate::conceal::Scheme;
 use crate::model::{Consts, SwarmParams};
 use crate::real::Real;
 use crate::rng;
-use crate::spec::Experiment;
+use crate::spec::{Channel, Experiment};
 use std::ops::Range;
 
 /// One (α, scheme) combination: every trial runs it against the same ideal twin.
@@ -24,6 +24,14 @@ pub struct Plan {
     pub key: [u32; 2],
     /// Trial indices to run: indices are global, so a trial is the same in every split.
     pub trials: Range<u64>,
+    pub channel: Channel,
+}
+
+/// Integer thresholds of a Gilbert–Elliott link at loss α and mean burst L: recover (Bad → Good)
+/// iff 24 random bits < round(2²⁴/L); fall (Good → Bad) iff < round(2²⁴·α/(L(1 − α))).
+pub fn burst_thresholds(alpha: f64, burst: f64) -> (u32, u32) {
+    let fall = if alpha >= 1.0 { 1.0 } else { (alpha / (burst * (1.0 - alpha))).min(1.0) };
+    (rng::loss_threshold(1.0 / burst), rng::loss_threshold(fall))
 }
 
 /// Shard K of N: trials ⌊K·T/N⌋ .. ⌊(K+1)·T/N⌋ − 1 of T.
@@ -62,7 +70,7 @@ impl Plan {
                 exp.schemes.iter().map(move |&scheme| Cell { alpha, threshold: rng::loss_threshold(alpha), scheme })
             })
             .collect();
-        Plan { swarm: exp.swarm.clone(), cells, key: rng::key_of(exp.seed), trials: 0..exp.trials }
+        Plan { swarm: exp.swarm.clone(), cells, key: rng::key_of(exp.seed), trials: 0..exp.trials, channel: exp.channel }
     }
 
     /// The plan of one shard of the experiment.

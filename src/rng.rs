@@ -12,6 +12,8 @@ pub const PHILOX_W1: u32 = 0xBB67_AE85;
 pub const INIT_STREAM_C1: u32 = 0xFFFF_FFFF;
 /// Counter word c3 base of the initial-position stream (plus the attempt number).
 pub const INIT_STREAM_C3: u32 = 0x0100_0000;
+/// Counter word c3 base of the sensor-noise stream (plus the sender j).
+pub const NOISE_STREAM_C3: u32 = 0x0200_0000;
 /// Attempts per robot before an initial configuration is refused as too dense.
 pub const MAX_PLACEMENT_ATTEMPTS: u32 = 1000;
 
@@ -95,4 +97,13 @@ pub fn kat_vectors() -> Vec<([u32; 4], [u32; 2], [u32; 4])> {
             ([v[0], v[1], v[2], v[3]], [v[4], v[5]], [v[6], v[7], v[8], v[9]])
         })
         .collect()
+}
+
+/// Gaussian noise (σ = 1) on the two coordinates of packet j → i at step s of trial t:
+/// Box–Muller on words 0 and 1 of counter [t, s, i, 0x02000000 + j], u₁ in (0, 1].
+pub fn noise_pair(key: [u32; 2], trial: u32, step: u32, receiver: u32, sender: u32) -> (f64, f64) {
+    let w = philox4x32_10([trial, step, receiver, NOISE_STREAM_C3 + sender], key);
+    let u1 = (bits24(w[0]) as f64 + 1.0) * (1.0 / 16_777_216.0);
+    let (r, theta) = ((-2.0 * u1.ln()).sqrt(), std::f64::consts::TAU * uniform24(w[1]));
+    (r * theta.cos(), r * theta.sin())
 }

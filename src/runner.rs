@@ -169,6 +169,7 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
     let mut out = Staged::begin(target, force, resume)?;
     let engine = Engine::open(&EngineRequest {
         backend: exp.backend,
+        gpu_unsupported: exp.gpu_unsupported(),
         adapter: opts.adapter.clone(),
         precision: exp.precision,
         quiet: opts.quiet,

@@ -25,11 +25,27 @@ pub enum Backend {
     Auto,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
 pub enum ChannelModel {
     /// Each packet lost independently with probability α.
+    #[default]
     Bernoulli,
+    /// Bursty loss: per link a two-state chain whose Bad state loses every packet, with mean
+    /// loss α and mean burst length `burst`.
+    GilbertElliott,
+}
+
+/// How packets travel: the loss model and the sensor noise on what arrives.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
+pub struct Channel {
+    pub model: ChannelModel,
+    /// Mean burst length (Gilbert–Elliott only), in steps.
+    #[serde(default)]
+    pub burst: Option<f64>,
+    /// Standard deviation of Gaussian noise on each received coordinate, in length units.
+    #[serde(default)]
+    pub noise: f64,
 }
 
 /// A validated experiment: everything a run needs, defaults resolved. Its JSON form (in every
@@ -42,7 +58,7 @@ pub struct Experiment {
     pub seed: u64,
     #[serde(serialize_with = "scheme_names", deserialize_with = "scheme_parse")]
     pub schemes: Vec<Scheme>,
-    pub channel: ChannelModel,
+    pub channel: Channel,
     pub alphas: Vec<f64>,
     pub backend: Backend,
     pub precision: Precision,
@@ -88,6 +104,8 @@ struct FileSwarm {
     init_side: Option<f64>,
     min_separation: Option<f64>,
     frame: Option<Frame>,
+    conceal_horizon: Option<i64>,
+    range: Option<f64>,
 }
 
 #[derive(Deserialize, Default)]
@@ -95,6 +113,8 @@ struct FileSwarm {
 struct FileChannel {
     model: Option<ChannelModel>,
     alpha: Option<Vec<f64>>,
+    burst: Option<f64>,
+    noise: Option<f64>,
 }
 
 type Res<T> = Result<T, InputError>;
@@ -183,6 +203,12 @@ impl Experiment {
                 f.swarm.min_separation.unwrap_or(d.min_separation * spacing),
             )?,
             frame: f.swarm.frame.unwrap_or_default(),
+            conceal_horizon: f
+                .swarm
+                .conceal_horizon
+                .map(|h| int_in("swarm.conceal_horizon", h.into(), 0, u32::MAX.into()).map(|h| h as u32))
+                .transpose()?,
+            range: f.swarm.range.map(|r| positive("swarm.range", r)).transpose()?,
         };
 
         let alphas = f.channel.alpha.unwrap_or_else(|| vec![0.2, 0.5]);
@@ -214,6 +240,27 @@ impl Experiment {
             }
         };
 
+        let model = f.channel.model.unwrap_or_default();
+        let burst = match (model, f.channel.burst) {
+            (ChannelModel::Bernoulli, Some(_)) => return bad("channel.burst is for model = \"gilbert-elliott\"; the Bernoulli channel has no bursts".into()),
+            (ChannelModel::Bernoulli, None) => None,
+            (ChannelModel::GilbertElliott, None) => return bad("channel.burst is missing: a gilbert-elliott channel needs its mean burst length ≥ 1".into()),
+            (ChannelModel::GilbertElliott, Some(b)) => {
+                if !(b.is_finite() && b >= 1.0) {
+                    return bad(format!("channel.burst = {b} is out of range: allowed 1 ≤ burst (steps)"));
+                }
+                for (i, &a) in alphas.iter().enumerate() {
+                    if a > b / (b + 1.0) {
+                        return bad(format!(
+                            "channel.alpha[{i}] = {a} needs channel.burst ≥ {:.4} (α/(1 − α)) for a gilbert-elliott channel; burst is {b}",
+                            a / (1.0 - a)
+                        ));
+                    }
+                }
+                Some(b)
+            }
+        };
+        let channel = Channel { model, burst, noise: non_negative("channel.noise", f.channel.noise.unwrap_or(0.0))? };
         let trials = check_trials(f.trials.unwrap_or(1000).into())?;
         let seed = int_in("seed", f.seed.unwrap_or(2015).into(), 0, i64::MAX.into())? as u64;
         Ok(Experiment {
@@ -222,7 +269,7 @@ impl Experiment {
             trials,
             seed,
             schemes,
-            channel: f.channel.model.unwrap_or(ChannelModel::Bernoulli),
+            channel,
             alphas,
             backend: f.backend.unwrap_or(Backend::Auto),
             precision: f.precision.unwrap_or(Precision::F32),
@@ -255,6 +302,21 @@ impl Experiment {
     /// Where outputs go unless the command line says otherwise.
     pub fn out_dir(&self) -> PathBuf {
         self.out.clone().unwrap_or_else(|| Path::new("results").join(&self.name))
+    }
+
+    /// What the GPU engine does not compute yet, if the experiment uses it.
+    pub fn gpu_unsupported(&self) -> Option<&'static str> {
+        if self.channel.model != ChannelModel::Bernoulli {
+            Some("channel.model = \"gilbert-elliott\"")
+        } else if self.channel.noise > 0.0 {
+            Some("channel.noise")
+        } else if self.swarm.conceal_horizon.is_some() {
+            Some("swarm.conceal_horizon")
+        } else if self.swarm.range.is_some() {
+            Some("swarm.range")
+        } else {
+            None
+        }
     }
 
     /// Robot-steps of the whole experiment: the ideal twin plus one lossy run per cell.

@@ -45,6 +45,9 @@ pub const NEAR_TIE: f64 = 1e-5;
 
 /// Runs every check on `trials` trials of `exp` (trial numbers 0 … trials − 1).
 pub fn validate(gpu: &Gpu, exp: &Experiment, trials: u64) -> Result<Validation> {
+    if let Some(what) = exp.gpu_unsupported() {
+        return Err(crate::error::InputError(format!("validate: the GPU engine does not implement {what} yet")).into());
+    }
     let mut exp = exp.clone();
     exp.trials = trials;
     let plan = Plan::new(&exp);

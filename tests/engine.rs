@@ -49,7 +49,7 @@ fn an_equilateral_triangle_is_a_fixed_point() {
     let tri: Vec<V2<f64>> = vec![[0.3, 0.2], [1.3, 0.2], [0.8, 0.2 + h]];
     let mut dist = vec![0.0; 9];
     assert!(form_err(&tri, 1.0, &mut dist) < 1e-15);
-    let plan = Plan { swarm: p, cells: vec![cell(0.0, Scheme::Zoh)], key: key_of(1), trials: 0..1 };
+    let plan = Plan { swarm: p, cells: vec![cell(0.0, Scheme::Zoh)], key: key_of(1), trials: 0..1, channel: Default::default() };
     let traj = ideal_twin(&plan, &k, &tri);
     for (s, step) in traj.chunks(3).enumerate() {
         for (a, b) in step.iter().zip(&tri) {
@@ -106,7 +106,7 @@ fn est_err_at_step_1_is_the_closed_form_hold_error_in_each_frame() {
     for frame in [Frame::Global, Frame::Relative] {
         let mut swarm = SwarmParams::defaults(10);
         swarm.frame = frame;
-        let plan = Plan { swarm, cells: vec![cell(0.5, Scheme::Eef)], key: key_of(5), trials: 0..1 };
+        let plan = Plan { swarm, cells: vec![cell(0.5, Scheme::Eef)], key: key_of(5), trials: 0..1, channel: Default::default() };
         let k = plan.consts::<f64>();
         let pos0 = initial_positions(plan.key, 0, 10, &k).unwrap();
         let ideal = ideal_twin(&plan, &k, &pos0);

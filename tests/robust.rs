@@ -30,7 +30,7 @@ fn assert_finite(run: &CellRun, what: &str) {
 }
 
 fn plan(swarm: SwarmParams, alpha: f64, scheme: Scheme) -> Plan {
-    Plan { swarm, cells: vec![Cell { alpha, threshold: loss_threshold(alpha), scheme }], key: key_of(11), trials: 0..1 }
+    Plan { swarm, cells: vec![Cell { alpha, threshold: loss_threshold(alpha), scheme }], key: key_of(11), trials: 0..1, channel: Default::default() }
 }
 
 /// One lossy run from given positions.

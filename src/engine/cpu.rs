@@ -2,10 +2,10 @@
 //! lossy run against it. Trials run in parallel; each is a pure function of its index.
 
 use crate::conceal::{with_memory, LinkMemory};
-use crate::model::{self, form_err, initial_positions, move_delta, select_neighbors, sub, Beliefs, Consts, Frame, Selection, TooDense, V2};
+use crate::model::{self, form_err, in_range, initial_positions, move_delta, select_neighbors, sub, Beliefs, Consts, Frame, Selection, TooDense, V2};
 use crate::plan::{Cell, Plan};
 use crate::real::{Precision, Real};
-use crate::results::{packets, CellRun, TrialResult};
+use crate::results::{CellRun, TrialResult};
 use crate::rng;
 use rayon::prelude::*;
 use std::ops::Range;
@@ -71,7 +71,11 @@ pub fn ideal_twin<R: Real>(plan: &Plan, k: &Consts<R>, pos0: &[V2<R>]) -> Vec<V2
         let cur = &traj[s * n..(s + 1) * n];
         for i in 0..n {
             for j in 0..n {
-                rel.set(j, sub(cur[j], cur[i]));
+                let truth = sub(cur[j], cur[i]);
+                rel.set(j, truth);
+                if k.range.is_some() {
+                    rel.set_present(j, in_range(truth, k.range));
+                }
             }
             next[i] = add(cur[i], robot_update(&mut rel, i, k).0);
         }
@@ -99,6 +103,15 @@ pub fn lossy_run<R: Real>(
     with_memory!(cell.scheme, R, lossy_run_with(plan, k, cell, t, pos0, ideal, obs))
 }
 
+/// What one step of a lossy run reports.
+pub struct StepCounts<R> {
+    /// Σ |ĉ_ij − p_j| over the packets lost.
+    pub err: R,
+    pub lost: u32,
+    /// Packets that could have been lost (in range, on a link that has memory).
+    pub drawn: u32,
+}
+
 /// The lossy swarm of one cell between steps: positions and link memories. A run is a
 /// sequence of `step` calls; the GPU agreement tests load such a state into the GPU engine.
 #[derive(Clone)]
@@ -109,6 +122,12 @@ pub struct LossyState<R, M> {
     /// The robots' neighbors and selection margins of the last step.
     pub neighbors: Vec<Neighbors>,
     pub margins: Vec<R>,
+    /// Consecutive losses of each link (i·n + j), for the conceal horizon.
+    lost_run: Vec<u32>,
+    /// Links without memory (out of range since their last packet): they restart on arrival.
+    fresh: Vec<bool>,
+    /// Gilbert–Elliott state of each link: Some(bad) once its chain has started.
+    burst_state: Vec<Option<bool>>,
     next: Vec<V2<R>>,
     rel: Beliefs<R>,
     words: Vec<u32>,
@@ -122,20 +141,25 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
             links: vec![M::start(R::zero(), k); n * n * 2],
             neighbors: vec![None; n],
             margins: vec![R::infinity(); n],
+            lost_run: vec![0; n * n],
+            fresh: vec![true; n * n],
+            burst_state: vec![None; n * n],
             next: pos0.to_vec(),
             rel: Beliefs::new(n),
             words: vec![0; n.div_ceil(4) * 4],
         }
     }
 
-    /// Step s → s + 1 of trial t. Returns the summed estimation error and the count of the
-    /// packets lost at step s.
-    pub fn step(&mut self, plan: &Plan, k: &Consts<R>, cell: &Cell, t: u32, s: usize) -> (R, u32) {
+    /// Step s → s + 1 of trial t: the summed estimation error and the counts of the packets
+    /// lost and drawn at step s.
+    pub fn step(&mut self, plan: &Plan, k: &Consts<R>, cell: &Cell, t: u32, s: usize) -> StepCounts<R> {
         let n = self.pos.len();
         let frame = plan.swarm.frame;
         let draws = s > 0 && cell.threshold > 0;
+        let burst = plan.channel.burst.map(|b| crate::plan::burst_thresholds(cell.alpha, b));
+        let noise = plan.channel.noise;
         let mut err = R::zero();
-        let mut lost_count = 0u32;
+        let (mut lost_count, mut drawn) = (0u32, 0u32);
         for i in 0..n {
             if draws {
                 for (g, w) in self.words.chunks_exact_mut(4).enumerate() {
@@ -150,19 +174,58 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
                     continue;
                 }
                 let truth = sub(self.pos[j], me);
-                let seen = match frame {
+                let mut seen = match frame {
                     Frame::Relative => truth,
                     Frame::Global => self.pos[j],
                 };
-                let link = &mut self.links[(i * n + j) * 2..(i * n + j) * 2 + 2];
-                let lost = draws && rng::bits24(self.words[j]) < cell.threshold;
-                let belief = if s == 0 {
+                if noise > 0.0 {
+                    let (nx, ny) = rng::noise_pair(plan.key, t, s as u32, i as u32, j as u32);
+                    seen = [seen[0] + R::c(noise * nx), seen[1] + R::c(noise * ny)];
+                }
+                let l = i * n + j;
+                if k.range.is_some() && !in_range(truth, k.range) {
+                    self.rel.set_present(j, false);
+                    self.fresh[l] = true;
+                    continue;
+                }
+                let link = &mut self.links[l * 2..l * 2 + 2];
+                // A new link (step 0, or back in range) starts on an arriving packet.
+                let fresh = s == 0 || (k.range.is_some() && self.fresh[l]);
+                let bits = rng::bits24(self.words[j]);
+                let lost = !fresh
+                    && draws
+                    && match burst {
+                        None => bits < cell.threshold,
+                        // The chain starts from its stationary law (bad with probability α).
+                        Some((recover, fall)) => {
+                            let bad = match self.burst_state[l] {
+                                None => bits < cell.threshold,
+                                Some(true) => bits >= recover,
+                                Some(false) => bits < fall,
+                            };
+                            self.burst_state[l] = Some(bad);
+                            bad
+                        }
+                    };
+                drawn += u32::from(!fresh && s > 0);
+                let belief = if fresh {
                     link[0] = M::start(seen[0], k);
                     link[1] = M::start(seen[1], k);
+                    self.fresh[l] = false;
+                    self.lost_run[l] = 0;
+                    self.burst_state[l] = None;
                     seen
+                } else if !lost {
+                    self.lost_run[l] = 0;
+                    [link[0].advance(Some(seen[0]), k), link[1].advance(Some(seen[1]), k)]
                 } else {
-                    let arrived = |c: usize| (!lost).then_some(seen[c]);
-                    [link[0].advance(arrived(0), k), link[1].advance(arrived(1), k)]
+                    let run = &mut self.lost_run[l];
+                    *run += 1;
+                    if plan.swarm.conceal_horizon.is_some_and(|h| *run > h) {
+                        [link[0].hold(), link[1].hold()]
+                    } else {
+                        [link[0].advance(None, k), link[1].advance(None, k)]
+                    }
                 };
                 let r = match frame {
                     Frame::Relative => belief,
@@ -181,7 +244,7 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
             self.margins[i] = sel.map_or(R::infinity(), |x| x.margin);
         }
         std::mem::swap(&mut self.pos, &mut self.next);
-        (err, lost_count)
+        StepCounts { err, lost: lost_count, drawn }
     }
 
     /// Positions before the last step.
@@ -206,17 +269,18 @@ fn lossy_run_with<R: Real, M: LinkMemory<R>>(
         est_err_sum: vec![0.0; steps + 1],
         lost: vec![0; steps + 1],
         form_err: Vec::with_capacity(steps + 1),
-        packets: packets(steps, n),
+        packets: 0,
     };
     let mut state = LossyState::<R, M>::new(pos0, k);
     let mut pair_sq = vec![R::zero(); n * n];
     run.l.push(mean_distance(&state.pos, &ideal[..n]).f64());
     run.form_err.push(form_err(&state.pos, k.spacing, &mut pair_sq).f64());
     for s in 0..steps {
-        let (err, lost) = state.step(plan, k, cell, t, s);
+        let c = state.step(plan, k, cell, t, s);
         obs.step(s, state.previous(), Some(&state.neighbors));
-        run.est_err_sum[s] = err.f64();
-        run.lost[s] = lost;
+        run.est_err_sum[s] = c.err.f64();
+        run.lost[s] = c.lost;
+        run.packets += c.drawn as u64;
         run.l.push(mean_distance(&state.pos, &ideal[(s + 1) * n..(s + 2) * n]).f64());
         run.form_err.push(form_err(&state.pos, k.spacing, &mut pair_sq).f64());
     }
