@@ -42,7 +42,7 @@ fn curve_plots(curves: &Table, exp: &Experiment) -> Vec<(String, LinePlot)> {
                     Series {
                         name: s.name().into(),
                         points: rows.iter().map(|r| (pt(r).0, pt(r).1)).collect(),
-                        band: rows.iter().map(|r| pt(r)).map(|(x, y, e)| (x, y - 1.96 * e, y + 1.96 * e)).collect(),
+                        band: rows.iter().map(pt).map(|(x, y, e)| (x, y - 1.96 * e, y + 1.96 * e)).collect(),
                     }
                 })
                 .collect();
@@ -91,8 +91,8 @@ fn sweep_plots(summary: &Table, exp: &Experiment) -> Vec<(String, LinePlot)> {
 
 /// The verdict a Holm-adjusted paired comparison allows on "A is lower than B".
 fn verdict(mean_diff: f64, p_holm: f64) -> &'static str {
-    if !(p_holm < 0.05) {
-        "not shown (p_holm ≥ 0.05)"
+    if p_holm.is_nan() || p_holm >= 0.05 {
+        "not shown (p_holm ≥ 0.05, or no test)"
     } else if mean_diff < 0.0 {
         "supported"
     } else {

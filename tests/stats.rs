@@ -100,12 +100,11 @@ fn report_tables_agree_with_trials_csv() {
         let (lo, hi): (f64, f64) = (r[7].parse().unwrap(), r[8].parse().unwrap());
         assert!(lo <= r[3].parse().unwrap() && r[3].parse::<f64>().unwrap() <= hi, "{r:?}");
     }
-    // Ranks are 1..=3 within each α.
-    for alpha in ["0.4"] {
-        let mut ranks: Vec<&str> = summary.iter().filter(|r| r[0] == alpha).map(|r| r[18].as_str()).collect();
-        ranks.sort();
-        assert_eq!(ranks, ["1", "2", "3"]);
-    }
+    // Ranks are 1..=3 at α = 0.4 (at α = 0 all schemes tie at rank 1).
+    let mut ranks: Vec<&str> = summary.iter().filter(|r| r[0] == "0.4").map(|r| r[18].as_str()).collect();
+    ranks.sort();
+    assert_eq!(ranks, ["1", "2", "3"]);
+    assert!(summary.iter().filter(|r| r[0] == "0").all(|r| r[18] == "1"));
     let (head, pairs) = table(&out.join("pairs.csv"));
     assert_eq!(head.len(), 13);
     assert_eq!(pairs.len(), 2 * 3);
