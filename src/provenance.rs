@@ -7,6 +7,7 @@ use crate::results::Curves;
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
+use std::borrow::Cow;
 use std::path::Path;
 
 pub const CHECKPOINT: &str = "checkpoint.json";
@@ -15,13 +16,14 @@ pub const ACCUMULATORS: &str = "accumulators.json";
 /// Where an interrupted run stood after its last finished chunk: `trials.csv` holds exactly
 /// `trials_csv_bytes` bytes of rows for the trials before `next_trial`, and `curves` their
 /// aggregates.
+/// Written from borrowed state after every chunk (no copy of the aggregates), read back owned.
 #[derive(Serialize, Deserialize)]
-pub struct Checkpoint {
-    pub experiment: Value,
+pub struct Checkpoint<'a> {
+    pub experiment: Cow<'a, Value>,
     pub shard: Option<Shard>,
     pub next_trial: u64,
     pub trials_csv_bytes: u64,
-    pub curves: Curves,
+    pub curves: Cow<'a, Curves>,
 }
 
 /// The aggregates of a finished run or shard, exactly (f64 round-trips through JSON), with

@@ -17,6 +17,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde::Serialize;
 use std::fs::{File, OpenOptions};
 use std::io::{BufWriter, Seek};
+use std::borrow::Cow;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -153,16 +154,16 @@ fn start(out: &Staged, plan: &Plan, experiment: &serde_json::Value, shard: Optio
         let mut trials = OpenOptions::new().write(true).open(&path).with_context(|| format!("cannot reopen {}", path.display()))?;
         trials.set_len(c.trials_csv_bytes)?;
         trials.seek(std::io::SeekFrom::End(0))?;
-        return Ok(Start { next_trial: c.next_trial, trials, curves: c.curves, resumed: true });
+        return Ok(Start { next_trial: c.next_trial, trials, curves: c.curves.into_owned(), resumed: true });
     }
     let mut trials = File::create(&path).with_context(|| format!("cannot write {}", path.display()))?;
     crate::tables::write_trials_header(&mut trials)?;
     Ok(Start { next_trial: plan.trials.start, trials, curves: Curves::new(plan.cells.len(), plan.swarm.steps), resumed: false })
 }
 
-/// Runs the experiment (or one shard of it) and writes `trials.csv`, `curves.csv`,
-/// `accumulators.json` and `manifest.json` into the folder `target`, which appears only when
-/// the run has succeeded. A run that fails after its first chunk keeps its finished chunks
+/// Runs the experiment (or one shard of it) and writes `trials.csv`, `curves.csv`, the
+/// statistics, figures and `report.html`, `accumulators.json` and `manifest.json` into the
+/// folder `target`, which appears only when the run has succeeded. A run that fails after its first chunk keeps its finished chunks
 /// for `--resume`.
 pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
     let RunRequest { exp, target, force, resume, shard, opts } = req;
@@ -200,7 +201,13 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
         let file = writer.flush()?.get_mut();
         file.sync_data()?;
         let bytes = file.stream_position()?;
-        let c = Checkpoint { experiment: experiment.clone(), shard, next_trial: done, trials_csv_bytes: bytes, curves: curves.clone() };
+        let c = Checkpoint {
+            experiment: Cow::Borrowed(&experiment),
+            shard,
+            next_trial: done,
+            trials_csv_bytes: bytes,
+            curves: Cow::Borrowed(&curves),
+        };
         write_atomic(&out.path(CHECKPOINT), |w| Ok(serde_json::to_writer(w, &c)?))?;
         out.keep_on_failure();
         bar.inc(trials.len() as u64);
