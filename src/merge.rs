@@ -76,7 +76,7 @@ pub fn merge(dirs: &[PathBuf], target: &Path, force: bool, bootstrap: usize) -> 
     check_set(&mut parts)?;
     let exp: Experiment = serde_json::from_value(parts[0].acc.experiment.clone()).context("the shards' experiment does not read back")?;
     let plan = Plan::new(&exp);
-    let mut out = Staged::begin(target, force, false)?;
+    let out = Staged::begin(target, force, false)?;
     let mut curves = parts[0].acc.curves.clone();
     for p in &parts[1..] {
         curves.merge(&p.acc.curves);
@@ -110,6 +110,5 @@ pub fn merge(dirs: &[PathBuf], target: &Path, force: bool, bootstrap: usize) -> 
         "files": ["trials.csv", "curves.csv", "summary.csv", "pairs.csv", "report.html", ACCUMULATORS, "manifest.json"],
     });
     write_atomic(&out.path("manifest.json"), |w| Ok(serde_json::to_writer_pretty(w, &manifest)?))?;
-    out.keep_on_failure();
     out.commit()
 }

@@ -95,10 +95,6 @@ impl Staged {
         self.stage.join(file)
     }
 
-    pub fn target(&self) -> &Path {
-        &self.target
-    }
-
     /// Moves the finished folder into place, replacing an old one.
     pub fn commit(mut self) -> Result<PathBuf> {
         let old = sibling(&self.target, "old", true);
