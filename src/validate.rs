@@ -34,9 +34,6 @@ impl Validation {
         self.checks.iter().all(|c| c.passed)
     }
 
-    pub fn check(&self, name: &str) -> &Check {
-        self.checks.iter().find(|c| c.name == name).expect("a check of that name")
-    }
 }
 
 pub const SCHEME_CASES: usize = 10_000;

@@ -328,10 +328,6 @@ impl Gpu {
         format!("{} ({:?}, {:?}, {} {})", i.name, i.backend, i.device_type, i.driver, i.driver_info)
     }
 
-    pub fn is_hardware(&self) -> bool {
-        is_hardware(self.info.device_type)
-    }
-
     /// Fails with the first validation or device error since the last check.
     fn check(&self) -> Result<()> {
         let mut e = self.errors.lock().unwrap();
