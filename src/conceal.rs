@@ -294,14 +294,15 @@ pub struct Ekf<R> {
     pub p: [R; 6],
 }
 
-impl<R: Real> Ekf<R> {
-    pub fn first(x: R, k: &Consts<R>) -> Self {
+impl<R: Real> Filter<R> for Ekf<R> {
+    const WORDS: usize = 9;
+    fn first(x: R, k: &Consts<R>) -> Self {
         let z = R::zero();
         Ekf { z: [x, x, k.ekf_beta0], p: [k.ekf_p0[0], z, z, k.ekf_p0[1], z, k.ekf_p0[2]] }
     }
 
     /// x ← c + β(x − c); P ← F P Fᵀ + Q with F = [[β, 1 − β, x − c], e₁, e₂].
-    pub fn predict(&mut self, k: &Consts<R>) {
+    fn predict(&mut self, k: &Consts<R>) {
         let [x, c, b] = self.z;
         let [p00, p01, p02, p11, p12, p22] = self.p;
         let g = x - c;
@@ -314,7 +315,7 @@ impl<R: Real> Ekf<R> {
     }
 
     /// Measurement y of x (H = [1, 0, 0]); β clamped to [0, 1] afterwards.
-    pub fn update(&mut self, y: R, k: &Consts<R>) {
+    fn update(&mut self, y: R, k: &Consts<R>) {
         let [p00, p01, p02, p11, p12, p22] = self.p;
         let s = p00 + k.ekf_r;
         let kg = [p00 / s, p01 / s, p02 / s];
@@ -323,19 +324,7 @@ impl<R: Real> Ekf<R> {
         self.z[2] = self.z[2].max(R::zero()).min(R::one());
         self.p = [p00 - kg[0] * p00, p01 - kg[0] * p01, p02 - kg[0] * p02, p11 - kg[1] * p01, p12 - kg[1] * p02, p22 - kg[2] * p02];
     }
-}
 
-impl<R: Real> Filter<R> for Ekf<R> {
-    const WORDS: usize = 9;
-    fn first(x: R, k: &Consts<R>) -> Self {
-        Ekf::first(x, k)
-    }
-    fn predict(&mut self, k: &Consts<R>) {
-        Ekf::predict(self, k)
-    }
-    fn update(&mut self, y: R, k: &Consts<R>) {
-        Ekf::update(self, y, k)
-    }
     fn estimate(&self) -> R {
         self.z[0]
     }
@@ -352,20 +341,21 @@ pub struct KfCv<R> {
     pub p: [R; 3],
 }
 
-impl<R: Real> KfCv<R> {
-    pub fn first(x: R, k: &Consts<R>) -> Self {
+impl<R: Real> Filter<R> for KfCv<R> {
+    const WORDS: usize = 5;
+    fn first(x: R, k: &Consts<R>) -> Self {
         KfCv { z: [x, R::zero()], p: [k.kfcv_p0[0], R::zero(), k.kfcv_p0[1]] }
     }
 
     /// F = [[1, 1], [0, 1]], Q = q·[[1/3, 1/2], [1/2, 1]].
-    pub fn predict(&mut self, k: &Consts<R>) {
+    fn predict(&mut self, k: &Consts<R>) {
         let [p00, p01, p11] = self.p;
         let q = k.kfcv_q;
         self.z[0] = self.z[0] + self.z[1];
         self.p = [p00 + p01 + p01 + p11 + q * R::c(1.0 / 3.0), p01 + p11 + q * R::c(0.5), p11 + q];
     }
 
-    pub fn update(&mut self, y: R, k: &Consts<R>) {
+    fn update(&mut self, y: R, k: &Consts<R>) {
         let [p00, p01, p11] = self.p;
         let s = p00 + k.kfcv_r;
         let kg = [p00 / s, p01 / s];
@@ -373,19 +363,7 @@ impl<R: Real> KfCv<R> {
         self.z = [self.z[0] + kg[0] * innov, self.z[1] + kg[1] * innov];
         self.p = [p00 - kg[0] * p00, p01 - kg[0] * p01, p11 - kg[1] * p01];
     }
-}
 
-impl<R: Real> Filter<R> for KfCv<R> {
-    const WORDS: usize = 5;
-    fn first(x: R, k: &Consts<R>) -> Self {
-        KfCv::first(x, k)
-    }
-    fn predict(&mut self, k: &Consts<R>) {
-        KfCv::predict(self, k)
-    }
-    fn update(&mut self, y: R, k: &Consts<R>) {
-        KfCv::update(self, y, k)
-    }
     fn estimate(&self) -> R {
         self.z[0]
     }

@@ -1,21 +1,11 @@
 //! The binary, black-box: outputs, `predict`, `trace`, and one test per bad input (exit code 2,
 //! one line naming the field, nothing written).
 
+mod common;
+use common::{swarmplc, stderr, stdout};
+
 use std::fs;
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn swarmplc(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_swarmplc")).current_dir(dir).args(args).output().unwrap()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
 
 /// Everything under `dir` except the experiment files the test wrote itself.
 fn written(dir: &Path) -> Vec<String> {

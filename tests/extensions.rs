@@ -1,8 +1,11 @@
 //! Beyond the paper: bursty loss, sensor noise, a conceal horizon and a finite range, each
 //! against a closed form or a limiting case.
 
+mod common;
+use common::swarmplc;
+
 use std::fs;
-use std::process::Command;
+
 use swarmplc::engine::cpu::run_chunk;
 use swarmplc::plan::{burst_thresholds, Plan};
 use swarmplc::real::Precision;
@@ -129,10 +132,6 @@ fn the_engine_loses_at_the_mean_rate_on_a_bursty_channel() {
     // The same α with independent losses loses as many packets but in other places.
     let (_, b) = run("trials = 30\nschemes = [\"zoh\"]\n[channel]\nalpha = [0.2]\n", 30);
     assert_ne!(b[0].cells[0].lost, r[0].cells[0].lost);
-}
-
-fn swarmplc(dir: &std::path::Path, args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_swarmplc")).current_dir(dir).args(args).output().unwrap()
 }
 
 #[test]

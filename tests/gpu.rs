@@ -1,9 +1,12 @@
 //! The GPU engine against the CPU reference (on lavapipe in CI). Tests that need an adapter
 //! fail under CI=true when none is found, and skip with a notice elsewhere.
 
+mod common;
+use common::{swarmplc, bin};
+
 use std::fs;
 use std::path::Path;
-use std::process::Command;
+
 use swarmplc::conceal::Scheme;
 use swarmplc::engine::cpu;
 use swarmplc::engine::gpu::Gpu;
@@ -109,10 +112,6 @@ fn gpu_chunks_do_not_change_a_result() {
     assert!(g.max_chunk(&plan, 100).is_err(), "a budget below one trial is refused");
 }
 
-fn swarmplc(dir: &Path, args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_swarmplc")).current_dir(dir).args(args).output().unwrap()
-}
-
 const SMALL: &str = "name = \"small\"\ntrials = 20\nschemes = [\"zoh\", \"eef\", \"kf-cv\"]\n[swarm]\nsteps = 60\n[channel]\nalpha = [0.2, 0.5]\n";
 
 #[test]
@@ -187,7 +186,7 @@ fn a_gpu_run_that_fails_mid_way_resumes_to_the_same_bytes() {
     let d = dir.path();
     fs::write(d.join("small.toml"), SMALL).unwrap();
     let run = |out: &str, extra: &[&str], fault: bool| {
-        let mut c = Command::new(env!("CARGO_BIN_EXE_swarmplc"));
+        let mut c = bin();
         c.current_dir(d).args(["run", "small.toml", "--quiet", "--backend", "gpu", "--chunk", "6", "--out", out]).args(extra);
         if fault {
             c.env("SWARMPLC_FAULT_AFTER_CHUNK", "2");
@@ -210,7 +209,7 @@ fn without_any_adapter_gpu_is_an_error_and_auto_falls_back() {
     let dir = tempfile::tempdir().unwrap();
     fs::write(dir.path().join("small.toml"), SMALL).unwrap();
     let run = |backend: &str| {
-        Command::new(env!("CARGO_BIN_EXE_swarmplc"))
+        bin()
             .current_dir(dir.path())
             .args(["run", "small.toml", "--backend", backend, "--out", backend])
             .env("VK_ICD_FILENAMES", "/nonexistent/icd.json")

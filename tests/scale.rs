@@ -1,25 +1,16 @@
 //! Shards, merge, resume and faults, through the binary: no split or interruption may lose or
 //! change a trial.
 
+mod common;
+use common::{bin, first_error_line, swarmplc};
+
 use std::fs;
 use std::path::Path;
-use std::process::{Command, Output, Stdio};
+use std::process::{Output, Stdio};
 use std::time::{Duration, Instant};
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_swarmplc"))
-}
-
-fn swarmplc(dir: &Path, args: &[&str]) -> Output {
-    bin().current_dir(dir).args(args).output().unwrap()
-}
 
 fn ok(o: &Output) {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-}
-
-fn first_error_line(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).lines().find(|l| l.starts_with("error")).unwrap_or("").to_string()
 }
 
 const EXP: &str = "name = \"sw\"\ntrials = 45\nschemes = [\"zoh\", \"eef\", \"ekf\"]\n[swarm]\nsteps = 50\n[channel]\nalpha = [0.2, 0.5]\n";

@@ -1,9 +1,11 @@
 //! Statistics against scipy and statsmodels (fixtures made by tests/fixtures/make_stats_fixtures.py),
 //! and the report tables against values recomputed from trials.csv.
 
+mod common;
+use common::swarmplc;
+
 use std::fs;
 use std::path::Path;
-use std::process::Command;
 use swarmplc::stats::{bootstrap_ci, holm, iqm, mean, median, sd, wilcoxon_p};
 
 fn fixtures() -> serde_json::Value {
@@ -62,10 +64,6 @@ fn bootstrap_interval_is_seeded_and_about_the_normal_interval() {
     assert!(lo < m && m < hi);
     assert!(((hi - lo) / (2.0 * half) - 1.0).abs() < 0.1, "{lo} {hi} vs ±{half}");
     assert!(((lo + hi) / 2.0 - m).abs() < 0.1 * half);
-}
-
-fn swarmplc(dir: &Path, args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_swarmplc")).current_dir(dir).args(args).output().unwrap()
 }
 
 const EXP: &str = "name = \"st\"\ntrials = 60\nschemes = [\"zoh\", \"linear\", \"eef\"]\n[swarm]\nsteps = 60\n[channel]\nalpha = [0.0, 0.4]\n";
