@@ -1,4 +1,7 @@
-// The concealment schemes and link memories; mirrors src/conceal.rs name for name.
+// The concealment schemes and link memories; mirrors src/model/conceal.rs name for name.
+// `scheme_needs`, `memory_words`, `predict_history`, MEM_WORDS and `mem_is_finite` (every word
+// of a memory, unused ones zero) are generated from the scheme registry (src/model/scheme.rs)
+// into the header.
 
 fn is_finite(x: f32) -> bool {
     return (bitcast<u32>(x) & 0x7f800000u) != 0x7f800000u;
@@ -70,46 +73,20 @@ fn eeef(x0: f32, x1: f32, x2: f32, x3: f32, eps: f32) -> f32 {
     return lin;
 }
 
-fn scheme_needs(scheme: u32) -> u32 {
-    switch scheme {
-        case SCHEME_LINEAR, SCHEME_EE, SCHEME_EEE: { return 2u; }
-        case SCHEME_EEF, SCHEME_EEEF: { return 4u; }
-        default: { return 1u; }
-    }
-}
-
-fn predict_history(scheme: u32, h: array<f32, 4>, len: u32, eps: f32) -> f32 {
-    let x2 = h[3];
-    if (len < scheme_needs(scheme)) {
-        return x2;
-    }
-    switch scheme {
-        case SCHEME_LINEAR: { return linear(h[2], x2); }
-        case SCHEME_EE: { return ee(h[2], x2, eps); }
-        case SCHEME_EEE: { return eee(h[2], x2, eps); }
-        case SCHEME_EEF: { return eef(h[0], h[1], h[2], x2, eps); }
-        case SCHEME_EEEF: { return eeef(h[0], h[1], h[2], x2, eps); }
-        default: { return zoh(x2); }
-    }
-}
-
 // One link coordinate's memory, in the words of LinkMemory::to_words: a history
 // [x(s−4) .. x(s−1)], or the EKF's z[3] then P's upper triangle[6], or kf-cv's z[2], p[3].
 struct Mem {
-    w: array<f32, 9>,
-}
-
-fn memory_words(scheme: u32) -> u32 {
-    switch scheme {
-        case SCHEME_EKF: { return 9u; }
-        case SCHEME_KFCV: { return 5u; }
-        default: { return 4u; }
-    }
+    w: array<f32, MEM_WORDS>,
 }
 
 fn ekf_first(x: f32) -> Mem {
     var m: Mem;
-    m.w = array<f32, 9>(x, x, P.ekf_beta0, P.ekf_p0_0, 0.0, 0.0, P.ekf_p0_1, 0.0, P.ekf_p0_2);
+    m.w[0] = x;
+    m.w[1] = x;
+    m.w[2] = P.ekf_beta0;
+    m.w[3] = P.ekf_p0[0];
+    m.w[6] = P.ekf_p0[1];
+    m.w[8] = P.ekf_p0[2];
     return m;
 }
 
@@ -131,12 +108,12 @@ fn ekf_predict(m: ptr<function, Mem>) {
     let v1 = p01 * f0 + p11 * f1 + p12 * f2;
     let v2 = p02 * f0 + p12 * f1 + p22 * f2;
     (*m).w[0] = c + b * g;
-    (*m).w[3] = f0 * v0 + f1 * v1 + f2 * v2 + P.ekf_q0;
+    (*m).w[3] = f0 * v0 + f1 * v1 + f2 * v2 + P.ekf_q[0];
     (*m).w[4] = v1;
     (*m).w[5] = v2;
-    (*m).w[6] = p11 + P.ekf_q1;
+    (*m).w[6] = p11 + P.ekf_q[1];
     (*m).w[7] = p12;
-    (*m).w[8] = p22 + P.ekf_q2;
+    (*m).w[8] = p22 + P.ekf_q[2];
 }
 
 fn ekf_update(m: ptr<function, Mem>, y: f32) {
@@ -165,8 +142,8 @@ fn ekf_update(m: ptr<function, Mem>, y: f32) {
 fn kfcv_first(x: f32) -> Mem {
     var m: Mem;
     m.w[0] = x;
-    m.w[2] = P.kfcv_p0_0;
-    m.w[4] = P.kfcv_p0_1;
+    m.w[2] = P.kfcv_p0[0];
+    m.w[4] = P.kfcv_p0[1];
     return m;
 }
 
@@ -196,14 +173,6 @@ fn kfcv_update(m: ptr<function, Mem>, y: f32) {
     (*m).w[4] = p11 - k1 * p01;
 }
 
-// Unused words are zero, so all nine can be checked (written out: llvmpipe counts every
-// loop iteration of an invocation against one limit).
-fn mem_is_finite(m: ptr<function, Mem>) -> bool {
-    let w = (*m).w;
-    return is_finite(w[0]) && is_finite(w[1]) && is_finite(w[2]) && is_finite(w[3]) && is_finite(w[4])
-        && is_finite(w[5]) && is_finite(w[6]) && is_finite(w[7]) && is_finite(w[8]);
-}
-
 // LinkMemory::start.
 fn memory_start(scheme: u32, x: f32) -> Mem {
     switch scheme {
@@ -218,7 +187,7 @@ fn memory_start(scheme: u32, x: f32) -> Mem {
 }
 
 // A filter predicts every step and updates on arrival, restarting rather than going NaN
-// (Ekf::advance, KfCv::advance).
+// (conceal::filter_advance).
 fn filter_advance(scheme: u32, m: ptr<function, Mem>, received: bool, x: f32) -> f32 {
     let last = (*m).w[0];
     if (scheme == SCHEME_EKF) { ekf_predict(m); } else { kfcv_predict(m); }

@@ -33,44 +33,6 @@ fn robot_at(cell: u32, i: u32, t: u32) -> u32 {
     return (cell * P.n + i) * P.trials + t;
 }
 
-// Word f of a memory lies at at + f·T. Written out: no loop.
-fn load_mem(at: u32, words: u32) -> Mem {
-    let T = P.trials;
-    var m: Mem;
-    m.w[0] = links[at];
-    m.w[1] = links[at + T];
-    m.w[2] = links[at + 2u * T];
-    m.w[3] = links[at + 3u * T];
-    if (words > 4u) {
-        m.w[4] = links[at + 4u * T];
-    }
-    if (words > 5u) {
-        m.w[5] = links[at + 5u * T];
-        m.w[6] = links[at + 6u * T];
-        m.w[7] = links[at + 7u * T];
-        m.w[8] = links[at + 8u * T];
-    }
-    return m;
-}
-
-fn store_mem(m: ptr<function, Mem>, at: u32, words: u32) {
-    let T = P.trials;
-    let w = (*m).w;
-    links[at] = w[0];
-    links[at + T] = w[1];
-    links[at + 2u * T] = w[2];
-    links[at + 3u * T] = w[3];
-    if (words > 4u) {
-        links[at + 4u * T] = w[4];
-    }
-    if (words > 5u) {
-        links[at + 5u * T] = w[5];
-        links[at + 6u * T] = w[6];
-        links[at + 7u * T] = w[7];
-        links[at + 8u * T] = w[8];
-    }
-}
-
 @compute @workgroup_size(64)
 fn advance(@builtin(global_invocation_id) gid: vec3<u32>) {
     let g = invocation(gid);
@@ -81,7 +43,8 @@ fn advance(@builtin(global_invocation_id) gid: vec3<u32>) {
     }
 }
 
-// engine::cpu::LossyState::step (and ideal_twin for run 0) for robot i at step P.step.
+// engine::cpu::LossyState::step (and ideal_twin for run 0) for robot i at step P.step. Link
+// memories live at link_at(..) + f·T, word f (load_mem and store_mem are generated).
 fn robot_step(g: u32) {
     let T = P.trials;
     if (g >= P.runs * P.n * T) {
@@ -161,8 +124,7 @@ fn robot_step(g: u32) {
     }
 }
 
-// Robot i's share of l_α and form_err at step P.step (the terms of model::form_err and
-// engine::cpu::mean_distance).
+// Robot i's share of l_α and form_err at step P.step (model::step::l_alpha, form_err).
 fn robot_metrics(g: u32) {
     let T = P.trials;
     if (g >= P.cells * P.n * T) {
@@ -172,25 +134,7 @@ fn robot_metrics(g: u32) {
     let i = (g / T) % P.n;
     let cell = g / (T * P.n);
     let b = P.step % 2u;
-    let pi = pos[pos_at(b, cell + 1u, i, t)];
-    let l_term = vnorm(pi - pos[pos_at(b, 0u, i, t)]);
-    var a = BIG;
-    var c = BIG;
-    for (var j = 0u; j < P.n; j++) {
-        if (j == i) {
-            continue;
-        }
-        let d = pos[pos_at(b, cell + 1u, j, t)] - pi;
-        let d2 = vdot(d, d);
-        if (d2 < a) {
-            c = a;
-            a = d2;
-        } else if (d2 < c) {
-            c = d2;
-        }
-    }
-    let form_term = (abs(sqrt(a) - P.spacing) + abs(sqrt(c) - P.spacing)) * 0.5;
-    robot_terms[robot_at(cell, i, t)] = vec2<f32>(l_term, form_term);
+    robot_terms[robot_at(cell, i, t)] = vec2<f32>(l_alpha_term(b, cell + 1u, i, t), form_err_term(b, cell + 1u, i, t));
 }
 
 // Sums the robots' terms in robot order into series[step P.step], and the estimation errors

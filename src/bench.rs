@@ -2,13 +2,20 @@
 //! ideal twin plus one lossy cell at α = 0.2), for several batch sizes and both engines side by
 //! side, no files written. A robot-step is one robot's whole update in one run.
 
-use crate::conceal::Scheme;
 use crate::engine::Engine;
-use crate::plan::Plan;
-use crate::real::Precision;
-use crate::runner::{run_chunks, RunOptions};
+use crate::model::conceal::LinkMemory;
+use crate::model::params::{Consts, SwarmParams};
+use crate::model::real::{Precision, Real};
+use crate::model::scheme::{with_memory, Scheme};
+use crate::report::plot::{LinePlot, Series};
+use crate::report::summary::cell_keys;
+use crate::report::tables::{read_all, Record, SummaryRow};
+use crate::run::output::write_atomic;
+use crate::run::rebuild::read_manifest;
+use crate::run::runner::{run_chunks, RunOptions};
 use crate::spec::Experiment;
 use anyhow::Result;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// The benchmark's experiment: the paper's swarm, `scheme` at α = 0.2.
@@ -36,7 +43,7 @@ impl BenchRow {
 }
 
 pub fn bench(engine: &Engine, exp: &Experiment, precision: Precision, opts: &RunOptions, repeat: usize) -> Result<BenchRow> {
-    let plan = Plan::new(exp);
+    let plan = exp.plan();
     let mut best: Option<BenchRow> = None;
     for _ in 0..repeat.max(1) {
         let start = Instant::now();
@@ -76,8 +83,8 @@ pub struct SchemeCost {
 /// Times `calls` concealments and as many arrivals per scheme, single threaded, on memories
 /// that have seen eight samples of a converging motion.
 pub fn scheme_costs(calls: usize) -> Vec<SchemeCost> {
-    fn cost<R: crate::real::Real, M: crate::conceal::LinkMemory<R>>(calls: usize) -> (f64, f64) {
-        let k = crate::model::Consts::<R>::new(&crate::model::SwarmParams::defaults(10));
+    fn cost<R: Real, M: LinkMemory<R>>(calls: usize) -> (f64, f64) {
+        let k = Consts::<R>::new(&SwarmParams::defaults(10));
         let x = |i: usize, t: usize| R::c(0.5 + (i % 17) as f64 * 0.1 + 0.8f64.powi(t as i32) * (1.0 + (i % 5) as f64 * 0.3));
         let memories: Vec<M> = (0..1024)
             .map(|i| {
@@ -103,8 +110,35 @@ pub fn scheme_costs(calls: usize) -> Vec<SchemeCost> {
     Scheme::ALL
         .into_iter()
         .map(|s| {
-            let (ns_conceal, ns_arrival) = crate::conceal::with_memory!(s, f32, cost(calls));
+            let (ns_conceal, ns_arrival) = with_memory!(s, f32, cost(calls));
             SchemeCost { scheme: s, ns_conceal, ns_arrival, words_per_link: 2 * s.memory_words() }
         })
         .collect()
+}
+
+/// Cost against accuracy: each scheme at its nanoseconds per concealment, its mean l_mean at
+/// every α of the result folder `dir` (one point per α, joined). Writes
+/// `fig_cost_vs_accuracy.svg` into `dir` and returns its path.
+pub fn write_cost_plot(dir: &Path, costs: &[SchemeCost]) -> Result<PathBuf> {
+    let exp = read_manifest(dir)?.experiment;
+    let summary: Vec<SummaryRow> = read_all(&dir.join(SummaryRow::FILE), cell_keys(&exp))?;
+    let series = costs
+        .iter()
+        .filter_map(|c| {
+            let rows: Vec<&SummaryRow> = summary.iter().filter(|r| r.cell.scheme == c.scheme).collect();
+            let points: Vec<(f64, f64)> = rows.iter().map(|r| (c.ns_conceal, r.l_mean.mean.unwrap_or(f64::NAN))).collect();
+            let alphas: Vec<String> = rows.iter().map(|r| crate::report::tables::fmt_num(r.cell.alpha)).collect();
+            (!points.is_empty()).then(|| Series { name: format!("{} (α {})", c.scheme.name(), alphas.join(", ")), points, band: Vec::new() })
+        })
+        .collect();
+    let plot = LinePlot {
+        title: "cost against accuracy: ns per concealment and mean l_mean at each α".into(),
+        x_label: "ns per concealment (f32, one core)".into(),
+        y_label: "mean l_mean (units of d_u)".into(),
+        series,
+    };
+    let path = dir.join("fig_cost_vs_accuracy.svg");
+    let svg = plot.svg();
+    write_atomic(&path, |w| Ok(w.write_all(svg.as_bytes())?))?;
+    Ok(path)
 }

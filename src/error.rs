@@ -3,15 +3,10 @@
 /// Bad input: a field out of range, an unknown key, a refused output path, ...
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("{0}")]
-pub struct InputError(pub String);
+pub struct InputError(String);
 
 impl InputError {
     pub fn new(msg: impl Into<String>) -> Self {
         InputError(msg.into())
     }
-}
-
-/// Shorthand for an `Err(InputError)` in any anyhow context.
-pub fn input<T>(msg: impl Into<String>) -> anyhow::Result<T> {
-    Err(InputError::new(msg).into())
 }

@@ -1,25 +1,18 @@
 //! swarmplc: packet loss concealment for robot swarm pattern formation, as Monte Carlo
-//! experiments. MODEL.md (docs/model.md here) is the contract every module implements.
+//! experiments. MODEL.md (docs/model.md here) is the contract every module implements;
+//! docs/architecture.md maps the flow of one experiment through the folders.
+//!
+//! The folders depend downwards only: `model` on nothing, `engine` on `model`, `spec` on both,
+//! `report` on `model` and `spec`, `run` on all of them; the commands (`cli`, `bench`, `trace`,
+//! `validate`) sit on top.
 
-pub mod conceal;
-pub mod engine;
-pub mod error;
-pub mod merge;
-pub mod model;
-pub mod page;
-pub mod plan;
-pub mod plot;
-pub mod provenance;
-pub mod real;
-pub mod report;
-pub mod results;
-pub mod rng;
-pub mod spec;
-pub mod stats;
 pub mod bench;
 pub mod cli;
-pub mod output;
-pub mod runner;
-pub mod tables;
+pub mod engine;
+pub mod error;
+pub mod model;
+pub mod report;
+pub mod run;
+pub mod spec;
 pub mod trace;
 pub mod validate;

@@ -1,10 +1,13 @@
 //! Experiment files: parse, fill in MODEL.md §1's defaults, validate with one clear line per
 //! problem naming the field and what is allowed.
 
-use crate::conceal::Scheme;
+use crate::engine::Backend;
 use crate::error::InputError;
-use crate::model::{Frame, SwarmParams};
-use crate::real::Precision;
+use crate::model::params::{Channel, ChannelModel, Frame, SwarmParams};
+use crate::model::plan::{Cell, Plan};
+use crate::model::real::Precision;
+use crate::model::rng;
+use crate::model::scheme::Scheme;
 use serde::{Deserialize, Serialize, Serializer};
 use std::path::{Path, PathBuf};
 
@@ -16,37 +19,6 @@ pub const MIN_ROBOTS: usize = 3;
 /// Step numbers are a Philox counter word and 0xFFFFFFFF marks another stream; a million
 /// steps is far beyond any formation transient.
 pub const MAX_STEPS: usize = 1_000_000;
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum Backend {
-    Cpu,
-    Gpu,
-    Auto,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum ChannelModel {
-    /// Each packet lost independently with probability α.
-    #[default]
-    Bernoulli,
-    /// Bursty loss: per link a two-state chain whose Bad state loses every packet, with mean
-    /// loss α and mean burst length `burst`.
-    GilbertElliott,
-}
-
-/// How packets travel: the loss model and the sensor noise on what arrives.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
-pub struct Channel {
-    pub model: ChannelModel,
-    /// Mean burst length (Gilbert–Elliott only), in steps.
-    #[serde(default)]
-    pub burst: Option<f64>,
-    /// Standard deviation of Gaussian noise on each received coordinate, in length units.
-    #[serde(default)]
-    pub noise: f64,
-}
 
 /// A validated experiment: everything a run needs, defaults resolved. Its JSON form (in every
 /// manifest, checkpoint and accumulators file) reads back to the same experiment.
@@ -119,27 +91,23 @@ struct FileChannel {
 
 type Res<T> = Result<T, InputError>;
 
-fn bad<T>(msg: String) -> Res<T> {
-    Err(InputError(msg))
-}
-
 fn int_in(field: &str, v: i128, lo: i128, hi: i128) -> Res<i128> {
     if v < lo || v > hi {
-        return bad(format!("{field} = {v} is out of range: allowed {lo} ≤ {field} ≤ {hi}"));
+        return Err(InputError::new(format!("{field} = {v} is out of range: allowed {lo} ≤ {field} ≤ {hi}")));
     }
     Ok(v)
 }
 
 fn positive(field: &str, v: f64) -> Res<f64> {
     if !(v.is_finite() && v > 0.0) {
-        return bad(format!("{field} = {v} is not allowed: {field} must be a finite number > 0"));
+        return Err(InputError::new(format!("{field} = {v} is not allowed: {field} must be a finite number > 0")));
     }
     Ok(v)
 }
 
 fn non_negative(field: &str, v: f64) -> Res<f64> {
     if !(v.is_finite() && v >= 0.0) {
-        return bad(format!("{field} = {v} is not allowed: {field} must be a finite number ≥ 0"));
+        return Err(InputError::new(format!("{field} = {v} is not allowed: {field} must be a finite number ≥ 0")));
     }
     Ok(v)
 }
@@ -147,7 +115,7 @@ fn non_negative(field: &str, v: f64) -> Res<f64> {
 /// A probability of loss: 0 ≤ α ≤ 1.
 pub fn check_alpha(field: &str, a: f64) -> Res<f64> {
     if !(0.0..=1.0).contains(&a) {
-        return bad(format!("{field} = {a} is out of range: allowed 0 ≤ α ≤ 1"));
+        return Err(InputError::new(format!("{field} = {a} is out of range: allowed 0 ≤ α ≤ 1")));
     }
     Ok(a)
 }
@@ -162,9 +130,9 @@ fn check_name(name: &str) -> Res<()> {
         && !name.starts_with('.')
         && name.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c));
     if !ok {
-        return bad(format!(
+        return Err(InputError::new(format!(
             "name = \"{name}\" is not allowed: use letters, digits, '-', '_' and '.' (it names the output folder)"
-        ));
+        )));
     }
     Ok(())
 }
@@ -174,8 +142,8 @@ fn toml_error(origin: &str, text: &str, e: toml::de::Error) -> InputError {
     let line = e.span().map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
     let msg = e.message().trim().replace('\n', " ");
     match line {
-        Some(l) => InputError(format!("{origin}, line {l}: {msg}")),
-        None => InputError(format!("{origin}: {msg}")),
+        Some(l) => InputError::new(format!("{origin}, line {l}: {msg}")),
+        None => InputError::new(format!("{origin}: {msg}")),
     }
 }
 
@@ -213,12 +181,12 @@ impl Experiment {
 
         let alphas = f.channel.alpha.unwrap_or_else(|| vec![0.2, 0.5]);
         if alphas.is_empty() {
-            return bad("channel.alpha = [] is empty: list at least one α in [0, 1]".into());
+            return Err(InputError::new("channel.alpha = [] is empty: list at least one α in [0, 1]"));
         }
         for (i, &a) in alphas.iter().enumerate() {
             check_alpha(&format!("channel.alpha[{i}]"), a)?;
             if alphas[..i].contains(&a) {
-                return bad(format!("channel.alpha[{i}] = {a} repeats an earlier value: list each α once"));
+                return Err(InputError::new(format!("channel.alpha[{i}] = {a} repeats an earlier value: list each α once")));
             }
         }
 
@@ -226,13 +194,13 @@ impl Experiment {
             None => Scheme::ALL.to_vec(),
             Some(names) => {
                 if names.is_empty() {
-                    return bad(format!("schemes = [] is empty: list at least one of {}", Scheme::names()));
+                    return Err(InputError::new(format!("schemes = [] is empty: list at least one of {}", Scheme::names())));
                 }
                 let mut v: Vec<Scheme> = Vec::new();
                 for (i, s) in names.iter().enumerate() {
-                    let sc: Scheme = s.parse().map_err(|e| InputError(format!("schemes[{i}]: {e}")))?;
+                    let sc: Scheme = s.parse().map_err(|e| InputError::new(format!("schemes[{i}]: {e}")))?;
                     if v.contains(&sc) {
-                        return bad(format!("schemes[{i}] = \"{s}\" is listed twice: list each scheme once"));
+                        return Err(InputError::new(format!("schemes[{i}] = \"{s}\" is listed twice: list each scheme once")));
                     }
                     v.push(sc);
                 }
@@ -242,19 +210,19 @@ impl Experiment {
 
         let model = f.channel.model.unwrap_or_default();
         let burst = match (model, f.channel.burst) {
-            (ChannelModel::Bernoulli, Some(_)) => return bad("channel.burst is for model = \"gilbert-elliott\"; the Bernoulli channel has no bursts".into()),
+            (ChannelModel::Bernoulli, Some(_)) => return Err(InputError::new("channel.burst is for model = \"gilbert-elliott\"; the Bernoulli channel has no bursts")),
             (ChannelModel::Bernoulli, None) => None,
-            (ChannelModel::GilbertElliott, None) => return bad("channel.burst is missing: a gilbert-elliott channel needs its mean burst length ≥ 1".into()),
+            (ChannelModel::GilbertElliott, None) => return Err(InputError::new("channel.burst is missing: a gilbert-elliott channel needs its mean burst length ≥ 1")),
             (ChannelModel::GilbertElliott, Some(b)) => {
                 if !(b.is_finite() && b >= 1.0) {
-                    return bad(format!("channel.burst = {b} is out of range: allowed 1 ≤ burst (steps)"));
+                    return Err(InputError::new(format!("channel.burst = {b} is out of range: allowed 1 ≤ burst (steps)")));
                 }
                 for (i, &a) in alphas.iter().enumerate() {
                     if a > b / (b + 1.0) {
-                        return bad(format!(
+                        return Err(InputError::new(format!(
                             "channel.alpha[{i}] = {a} needs channel.burst ≥ {:.4} (α/(1 − α)) for a gilbert-elliott channel; burst is {b}",
                             a / (1.0 - a)
-                        ));
+                        )));
                     }
                 }
                 Some(b)
@@ -281,7 +249,7 @@ impl Experiment {
     /// Reads an experiment file; the name defaults to the file's stem.
     pub fn load(path: &Path) -> Res<Experiment> {
         let text = std::fs::read_to_string(path)
-            .map_err(|e| InputError(format!("cannot read experiment file {}: {e}", path.display())))?;
+            .map_err(|e| InputError::new(format!("cannot read experiment file {}: {e}", path.display())))?;
         let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("experiment");
         Experiment::parse(&text, &path.display().to_string(), stem)
     }
@@ -317,6 +285,12 @@ impl Experiment {
         } else {
             None
         }
+    }
+
+    /// What the engines run: the cells α × scheme (α-major), every trial.
+    pub fn plan(&self) -> Plan {
+        let cells = self.alphas.iter().flat_map(|&alpha| self.schemes.iter().map(move |&scheme| Cell::new(alpha, scheme))).collect();
+        Plan { swarm: self.swarm.clone(), cells, key: rng::key_of(self.seed), trials: 0..self.trials, channel: self.channel }
     }
 
     /// Robot-steps of the whole experiment: the ideal twin plus one lossy run per cell.

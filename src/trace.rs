@@ -1,27 +1,17 @@
 //! `swarmplc trace`: one trial of one (α, scheme) cell, every robot at every step.
 
-use crate::conceal::Scheme;
 use crate::engine::cpu::{ideal_twin, lossy_run, Neighbors, Observer};
-use crate::model::{initial_positions, V2};
-use crate::plan::{Cell, Plan};
-use crate::real::{fmt_num, Precision, Real};
-use crate::rng;
+use crate::error::InputError;
+use crate::model::plan::Cell;
+use crate::model::real::{Precision, Real};
+use crate::model::scheme::Scheme;
+use crate::model::start::initial_positions;
+use crate::model::step::V2;
+use crate::report::plot::{snapshots_svg, Snapshot};
+use crate::report::tables::{write_table, TraceRow};
 use crate::spec::Experiment;
 use anyhow::Result;
 use std::io::Write;
-
-pub const TRACE_HEADER: [&str; 8] = ["step", "robot", "x_ideal", "y_ideal", "x_lossy", "y_lossy", "n1", "n2"];
-
-/// One row per step and robot.
-#[derive(Clone, Debug, PartialEq)]
-pub struct TraceRow<R> {
-    pub step: usize,
-    pub robot: usize,
-    pub ideal: V2<R>,
-    pub lossy: V2<R>,
-    /// The lossy robot's neighbors at this step (None at the last step or when it stood still).
-    pub neighbors: Neighbors,
-}
 
 struct Recorder<'a, R> {
     ideal: &'a [V2<R>],
@@ -32,25 +22,19 @@ impl<R: Real> Observer<R> for Recorder<'_, R> {
     fn step(&mut self, s: usize, pos: &[V2<R>], neighbors: Option<&[Neighbors]>) {
         let n = pos.len();
         for (i, p) in pos.iter().enumerate() {
-            self.rows.push(TraceRow {
-                step: s,
-                robot: i,
-                ideal: self.ideal[s * n + i],
-                lossy: *p,
-                neighbors: neighbors.and_then(|nb| nb[i]),
-            });
+            self.rows.push(TraceRow { step: s, robot: i, ideal: self.ideal[s * n + i], lossy: *p, neighbors: neighbors.and_then(|nb| nb[i]) });
         }
     }
 }
 
 /// Traces trial `trial` of the experiment at loss probability `alpha` with `scheme`.
 pub fn trace<R: Real>(exp: &Experiment, trial: u64, alpha: f64, scheme: Scheme) -> Result<Vec<TraceRow<R>>> {
-    let mut plan = Plan::new(exp);
-    let cell = Cell { alpha, threshold: rng::loss_threshold(alpha), scheme };
+    let mut plan = exp.plan();
+    let cell = Cell::new(alpha, scheme);
     plan.cells = vec![cell];
     let k = plan.consts::<R>();
     let t = trial as u32;
-    let pos0 = initial_positions(plan.key, t, plan.swarm.robots, &k).map_err(|e| crate::error::InputError(e.to_string()))?;
+    let pos0 = initial_positions(plan.key, t, plan.swarm.robots, &k).map_err(|e| InputError::new(e.to_string()))?;
     let ideal = ideal_twin(&plan, &k, &pos0);
     let mut rec = Recorder { ideal: &ideal, rows: Vec::new() };
     lossy_run(&plan, &k, &cell, t, &pos0, &ideal, &mut rec);
@@ -69,25 +53,10 @@ pub fn write_trace(
     snapshot_steps: &[usize],
 ) -> Result<Option<String>> {
     fn rows<R: Real>(out: &mut dyn Write, exp: &Experiment, trial: u64, alpha: f64, scheme: Scheme, steps: &[usize]) -> Result<Option<String>> {
-        let mut csv = csv::Writer::from_writer(out);
-        csv.write_record(TRACE_HEADER)?;
         let trace = trace::<R>(exp, trial, alpha, scheme)?;
-        for r in &trace {
-            let (n1, n2) = r.neighbors.map(|(a, b)| (a.to_string(), b.to_string())).unwrap_or_default();
-            csv.write_record([
-                r.step.to_string(),
-                r.robot.to_string(),
-                fmt_num(r.ideal[0]),
-                fmt_num(r.ideal[1]),
-                fmt_num(r.lossy[0]),
-                fmt_num(r.lossy[1]),
-                n1,
-                n2,
-            ])?;
-        }
-        csv.flush()?;
+        write_table(out, &trace)?;
         let title = format!("{} trial {trial}, alpha {alpha}, {scheme}: ideal (rings), lossy (dots), neighbors (lines)", exp.name);
-        Ok((!steps.is_empty()).then(|| crate::plot::snapshots_svg(&title, &snapshots(&trace, steps))))
+        Ok((!steps.is_empty()).then(|| snapshots_svg(&title, &snapshots(&trace, steps))))
     }
     match p {
         Precision::F32 => rows::<f32>(out, exp, trial, alpha, scheme, snapshot_steps),
@@ -96,13 +65,13 @@ pub fn write_trace(
 }
 
 /// The formation at `steps` of the trace (steps beyond the run are skipped).
-pub fn snapshots<R: Real>(rows: &[TraceRow<R>], steps: &[usize]) -> Vec<crate::plot::Snapshot> {
+pub fn snapshots<R: Real>(rows: &[TraceRow<R>], steps: &[usize]) -> Vec<Snapshot> {
     let xy = |v: V2<R>| (v[0].f64(), v[1].f64());
     steps
         .iter()
         .filter_map(|&s| {
             let at: Vec<&TraceRow<R>> = rows.iter().filter(|r| r.step == s).collect();
-            (!at.is_empty()).then(|| crate::plot::Snapshot {
+            (!at.is_empty()).then(|| Snapshot {
                 step: s,
                 ideal: at.iter().map(|r| xy(r.ideal)).collect(),
                 lossy: at.iter().map(|r| xy(r.lossy)).collect(),

@@ -1,14 +1,19 @@
 //! `swarmplc validate`: the GPU engine held to the CPU f32 reference on the same trials, check
 //! by check (the tolerances of the GPU issue). The GPU tests run exactly these checks.
 
-use crate::conceal::{predict_after, with_memory, LinkMemory, Scheme};
 use crate::engine::cpu::{self, LossyState};
 use crate::engine::gpu::{Gpu, StepState};
-use crate::model::{initial_positions, Consts, V2};
-use crate::plan::{Cell, Plan};
-use crate::real::{Precision, Real};
-use crate::results::{Curves, TrialResult};
-use crate::rng;
+use crate::error::InputError;
+use crate::model::conceal::{predict_after, LinkMemory};
+use crate::model::outcome::TrialResult;
+use crate::model::params::Consts;
+use crate::model::plan::{Cell, Plan};
+use crate::model::real::{Precision, Real};
+use crate::model::rng;
+use crate::model::scheme::{with_memory, Scheme};
+use crate::model::start::initial_positions;
+use crate::model::step::V2;
+use crate::report::curves::Curves;
 use crate::spec::Experiment;
 use anyhow::Result;
 
@@ -33,7 +38,6 @@ impl Validation {
     pub fn passed(&self) -> bool {
         self.checks.iter().all(|c| c.passed)
     }
-
 }
 
 pub const SCHEME_CASES: usize = 10_000;
@@ -43,11 +47,11 @@ pub const NEAR_TIE: f64 = 1e-5;
 /// Runs every check on `trials` trials of `exp` (trial numbers 0 … trials − 1).
 pub fn validate(gpu: &Gpu, exp: &Experiment, trials: u64) -> Result<Validation> {
     if let Some(what) = exp.gpu_unsupported() {
-        return Err(crate::error::InputError(format!("validate: the GPU engine does not implement {what} yet")).into());
+        return Err(InputError::new(format!("validate: the GPU engine does not implement {what} yet")).into());
     }
     let mut exp = exp.clone();
     exp.trials = trials;
-    let plan = Plan::new(&exp);
+    let plan = exp.plan();
     let mut checks = vec![philox(gpu)?, schemes(gpu, &plan)?, one_step(gpu, &plan)?];
     let (g, _) = gpu.run_chunk(&plan, 0..trials)?;
     let c = cpu::run_chunk(&plan, Precision::F32, 0..trials).map_err(|e| anyhow::anyhow!("{e}"))?;

@@ -2,7 +2,9 @@
 //! one line naming the field, nothing written).
 
 mod common;
-use common::{swarmplc, stderr, stdout};
+use common::{stderr, stdout, swarmplc, trials_of};
+use swarmplc::model::scheme::Scheme;
+use swarmplc::report::tables::{read_all, robot_keys, TraceRow};
 
 use std::fs;
 use std::path::Path;
@@ -184,28 +186,22 @@ fn trace_writes_every_robot_at_every_step() {
     let o = swarmplc(dir.path(), &["trace", "small.toml", "--trial", "3", "--alpha", "0.5", "--scheme", "eef", "--out", "t.csv"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = fs::read_to_string(dir.path().join("t.csv")).unwrap();
-    let mut rows = csv::Reader::from_reader(text.as_bytes());
-    assert_eq!(rows.headers().unwrap(), vec!["step", "robot", "x_ideal", "y_ideal", "x_lossy", "y_lossy", "n1", "n2"]);
-    let rows: Vec<csv::StringRecord> = rows.records().map(|r| r.unwrap()).collect();
-    assert_eq!(rows.len(), 31 * 10);
+    assert!(text.starts_with("step,robot,x_ideal,y_ideal,x_lossy,y_lossy,n1,n2\n"), "the documented header");
+    let rows: Vec<TraceRow<f32>> = read_all(&dir.path().join("t.csv"), robot_keys(30, 10)).unwrap();
     // Step 0 is the common start; the last step has no neighbors.
-    assert_eq!((&rows[0][2], &rows[0][3]), (&rows[0][4], &rows[0][5]));
-    assert_eq!((&rows[309][6], &rows[309][7]), ("", ""));
+    assert_eq!(rows[0].ideal, rows[0].lossy);
+    assert_eq!(rows[309].neighbors, None);
     // The trace's l_α at the last step equals the run's l_final for trial 3.
     let l: f64 = rows[300..]
         .iter()
-        .map(|r| {
-            let f = |i: usize| r[i].parse::<f64>().unwrap();
-            (f(2) - f(4)).hypot(f(3) - f(5))
-        })
+        .map(|r| ((r.ideal[0] - r.lossy[0]) as f64).hypot((r.ideal[1] - r.lossy[1]) as f64))
         .sum::<f64>()
         / 10.0;
     let o = swarmplc(dir.path(), &["run", "small.toml", "--quiet"]);
     assert!(o.status.success());
-    let trials = fs::read_to_string(dir.path().join("results/small/trials.csv")).unwrap();
-    let row = trials.lines().find(|r| r.starts_with("3,0.5,eef,")).unwrap();
-    let l_final: f64 = row.split(',').nth(4).unwrap().parse().unwrap();
-    assert!((l - l_final).abs() < 1e-5 * l_final.max(1e-3), "{l} vs {l_final}");
+    let trials = trials_of(&dir.path().join("results/small"));
+    let row = trials.iter().find(|r| (r.trial, r.cell.alpha, r.cell.scheme) == (3, 0.5, Scheme::Eef)).unwrap();
+    assert!((l - row.l_final).abs() < 1e-5 * row.l_final.max(1e-3), "{l} vs {}", row.l_final);
 }
 
 #[test]

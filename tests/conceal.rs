@@ -3,8 +3,9 @@
 
 use nalgebra::{Matrix2, Matrix3, RowVector2, RowVector3, Vector2, Vector3};
 use rand::{rngs::StdRng, Rng, SeedableRng};
-use swarmplc::conceal::*;
-use swarmplc::model::{Consts, SwarmParams};
+use swarmplc::model::conceal::*;
+use swarmplc::model::params::{Consts, SwarmParams};
+use swarmplc::model::scheme::{predict_history, Scheme};
 
 const EPS: f64 = 1e-6;
 
@@ -132,7 +133,7 @@ fn too_short_a_memory_holds() {
 fn estimates_chain_through_memory() {
     let k = k64();
     // Linear on 0, 1, then three losses: 2, 3, 4.
-    let mut m = History::<f64, { code::LINEAR }>::start(0.0, &k);
+    let mut m = History::<f64, { Scheme::Linear as u8 }>::start(0.0, &k);
     assert_eq!(m.advance(Some(1.0), &k), 1.0);
     assert_eq!(m.advance(None, &k), 2.0);
     assert_eq!(m.advance(None, &k), 3.0);

@@ -1,44 +1,30 @@
-//! The CPU reference engine against closed forms and its own invariants (MODEL.md §2, §5).
+//! The engines against closed forms and the model's invariants (MODEL.md §2, §5). Every test
+//! that runs trials runs on both engines (`cpu::…`, `gpu::…`); the geometry's own closed forms
+//! are tested once.
 
-use swarmplc::conceal::Scheme;
-use swarmplc::engine::cpu::{ideal_twin, lossy_run, run_chunk, run_trial};
-use swarmplc::model::{form_err, initial_positions, move_delta, norm, sub, Consts, Frame, SwarmParams, V2};
-use swarmplc::plan::{Cell, Plan};
-use swarmplc::real::Precision;
-use swarmplc::rng::{self, key_of};
-use swarmplc::runner::{run_chunks, RunOptions};
+mod common;
+
+use swarmplc::engine::cpu::{ideal_twin, run_chunk};
+use swarmplc::engine::Engine;
+use swarmplc::model::outcome::TrialResult;
+use swarmplc::model::params::{Consts, Frame, SwarmParams};
+use swarmplc::model::plan::{Cell, Plan};
+use swarmplc::model::real::Precision;
+use swarmplc::model::rng::{self, key_of};
+use swarmplc::model::scheme::Scheme;
+use swarmplc::model::start::initial_positions;
+use swarmplc::model::step::{form_err, move_delta, vnorm, vsub, V2};
+use swarmplc::report::curves::Curves;
+use swarmplc::report::tables::{write_header, write_rows, write_table, TrialRow};
+use swarmplc::run::runner::{run_chunks, RunOptions};
 use swarmplc::spec::Experiment;
 
 fn experiment(extra: &str) -> Experiment {
     Experiment::parse(extra, "test", "test").unwrap()
 }
 
-fn cell(alpha: f64, scheme: Scheme) -> Cell {
-    Cell { alpha, threshold: rng::loss_threshold(alpha), scheme }
-}
-
-#[test]
-fn lossless_swarms_form_the_lattice() {
-    // Seed 1, trials 0..200. (Seed 2015 trial 94 is a one-in-4000 slow rearrangement still at
-    // 0.088 at step 210; see the next test.)
-    let exp = experiment("trials = 200\nseed = 1\nschemes = [\"zoh\"]\n[channel]\nalpha = [0.0]\n");
-    let plan = Plan::new(&exp);
-    let trials = run_chunk(&plan, Precision::F32, 0..200).unwrap();
-    let finals: Vec<f64> = trials.iter().map(|t| t.cells[0].form_err[210]).collect();
-    let worst = finals.iter().cloned().fold(0.0, f64::max);
-    assert!(worst < 0.05, "a trial ended at form_err {worst}");
-    let tight = finals.iter().filter(|&&f| f < 1e-3).count();
-    assert!(tight >= 180, "only {tight} of 200 trials below 1e-3");
-}
-
-#[test]
-fn the_slow_transient_of_seed_2015_settles_given_time() {
-    let exp = experiment("trials = 95\nseed = 2015\nschemes = [\"zoh\"]\n[swarm]\nsteps = 2000\n[channel]\nalpha = [0.0]\n");
-    let plan = Plan::new(&exp);
-    let k = plan.consts::<f32>();
-    let t = run_trial(&plan, &k, 94).unwrap();
-    assert!(t.cells[0].form_err[210] > 0.05, "the documented slow trial");
-    assert!(t.cells[0].form_err[2000] < 0.01, "ends at {}", t.cells[0].form_err[2000]);
+fn run(engine: &Engine, plan: &Plan, trials: std::ops::Range<u64>) -> Vec<TrialResult> {
+    engine.run_chunk(plan, Precision::F32, trials).unwrap().0
 }
 
 #[test]
@@ -47,13 +33,12 @@ fn an_equilateral_triangle_is_a_fixed_point() {
     let k = Consts::<f64>::new(&p);
     let h = 0.75f64.sqrt();
     let tri: Vec<V2<f64>> = vec![[0.3, 0.2], [1.3, 0.2], [0.8, 0.2 + h]];
-    let mut dist = vec![0.0; 9];
-    assert!(form_err(&tri, 1.0, &mut dist) < 1e-15);
-    let plan = Plan { swarm: p, cells: vec![cell(0.0, Scheme::Zoh)], key: key_of(1), trials: 0..1, channel: Default::default() };
+    assert!(form_err(&tri, 1.0) < 1e-15);
+    let plan = Plan { swarm: p, cells: vec![Cell::new(0.0, Scheme::Zoh)], key: key_of(1), trials: 0..1, channel: Default::default() };
     let traj = ideal_twin(&plan, &k, &tri);
     for (s, step) in traj.chunks(3).enumerate() {
         for (a, b) in step.iter().zip(&tri) {
-            assert!(norm(sub(*a, *b)) < 1e-12, "step {s}: {a:?} moved from {b:?}");
+            assert!(vnorm(vsub(*a, *b)) < 1e-12, "step {s}: {a:?} moved from {b:?}");
         }
     }
 }
@@ -68,130 +53,28 @@ fn with_infinite_gains_a_robot_jumps_to_the_target() {
     let h = 0.75f64.sqrt();
     let side = |r1: V2<f64>, t: V2<f64>, q: V2<f64>| t[0] * (q[1] - r1[1]) - t[1] * (q[0] - r1[0]);
     for (r1, r2) in [([1.0, -0.2], [0.4, 0.9]), ([-2.0, 0.5], [-1.0, -0.7]), ([3.0, 3.0], [4.0, 3.0])] {
-        let t = sub(r2, r1);
+        let t = vsub(r2, r1);
         let m = [(r1[0] + r2[0]) / 2.0, (r1[1] + r2[1]) / 2.0];
         let got = move_delta(r1, r2, &k).unwrap();
-        assert!((norm(sub(got, r1)) - norm(sub(got, r2))).abs() < 1e-12, "on the bisector");
-        assert!((norm(sub(got, m)) - h).abs() < 1e-12, "height √3/2");
+        assert!((vnorm(vsub(got, r1)) - vnorm(vsub(got, r2))).abs() < 1e-12, "on the bisector");
+        assert!((vnorm(vsub(got, m)) - h).abs() < 1e-12, "height √3/2");
         assert!(side(r1, t, got) * side(r1, t, [0.0, 0.0]) > 0.0, "on the robot's side");
     }
     // A pair one spacing apart: the rotation by −60° about r1 (the side of the origin).
     let (r1, r2) = ([3.0, 3.0], [4.0, 3.0]);
     let got = move_delta(r1, r2, &k).unwrap();
-    assert!(norm(sub(got, [3.5, 3.0 - h])) < 1e-12, "{got:?}");
+    assert!(vnorm(vsub(got, [3.5, 3.0 - h])) < 1e-12, "{got:?}");
     // The robot on the line through the pair: (p_i − m)·ν = 0 keeps ν = (−t_y, t_x)/|t|.
     let got = move_delta([0.0, 1.0], [0.0, -1.0], &k).unwrap();
-    assert!(norm(sub(got, [h, 0.0])) < 1e-12, "{got:?}");
+    assert!(vnorm(vsub(got, [h, 0.0])) < 1e-12, "{got:?}");
     assert_eq!(move_delta([1.0, 1.0], [1.0, 1.0], &k), None, "|t| = 0: no move");
 }
 
 #[test]
-fn a_lossless_lossy_run_is_the_ideal_twin_in_both_frames() {
-    for frame in ["relative", "global"] {
-        let exp = experiment(&format!("trials = 20\n[swarm]\nframe = \"{frame}\"\n[channel]\nalpha = [0.0]\n"));
-        let plan = Plan::new(&exp);
-        for t in run_chunk(&plan, Precision::F32, 0..20).unwrap() {
-            for (c, run) in plan.cells.iter().zip(&t.cells) {
-                assert!(run.l.iter().all(|&l| l == 0.0), "{frame} {}: l_α not 0", c.scheme);
-                assert_eq!(run.lost_total(), 0);
-            }
-        }
-    }
-}
-
-#[test]
-fn est_err_at_step_1_is_the_closed_form_hold_error_in_each_frame() {
-    // At step 1 every memory holds one sample (from step 0), so every scheme holds:
-    // global frame: ĉ = p_j(0); relative frame: ĉ = p_i(1) + p_j(0) − p_i(0).
-    for frame in [Frame::Global, Frame::Relative] {
-        let mut swarm = SwarmParams::defaults(10);
-        swarm.frame = frame;
-        let plan = Plan { swarm, cells: vec![cell(0.5, Scheme::Eef)], key: key_of(5), trials: 0..1, channel: Default::default() };
-        let k = plan.consts::<f64>();
-        let pos0 = initial_positions(plan.key, 0, 10, &k).unwrap();
-        let ideal = ideal_twin(&plan, &k, &pos0);
-        let run = lossy_run(&plan, &k, &plan.cells[0], 0, &pos0, &ideal, &mut ());
-        let p = |s: usize, i: usize| ideal[s * 10 + i]; // lossy = ideal up to step 1
-        let (mut sum, mut count) = (0.0, 0u32);
-        for i in 0..10 {
-            for j in (0..10).filter(|&j| j != i) {
-                if rng::is_lost(plan.key, 0, 1, i as u32, j as u32, plan.cells[0].threshold) {
-                    let belief = match frame {
-                        Frame::Global => p(0, j),
-                        Frame::Relative => [p(1, i)[0] + p(0, j)[0] - p(0, i)[0], p(1, i)[1] + p(0, j)[1] - p(0, i)[1]],
-                    };
-                    sum += norm(sub(belief, p(1, j)));
-                    count += 1;
-                }
-            }
-        }
-        assert!(count > 20);
-        assert_eq!(run.lost[1], count);
-        assert!((run.est_err_sum[1] - sum).abs() < 1e-12, "{frame:?}: {} vs {sum}", run.est_err_sum[1]);
-    }
-}
-
-#[test]
-fn frames_differ_under_loss_and_both_converge() {
-    let mut finals = Vec::new();
-    for frame in ["relative", "global"] {
-        let exp = experiment(&format!(
-            "trials = 40\nschemes = [\"zoh\", \"linear\"]\n[swarm]\nframe = \"{frame}\"\n[channel]\nalpha = [0.2]\n"
-        ));
-        let plan = Plan::new(&exp);
-        let trials = run_chunk(&plan, Precision::F64, 0..40).unwrap();
-        let mean_form: f64 = trials.iter().map(|t| t.cells[1].form_err[210]).sum::<f64>() / 40.0;
-        assert!(mean_form < 0.05, "{frame}: mean final form_err {mean_form}");
-        finals.push(trials[0].cells[1].l.clone());
-    }
-    assert_ne!(finals[0], finals[1], "the frame changes what linear extrapolates");
-}
-
-#[test]
-fn realised_loss_fraction_tracks_alpha() {
-    let exp = experiment("trials = 50\nschemes = [\"zoh\"]\n[channel]\nalpha = [0.2, 0.5]\n");
-    let plan = Plan::new(&exp);
-    let trials = run_chunk(&plan, Precision::F32, 0..50).unwrap();
-    for (c, alpha) in [(0, 0.2), (1, 0.5)] {
-        let lost: u64 = trials.iter().map(|t| t.cells[c].lost_total()).sum();
-        let packets: u64 = trials.iter().map(|t| t.cells[c].packets).sum();
-        assert_eq!(packets, 50 * 209 * 90);
-        let p = lost as f64 / packets as f64;
-        assert!((p - alpha).abs() < 4.0 * (alpha * (1.0 - alpha) / packets as f64).sqrt(), "{alpha}: {p}");
-    }
-}
-
-fn run_bytes(exp: &Experiment, precision: Precision, opts: RunOptions) -> Vec<u8> {
-    let plan = Plan::new(exp);
-    let mut bytes = Vec::new();
-    swarmplc::tables::write_trials_header(&mut bytes).unwrap();
-    let mut w = swarmplc::tables::TrialsWriter::new(&mut bytes, &plan);
-    let mut curves = swarmplc::results::Curves::new(plan.cells.len(), plan.swarm.steps);
-    run_chunks(&swarmplc::engine::Engine::Cpu, &plan, 0, precision, &opts, |ts| {
-        w.write(&plan, ts)?;
-        ts.iter().for_each(|t| curves.add(t));
-        Ok(())
-    })
-    .unwrap();
-    w.flush().unwrap();
-    swarmplc::tables::write_curves(&mut bytes, &plan, &curves).unwrap();
-    bytes
-}
-
-#[test]
-fn same_bytes_whatever_the_thread_count_or_chunk_size() {
-    let exp = experiment("trials = 37\nschemes = [\"eef\", \"ekf\"]\n[swarm]\nsteps = 60\n[channel]\nalpha = [0.3]\n");
-    let base = run_bytes(&exp, Precision::F32, RunOptions { chunk: Some(256), threads: Some(1), ..RunOptions::default() });
-    for (chunk, threads) in [(1, 2), (5, 2), (16, 1), (37, 3)] {
-        let other = run_bytes(&exp, Precision::F32, RunOptions { chunk: Some(chunk), threads: Some(threads), ..RunOptions::default() });
-        assert!(base == other, "chunk {chunk} threads {threads} changed the output");
-    }
-}
-
-#[test]
 fn f32_and_f64_agree_early_in_a_lossy_run() {
+    // The GPU engine computes in f32 only, so this is a CPU engine test.
     let exp = experiment("trials = 16\n[channel]\nalpha = [0.2]\n");
-    let plan = Plan::new(&exp);
+    let plan = exp.plan();
     let a = run_chunk(&plan, Precision::F32, 0..16).unwrap();
     let b = run_chunk(&plan, Precision::F64, 0..16).unwrap();
     for (ta, tb) in a.iter().zip(&b) {
@@ -200,6 +83,120 @@ fn f32_and_f64_agree_early_in_a_lossy_run() {
             for s in 0..=20 {
                 assert!((ca.l[s] - cb.l[s]).abs() < 1e-3, "step {s}: {} vs {}", ca.l[s], cb.l[s]);
             }
+        }
+    }
+}
+
+/// `trials.csv` and `curves.csv` of the plan's trials as one run writes them.
+fn run_bytes(engine: &Engine, exp: &Experiment, opts: RunOptions) -> Vec<u8> {
+    let plan = exp.plan();
+    let mut bytes = Vec::new();
+    write_header::<TrialRow, _>(&mut bytes).unwrap();
+    let mut curves = Curves::new(plan.cells.len(), plan.swarm.steps);
+    run_chunks(engine, &plan, 0, Precision::F32, &opts, |ts| {
+        let rows: Vec<TrialRow> =
+            ts.iter().flat_map(|t| plan.cells.iter().zip(&t.cells).map(|(c, r)| TrialRow::new(t.trial, c, r, 0.05))).collect();
+        write_rows(&mut bytes, &rows)?;
+        ts.iter().for_each(|t| curves.add(t));
+        Ok(())
+    })
+    .unwrap();
+    write_table(&mut bytes, &curves.rows(&plan)).unwrap();
+    bytes
+}
+
+engine_tests! {
+    fn lossless_swarms_form_the_lattice(engine) {
+        // Seed 1, trials 0..200. (Seed 2015 trial 94 is a one-in-4000 slow rearrangement still
+        // at 0.088 at step 210; see the next test.)
+        let plan = experiment("trials = 200\nseed = 1\nschemes = [\"zoh\"]\n[channel]\nalpha = [0.0]\n").plan();
+        let finals: Vec<f64> = run(engine, &plan, 0..200).iter().map(|t| t.cells[0].form_err[210]).collect();
+        let worst = finals.iter().cloned().fold(0.0, f64::max);
+        assert!(worst < 0.05, "a trial ended at form_err {worst}");
+        let tight = finals.iter().filter(|&&f| f < 1e-3).count();
+        assert!(tight >= 180, "only {tight} of 200 trials below 1e-3");
+    }
+
+    fn the_slow_transient_of_seed_2015_settles_given_time(engine) {
+        let plan = experiment("trials = 95\nseed = 2015\nschemes = [\"zoh\"]\n[swarm]\nsteps = 2000\n[channel]\nalpha = [0.0]\n").plan();
+        let t = &run(engine, &plan, 94..95)[0];
+        assert!(t.cells[0].form_err[210] > 0.05, "the documented slow trial");
+        assert!(t.cells[0].form_err[2000] < 0.01, "ends at {}", t.cells[0].form_err[2000]);
+    }
+
+    fn a_lossless_lossy_run_is_the_ideal_twin_in_both_frames(engine) {
+        for frame in ["relative", "global"] {
+            let plan = experiment(&format!("trials = 20\n[swarm]\nframe = \"{frame}\"\n[channel]\nalpha = [0.0]\n")).plan();
+            for t in run(engine, &plan, 0..20) {
+                for (c, r) in plan.cells.iter().zip(&t.cells) {
+                    assert!(r.l.iter().all(|&l| l == 0.0), "{frame} {}: l_α not 0", c.scheme);
+                    assert_eq!(r.lost_total(), 0);
+                }
+            }
+        }
+    }
+
+    fn est_err_at_step_1_is_the_closed_form_hold_error_in_each_frame(engine) {
+        // At step 1 every memory holds one sample (from step 0), so every scheme holds:
+        // global frame: ĉ = p_j(0); relative frame: ĉ = p_i(1) + p_j(0) − p_i(0). The lossy
+        // swarm is the ideal one up to step 1, whose positions come from the f64 ideal twin.
+        for frame in [Frame::Global, Frame::Relative] {
+            let mut swarm = SwarmParams::defaults(10);
+            swarm.frame = frame;
+            let plan = Plan { swarm, cells: vec![Cell::new(0.5, Scheme::Eef)], key: key_of(5), trials: 0..1, channel: Default::default() };
+            let k = plan.consts::<f64>();
+            let ideal = ideal_twin(&plan, &k, &initial_positions(plan.key, 0, 10, &k).unwrap());
+            let r = &run(engine, &plan, 0..1)[0].cells[0];
+            let p = |s: usize, i: usize| ideal[s * 10 + i];
+            let (mut sum, mut count) = (0.0, 0u32);
+            for i in 0..10 {
+                for j in (0..10).filter(|&j| j != i) {
+                    if rng::is_lost(plan.key, 0, 1, i as u32, j as u32, plan.cells[0].threshold) {
+                        let belief = match frame {
+                            Frame::Global => p(0, j),
+                            Frame::Relative => [p(1, i)[0] + p(0, j)[0] - p(0, i)[0], p(1, i)[1] + p(0, j)[1] - p(0, i)[1]],
+                        };
+                        sum += vnorm(vsub(belief, p(1, j)));
+                        count += 1;
+                    }
+                }
+            }
+            assert!(count > 20);
+            assert_eq!(r.lost[1], count);
+            assert!((r.est_err_sum[1] - sum).abs() < 1e-5 * sum, "{frame:?}: {} vs {sum}", r.est_err_sum[1]);
+        }
+    }
+
+    fn frames_differ_under_loss_and_both_converge(engine) {
+        let mut firsts = Vec::new();
+        for frame in ["relative", "global"] {
+            let plan = experiment(&format!("trials = 40\nschemes = [\"zoh\", \"linear\"]\n[swarm]\nframe = \"{frame}\"\n[channel]\nalpha = [0.2]\n")).plan();
+            let trials = run(engine, &plan, 0..40);
+            let mean_form: f64 = trials.iter().map(|t| t.cells[1].form_err[210]).sum::<f64>() / 40.0;
+            assert!(mean_form < 0.05, "{frame}: mean final form_err {mean_form}");
+            firsts.push(trials[0].cells[1].l.clone());
+        }
+        assert_ne!(firsts[0], firsts[1], "the frame changes what linear extrapolates");
+    }
+
+    fn realised_loss_fraction_tracks_alpha(engine) {
+        let plan = experiment("trials = 50\nschemes = [\"zoh\"]\n[channel]\nalpha = [0.2, 0.5]\n").plan();
+        let trials = run(engine, &plan, 0..50);
+        for (c, alpha) in [(0, 0.2), (1, 0.5)] {
+            let lost: u64 = trials.iter().map(|t| t.cells[c].lost_total()).sum();
+            let packets: u64 = trials.iter().map(|t| t.cells[c].packets).sum();
+            assert_eq!(packets, 50 * 209 * 90);
+            let p = lost as f64 / packets as f64;
+            assert!((p - alpha).abs() < 4.0 * (alpha * (1.0 - alpha) / packets as f64).sqrt(), "{alpha}: {p}");
+        }
+    }
+
+    fn same_bytes_whatever_the_thread_count_or_chunk_size(engine) {
+        let exp = experiment("trials = 37\nschemes = [\"eef\", \"ekf\"]\n[swarm]\nsteps = 60\n[channel]\nalpha = [0.3]\n");
+        let base = run_bytes(engine, &exp, RunOptions { chunk: Some(256), threads: Some(1), ..RunOptions::default() });
+        for (chunk, threads) in [(1, 2), (5, 2), (16, 1), (37, 3)] {
+            let other = run_bytes(engine, &exp, RunOptions { chunk: Some(chunk), threads: Some(threads), ..RunOptions::default() });
+            assert!(base == other, "chunk {chunk} threads {threads} changed the output");
         }
     }
 }

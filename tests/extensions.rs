@@ -7,10 +7,10 @@ use common::swarmplc;
 use std::fs;
 
 use swarmplc::engine::cpu::run_chunk;
-use swarmplc::plan::{burst_thresholds, Plan};
-use swarmplc::real::Precision;
-use swarmplc::results::TrialResult;
-use swarmplc::rng::{self, key_of};
+use swarmplc::model::outcome::TrialResult;
+use swarmplc::model::plan::{burst_thresholds, Plan};
+use swarmplc::model::real::Precision;
+use swarmplc::model::rng::{self, key_of};
 use swarmplc::spec::Experiment;
 
 fn exp(text: &str) -> Experiment {
@@ -18,7 +18,7 @@ fn exp(text: &str) -> Experiment {
 }
 
 fn run(text: &str, trials: u64) -> (Plan, Vec<TrialResult>) {
-    let plan = Plan::new(&exp(text));
+    let plan = exp(text).plan();
     let r = run_chunk(&plan, Precision::F64, 0..trials).unwrap();
     (plan, r)
 }

@@ -2,30 +2,17 @@
 //! fail under CI=true when none is found, and skip with a notice elsewhere.
 
 mod common;
-use common::{swarmplc, bin};
+use common::{bin, gpu, swarmplc, trials_of};
 
 use std::fs;
 use std::path::Path;
 
-use swarmplc::conceal::Scheme;
 use swarmplc::engine::cpu;
-use swarmplc::engine::gpu::Gpu;
-use swarmplc::plan::Plan;
-use swarmplc::real::Precision;
-use swarmplc::rng;
+use swarmplc::model::real::Precision;
+use swarmplc::model::rng;
+use swarmplc::model::scheme::Scheme;
 use swarmplc::spec::Experiment;
 use swarmplc::validate::{curves, draws, early_steps, validate};
-
-fn gpu() -> Option<Gpu> {
-    match Gpu::open(None, false) {
-        Ok(g) => Some(g),
-        Err(e) if std::env::var("CI").as_deref() == Ok("true") => panic!("CI=true and no GPU adapter: {e}"),
-        Err(e) => {
-            eprintln!("skipping: no GPU adapter ({e})");
-            None
-        }
-    }
-}
 
 fn experiment(text: &str) -> Experiment {
     Experiment::parse(text, "test", "test").unwrap()
@@ -33,7 +20,7 @@ fn experiment(text: &str) -> Experiment {
 
 #[test]
 fn wgsl_philox_reproduces_the_known_answer_vectors() {
-    let Some(g) = gpu() else { return };
+    let Some(g) = gpu("wgsl_philox_reproduces_the_known_answer_vectors") else { return };
     let kats = rng::kat_vectors();
     assert_eq!(kats.len(), 3);
     let got = g.philox(&kats.iter().map(|(c, k, _)| (*c, *k)).collect::<Vec<_>>()).unwrap();
@@ -50,8 +37,8 @@ fn wgsl_philox_reproduces_the_known_answer_vectors() {
 
 #[test]
 fn wgsl_schemes_give_the_errata_values() {
-    let Some(g) = gpu() else { return };
-    let plan = Plan::new(&experiment("trials = 1\n"));
+    let Some(g) = gpu("wgsl_schemes_give_the_errata_values") else { return };
+    let plan = experiment("trials = 1\n").plan();
     let x = |t: i32| (1.5 * 0.7f64.powi(t) + 0.3 * t as f64 - 2.0) as f32;
     let got = g.predict_after(&plan, &[(Scheme::Ee, vec![0.8, 1.28]), (Scheme::Eef, (0..4).map(x).collect())]).unwrap();
     assert!((got[0] - 1.568).abs() < 2e-6, "{}", got[0]);
@@ -60,7 +47,7 @@ fn wgsl_schemes_give_the_errata_values() {
 
 #[test]
 fn gpu_agrees_with_cpu_on_the_default_experiment() {
-    let Some(g) = gpu() else { return };
+    let Some(g) = gpu("gpu_agrees_with_cpu_on_the_default_experiment") else { return };
     let v = validate(&g, &Experiment::default_experiment(), 256).unwrap();
     for c in &v.checks {
         eprintln!("{} {}: {}", if c.passed { "PASS" } else { "FAIL" }, c.name, c.detail);
@@ -78,7 +65,7 @@ fn gpu_agrees_with_cpu_on_the_default_experiment() {
 fn the_agreement_checks_catch_disagreement() {
     // No GPU needed: CPU results against perturbed copies of themselves.
     let exp = experiment("trials = 40\nschemes = [\"zoh\", \"eef\"]\n[swarm]\nsteps = 40\n[channel]\nalpha = [0.3]\n");
-    let plan = Plan::new(&exp);
+    let plan = exp.plan();
     let c = cpu::run_chunk(&plan, Precision::F32, 0..40).unwrap();
     assert!(draws(&c, &c).passed && early_steps(&c, &c).passed && curves(&plan, &c, &c).passed);
     let mut lost = c.clone();
@@ -98,8 +85,8 @@ fn the_agreement_checks_catch_disagreement() {
 
 #[test]
 fn gpu_chunks_do_not_change_a_result() {
-    let Some(g) = gpu() else { return };
-    let plan = Plan::new(&experiment("trials = 12\nschemes = [\"eef\", \"ekf\"]\n[swarm]\nsteps = 40\n[channel]\nalpha = [0.5]\n"));
+    let Some(g) = gpu("gpu_chunks_do_not_change_a_result") else { return };
+    let plan = experiment("trials = 12\nschemes = [\"eef\", \"ekf\"]\n[swarm]\nsteps = 40\n[channel]\nalpha = [0.5]\n").plan();
     let (whole, _) = g.run_chunk(&plan, 0..12).unwrap();
     let mut parts = g.run_chunk(&plan, 0..5).unwrap().0;
     parts.extend(g.run_chunk(&plan, 5..12).unwrap().0);
@@ -116,7 +103,7 @@ const SMALL: &str = "name = \"small\"\ntrials = 20\nschemes = [\"zoh\", \"eef\",
 
 #[test]
 fn run_with_the_gpu_backend_writes_what_the_cpu_backend_writes() {
-    let Some(_) = gpu() else { return };
+    let Some(_) = gpu("run_with_the_gpu_backend_writes_what_the_cpu_backend_writes") else { return };
     let dir = tempfile::tempdir().unwrap();
     fs::write(dir.path().join("small.toml"), SMALL).unwrap();
     for (backend, out) in [("cpu", "c"), ("gpu", "g"), ("gpu", "g2")] {
@@ -134,23 +121,19 @@ fn run_with_the_gpu_backend_writes_what_the_cpu_backend_writes() {
     let chunked: serde_json::Value = serde_json::from_str(&read("g2", "manifest.json")).unwrap();
     assert_eq!(chunked["engine"]["chunk_trials"], 24, "1 MiB forces several chunks");
     assert_eq!(read("g", "trials.csv"), read("g2", "trials.csv"), "chunking changed the GPU output");
-    let rows = |d: &str| -> Vec<Vec<String>> {
-        read(d, "trials.csv").lines().skip(1).map(|l| l.split(',').map(String::from).collect()).collect()
-    };
-    let (c, g) = (rows("c"), rows("g"));
+    let (c, g) = (trials_of(&dir.path().join("c")), trials_of(&dir.path().join("g")));
     assert_eq!(c.len(), 60 * 6);
     let mut close = 0;
     for (a, b) in c.iter().zip(&g) {
-        assert_eq!((&a[0], &a[1], &a[2], &a[8]), (&b[0], &b[1], &b[2], &b[8]), "trial, cell and realised losses match exactly");
-        let (x, y): (f64, f64) = (a[3].parse().unwrap(), b[3].parse().unwrap());
-        close += ((x - y).abs() <= 1e-3) as usize;
+        assert_eq!((a.trial, a.cell, a.lost_fraction), (b.trial, b.cell, b.lost_fraction), "trial, cell and realised losses match exactly");
+        close += ((a.l_mean - b.l_mean).abs() <= 1e-3) as usize;
     }
     assert!(close as f64 >= 0.99 * c.len() as f64, "l_mean within 1e-3 in only {close} of {} rows", c.len());
 }
 
 #[test]
 fn bad_gpu_requests_are_refused() {
-    let Some(_) = gpu() else { return };
+    let Some(_) = gpu("bad_gpu_requests_are_refused") else { return };
     let dir = tempfile::tempdir().unwrap();
     fs::write(dir.path().join("small.toml"), SMALL).unwrap();
     for (args, words) in [
@@ -170,7 +153,7 @@ fn bad_gpu_requests_are_refused() {
 
 #[test]
 fn adapters_lists_the_adapter_in_use() {
-    let Some(g) = gpu() else { return };
+    let Some(g) = gpu("adapters_lists_the_adapter_in_use") else { return };
     let o = swarmplc(Path::new("."), &["adapters"]);
     assert!(o.status.success());
     let out = String::from_utf8_lossy(&o.stdout);
@@ -181,7 +164,7 @@ fn adapters_lists_the_adapter_in_use() {
 
 #[test]
 fn a_gpu_run_that_fails_mid_way_resumes_to_the_same_bytes() {
-    let Some(_) = gpu() else { return };
+    let Some(_) = gpu("a_gpu_run_that_fails_mid_way_resumes_to_the_same_bytes") else { return };
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     fs::write(d.join("small.toml"), SMALL).unwrap();

@@ -1,7 +1,8 @@
 //! Philox4x32-10 against Random123's known answers, and the counter layout of MODEL.md §4.
 
-use swarmplc::model::{initial_positions, Consts, SwarmParams};
-use swarmplc::rng::{self, is_lost, key_of, loss_threshold, philox4x32_10};
+use swarmplc::model::params::{Consts, SwarmParams};
+use swarmplc::model::rng::{self, is_lost, key_of, loss_threshold, philox4x32_10};
+use swarmplc::model::start::initial_positions;
 
 #[test]
 fn philox_reproduces_the_known_answer_vectors() {

@@ -2,12 +2,14 @@
 //! histories and configurations, and the extreme swarms by name.
 
 use proptest::prelude::*;
-use swarmplc::conceal::{predict_after, Scheme};
 use swarmplc::engine::cpu::{ideal_twin, lossy_run, run_trial};
-use swarmplc::model::{Consts, Frame, SwarmParams, V2};
-use swarmplc::plan::{Cell, Plan};
-use swarmplc::results::CellRun;
-use swarmplc::rng::{key_of, loss_threshold};
+use swarmplc::model::conceal::predict_after;
+use swarmplc::model::outcome::CellRun;
+use swarmplc::model::params::{Consts, Frame, SwarmParams};
+use swarmplc::model::plan::{Cell, Plan};
+use swarmplc::model::rng::key_of;
+use swarmplc::model::scheme::Scheme;
+use swarmplc::model::step::V2;
 
 fn finite_f64() -> impl Strategy<Value = f64> {
     prop_oneof![
@@ -30,7 +32,7 @@ fn assert_finite(run: &CellRun, what: &str) {
 }
 
 fn plan(swarm: SwarmParams, alpha: f64, scheme: Scheme) -> Plan {
-    Plan { swarm, cells: vec![Cell { alpha, threshold: loss_threshold(alpha), scheme }], key: key_of(11), trials: 0..1, channel: Default::default() }
+    Plan { swarm, cells: vec![Cell::new(alpha, scheme)], key: key_of(11), trials: 0..1, channel: Default::default() }
 }
 
 /// One lossy run from given positions.

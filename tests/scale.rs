@@ -2,7 +2,7 @@
 //! change a trial.
 
 mod common;
-use common::{bin, first_error_line, swarmplc};
+use common::{bin, curves_of, first_error_line, swarmplc, trials_of};
 
 use std::fs;
 use std::path::Path;
@@ -25,20 +25,17 @@ fn read(dir: &Path, f: &str) -> String {
     fs::read_to_string(dir.join(f)).unwrap()
 }
 
-/// Every number of two curves tables within `rel` relative; labels and counts exact.
-fn curves_close(a: &str, b: &str, rel: f64) {
-    let (a, b): (Vec<&str>, Vec<&str>) = (a.lines().collect(), b.lines().collect());
+/// Every number of two curves tables within `rel` relative; keys and counts exact.
+fn curves_close(a: &Path, b: &Path, rel: f64) {
+    let (a, b) = (curves_of(a), curves_of(b));
     assert_eq!(a.len(), b.len());
-    for (x, y) in a.iter().zip(&b).skip(1) {
-        let (x, y): (Vec<&str>, Vec<&str>) = (x.split(',').collect(), y.split(',').collect());
-        assert_eq!(x[..4], y[..4], "alpha, scheme, step and trial count are exact");
-        for (u, v) in x[4..].iter().zip(&y[4..]) {
-            if u.is_empty() || v.is_empty() {
-                assert_eq!(u, v);
-                continue;
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!((x.cell, x.step, x.trials), (y.cell, y.step, y.trials), "alpha, scheme, step and trial count are exact");
+        for (u, v) in [(x.l_mean, y.l_mean), (x.l_sd, y.l_sd), (x.l_sem, y.l_sem), (x.est_err_mean, y.est_err_mean), (x.form_err_mean, y.form_err_mean)] {
+            match (u, v) {
+                (Some(u), Some(v)) => assert!((u - v).abs() <= rel * v.abs(), "{u} vs {v}"),
+                _ => assert_eq!(u, v),
             }
-            let (u, v): (f64, f64) = (u.parse().unwrap(), v.parse().unwrap());
-            assert!((u - v).abs() <= rel * v.abs(), "{u} vs {v}");
         }
     }
 }
@@ -52,9 +49,8 @@ fn four_shards_merge_into_the_unsharded_run() {
         ok(&swarmplc(d, &["run", "sw.toml", "--quiet", "--backend", "cpu", "--shard", &format!("{k}/4")]));
     }
     // Shard 1 of 4 of 45 trials holds trials 11..=21.
-    let s1 = read(d, "results/sw.shard-1-of-4/trials.csv");
-    let trials: Vec<&str> = s1.lines().skip(1).map(|l| l.split(',').next().unwrap()).collect();
-    assert_eq!((trials.first(), trials.last(), trials.len()), (Some(&"11"), Some(&"21"), 11 * 6));
+    let trials: Vec<u64> = trials_of(&d.join("results/sw.shard-1-of-4")).iter().map(|r| r.trial).collect();
+    assert_eq!((trials.first(), trials.last(), trials.len()), (Some(&11), Some(&21), 11 * 6));
     // Shards given in any order.
     let shards: Vec<String> = [2, 0, 3, 1].iter().map(|k| format!("results/sw.shard-{k}-of-4")).collect();
     let mut args = vec!["merge"];
@@ -62,7 +58,7 @@ fn four_shards_merge_into_the_unsharded_run() {
     args.extend(["--out", "merged"]);
     ok(&swarmplc(d, &args));
     assert_eq!(read(d, "merged/trials.csv"), read(d, "results/sw/trials.csv"), "the same rows in the same order");
-    curves_close(&read(d, "merged/curves.csv"), &read(d, "results/sw/curves.csv"), 1e-12);
+    curves_close(&d.join("merged"), &d.join("results/sw"), 1e-12);
     let m: serde_json::Value = serde_json::from_str(&read(d, "merged/manifest.json")).unwrap();
     assert_eq!(m["merged_from"].as_array().unwrap().len(), 4);
     assert_eq!(m["trial_range"], serde_json::json!([0, 45]));
@@ -158,8 +154,11 @@ fn a_fault_keeps_finished_chunks_and_resume_finishes() {
     assert_eq!(o.status.code(), Some(1));
     let e = first_error_line(&o);
     assert!(e.contains("stopped after trial 20") && e.contains("--resume") && e.contains("injected fault after chunk 2"), "{e}");
-    let kept = read(d, ".f.partial/trials.csv");
-    assert_eq!(kept.lines().count(), 1 + 20 * 6, "the two finished chunks are kept");
+    let kept = swarmplc::report::tables::read_all::<swarmplc::report::tables::TrialRow>(
+        &d.join(".f.partial/trials.csv"),
+        swarmplc::report::tables::trial_keys(0..20, &swarmplc::report::summary::cell_keys(&swarmplc::spec::Experiment::parse(EXP, "sw", "sw").unwrap())),
+    );
+    assert_eq!(kept.unwrap().len(), 20 * 6, "the two finished chunks are kept, whole");
     // A second fault during the resumed run, then a clean finish.
     assert_eq!(run(&["--resume"], Some("1")).status.code(), Some(1));
     ok(&run(&["--resume"], None));

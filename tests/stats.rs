@@ -2,11 +2,11 @@
 //! and the report tables against values recomputed from trials.csv.
 
 mod common;
-use common::swarmplc;
+use common::{pairs_of, summary_of, swarmplc, trials_of};
 
 use std::fs;
-use std::path::Path;
-use swarmplc::stats::{bootstrap_ci, holm, iqm, mean, median, sd, wilcoxon_p};
+use swarmplc::model::scheme::Scheme;
+use swarmplc::report::stats::{bootstrap_ci, holm, iqm, mean, median, sd, wilcoxon_p};
 
 fn fixtures() -> serde_json::Value {
     serde_json::from_str(include_str!("data/stats_fixtures.json")).unwrap()
@@ -55,7 +55,7 @@ fn bootstrap_interval_is_seeded_and_about_the_normal_interval() {
     // 400 values of a known spread: the percentile interval of the mean is close to
     // mean ± 1.96·sd/√n.
     let x: Vec<f64> = (0..400).map(|i| ((i * 7919) % 400) as f64 / 400.0).collect();
-    let key = swarmplc::rng::key_of(3);
+    let key = swarmplc::model::rng::key_of(3);
     let (lo, hi) = bootstrap_ci(&x, 2000, key, 0).unwrap();
     assert_eq!(bootstrap_ci(&x, 2000, key, 0), Some((lo, hi)), "same seed, same interval");
     assert_ne!(bootstrap_ci(&x, 2000, key, 1), Some((lo, hi)), "another stream, another interval");
@@ -68,14 +68,6 @@ fn bootstrap_interval_is_seeded_and_about_the_normal_interval() {
 
 const EXP: &str = "name = \"st\"\ntrials = 60\nschemes = [\"zoh\", \"linear\", \"eef\"]\n[swarm]\nsteps = 60\n[channel]\nalpha = [0.0, 0.4]\n";
 
-type Rows = Vec<Vec<String>>;
-
-fn table(path: &Path) -> (Vec<String>, Rows) {
-    let text = fs::read_to_string(path).unwrap();
-    let mut lines = text.lines().map(|l| l.split(',').map(String::from).collect::<Vec<_>>());
-    (lines.next().unwrap(), lines.collect())
-}
-
 #[test]
 fn report_tables_agree_with_trials_csv() {
     let dir = tempfile::tempdir().unwrap();
@@ -84,43 +76,42 @@ fn report_tables_agree_with_trials_csv() {
     let o = swarmplc(d, &["run", "st.toml", "--quiet", "--backend", "cpu", "--bootstrap", "500"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let out = d.join("results/st");
-    let (_, trials) = table(&out.join("trials.csv"));
-    let l_mean = |alpha: &str, scheme: &str| -> Vec<f64> {
-        trials.iter().filter(|r| r[1] == alpha && r[2] == scheme).map(|r| r[3].parse().unwrap()).collect()
+    let trials = trials_of(&out);
+    let l_mean = |alpha: f64, scheme: Scheme| -> Vec<f64> {
+        trials.iter().filter(|r| r.cell.alpha == alpha && r.cell.scheme == scheme).map(|r| r.l_mean).collect()
     };
-    let (head, summary) = table(&out.join("summary.csv"));
-    assert_eq!(head.len(), 19);
+    let summary = summary_of(&out);
     assert_eq!(summary.len(), 6);
     for r in &summary {
-        let x = l_mean(&r[0], &r[1]);
-        assert_eq!(r[2], "60");
-        assert!(close(r[3].parse().unwrap(), x.iter().sum::<f64>() / 60.0, 1e-12));
-        let (lo, hi): (f64, f64) = (r[7].parse().unwrap(), r[8].parse().unwrap());
-        assert!(lo <= r[3].parse().unwrap() && r[3].parse::<f64>().unwrap() <= hi, "{r:?}");
+        let x = l_mean(r.cell.alpha, r.cell.scheme);
+        assert_eq!(r.trials, 60);
+        let m = r.l_mean.mean.unwrap();
+        assert!(close(m, x.iter().sum::<f64>() / 60.0, 1e-12));
+        let (lo, hi) = (r.l_mean.ci_low.unwrap(), r.l_mean.ci_high.unwrap());
+        assert!(lo <= m && m <= hi, "{r:?}");
     }
     // Ranks are 1..=3 at α = 0.4 (at α = 0 all schemes tie at rank 1).
-    let mut ranks: Vec<&str> = summary.iter().filter(|r| r[0] == "0.4").map(|r| r[18].as_str()).collect();
+    let mut ranks: Vec<usize> = summary.iter().filter(|r| r.cell.alpha == 0.4).map(|r| r.rank).collect();
     ranks.sort();
-    assert_eq!(ranks, ["1", "2", "3"]);
-    assert!(summary.iter().filter(|r| r[0] == "0").all(|r| r[18] == "1"));
-    let (head, pairs) = table(&out.join("pairs.csv"));
-    assert_eq!(head.len(), 13);
+    assert_eq!(ranks, [1, 2, 3]);
+    assert!(summary.iter().filter(|r| r.cell.alpha == 0.0).all(|r| r.rank == 1));
+    let pairs = pairs_of(&out);
     assert_eq!(pairs.len(), 2 * 3);
     for r in &pairs {
-        let (a, b) = (l_mean(&r[0], &r[1]), l_mean(&r[0], &r[2]));
+        let (a, b) = (l_mean(r.alpha, r.a), l_mean(r.alpha, r.b));
         let d: Vec<f64> = a.iter().zip(&b).map(|(x, y)| x - y).collect();
-        let (wins, ties) = (d.iter().filter(|&&v| v < 0.0).count(), d.iter().filter(|&&v| v == 0.0).count());
-        assert_eq!((r[10].parse::<usize>().unwrap(), r[11].parse::<usize>().unwrap()), (wins, ties));
-        assert_eq!(r[10].parse::<usize>().unwrap() + r[11].parse::<usize>().unwrap() + r[12].parse::<usize>().unwrap(), 60);
-        assert!(close(r[9].parse().unwrap(), (wins as f64 + ties as f64 / 2.0) / 60.0, 1e-12));
-        if r[0] == "0" {
+        let (wins, ties) = (d.iter().filter(|&&v| v < 0.0).count() as u64, d.iter().filter(|&&v| v == 0.0).count() as u64);
+        assert_eq!((r.wins, r.ties), (wins, ties));
+        assert_eq!(r.wins + r.ties + r.losses, 60);
+        assert!(close(r.prob_improvement.unwrap(), (wins as f64 + ties as f64 / 2.0) / 60.0, 1e-12));
+        if r.alpha == 0.0 {
             // Without loss every scheme is the ideal twin: all ties, no test.
-            assert_eq!((r[4].as_str(), r[7].as_str(), r[8].as_str(), ties), ("0", "", "", 60));
+            assert_eq!((r.mean_diff, r.p_wilcoxon, r.p_holm, ties), (Some(0.0), None, None, 60));
         } else {
-            assert!(close(r[4].parse().unwrap(), d.iter().sum::<f64>() / 60.0, 1e-9));
-            let p: f64 = r[7].parse().unwrap();
+            assert!(close(r.mean_diff.unwrap(), d.iter().sum::<f64>() / 60.0, 1e-9));
+            let p = r.p_wilcoxon.unwrap();
             assert!(close(p, wilcoxon_p(&d).unwrap(), 1e-12));
-            assert!(r[8].parse::<f64>().unwrap() >= p, "Holm never lowers a p-value");
+            assert!(r.p_holm.unwrap() >= p, "Holm never lowers a p-value");
         }
     }
     // `report` rebuilds the same bytes from trials.csv alone.
@@ -168,12 +159,11 @@ fn the_report_page_is_self_contained_and_states_the_paper_claims() {
     assert!(!page.replace("http://www.w3.org/2000/svg", "").contains("http"));
     assert_eq!(page.matches("<svg").count(), 4, "two curve plots and two sweep plots, inline");
     // One row per (better, worse, α) claim, plus the α, lattice and cost claims.
-    let (_, pairs) = table(&out.join("pairs.csv"));
     assert_eq!(page.matches("keeps the swarm closer to the lossless one than").count(), 2 * 3 * 2);
-    for r in pairs.iter().filter(|r| r[1] == "eef" && r[2] == "ekf") {
-        let (d, p): (f64, f64) = (r[4].parse().unwrap(), r[8].parse().unwrap());
+    for r in pairs_of(&out).iter().filter(|r| (r.a, r.b) == (Scheme::Eef, Scheme::Ekf)) {
+        let (d, p) = (r.mean_diff.unwrap(), r.p_holm.unwrap());
         let want = if p >= 0.05 { "not shown" } else if d < 0.0 { "supported" } else { "contradicted" };
-        let row = page.split("<tr>").find(|row| row.contains(&format!("than ekf (α = {})", r[0]))).unwrap();
+        let row = page.split("<tr>").find(|row| row.contains(&format!("eef keeps the swarm closer to the lossless one than ekf (α = {})", r.alpha))).unwrap();
         assert!(row.contains(want), "{row} should say {want}");
     }
     assert!(page.contains("larger α hurts every scheme") && page.contains("form its lattice faster"));

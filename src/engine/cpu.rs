@@ -1,12 +1,15 @@
 //! The reference engine (MODEL.md §2, §5): the ideal twin once per trial, then every cell's
 //! lossy run against it. Trials run in parallel; each is a pure function of its index.
 
-use crate::conceal::{with_memory, LinkMemory};
-use crate::model::{self, form_err, in_range, initial_positions, move_delta, select_neighbors, sub, Beliefs, Consts, Frame, Selection, TooDense, V2};
-use crate::plan::{Cell, Plan};
-use crate::real::{Precision, Real};
-use crate::results::{CellRun, TrialResult};
-use crate::rng;
+use crate::model::conceal::LinkMemory;
+use crate::model::outcome::{CellRun, TrialResult};
+use crate::model::params::{Consts, Frame};
+use crate::model::plan::{burst_thresholds, Cell, Plan};
+use crate::model::real::{Precision, Real};
+use crate::model::rng;
+use crate::model::scheme::with_memory;
+use crate::model::start::{initial_positions, TooDense};
+use crate::model::step::{form_err, in_range, l_alpha, robot_update, vadd, vnorm, vsub, Beliefs, V2};
 use rayon::prelude::*;
 use std::ops::Range;
 
@@ -45,20 +48,6 @@ pub fn run_trial<R: Real>(plan: &Plan, k: &Consts<R>, trial: u64) -> Result<Tria
     Ok(TrialResult { trial, cells })
 }
 
-/// Robot i's displacement and neighbor choice from its beliefs (entry i unused).
-#[inline]
-fn robot_update<R: Real>(b: &mut Beliefs<R>, i: usize, k: &Consts<R>) -> (V2<R>, Option<Selection<R>>) {
-    match select_neighbors(b, i) {
-        None => ([R::zero(); 2], None),
-        Some(sel) => (move_delta(b.get(sel.n1), b.get(sel.n2), k).unwrap_or([R::zero(); 2]), Some(sel)),
-    }
-}
-
-#[inline(always)]
-fn add<R: Real>(a: V2<R>, b: V2<R>) -> V2<R> {
-    [a[0] + b[0], a[1] + b[1]]
-}
-
 /// The lossless swarm: positions at s = 0..S, flattened (S + 1)·n.
 pub fn ideal_twin<R: Real>(plan: &Plan, k: &Consts<R>, pos0: &[V2<R>]) -> Vec<V2<R>> {
     let n = pos0.len();
@@ -71,23 +60,15 @@ pub fn ideal_twin<R: Real>(plan: &Plan, k: &Consts<R>, pos0: &[V2<R>]) -> Vec<V2
         let cur = &traj[s * n..(s + 1) * n];
         for i in 0..n {
             for j in 0..n {
-                let truth = sub(cur[j], cur[i]);
+                let truth = vsub(cur[j], cur[i]);
                 rel.set(j, truth);
-                if k.range.is_some() {
-                    rel.set_present(j, in_range(truth, k.range));
-                }
+                rel.present[j] = in_range(truth, k.range);
             }
-            next[i] = add(cur[i], robot_update(&mut rel, i, k).0);
+            next[i] = vadd(cur[i], robot_update(&rel, i, k).0);
         }
         traj.extend_from_slice(&next);
     }
     traj
-}
-
-/// l_α: mean distance between two swarms.
-fn mean_distance<R: Real>(a: &[V2<R>], b: &[V2<R>]) -> R {
-    let total = a.iter().zip(b).fold(R::zero(), |acc, (p, q)| acc + model::norm(sub(*p, *q)));
-    total / R::c(a.len() as f64)
 }
 
 /// One cell's lossy run of trial t against its ideal twin.
@@ -156,7 +137,7 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
         let n = self.pos.len();
         let frame = plan.swarm.frame;
         let draws = s > 0 && cell.threshold > 0;
-        let burst = plan.channel.burst.map(|b| crate::plan::burst_thresholds(cell.alpha, b));
+        let burst = plan.channel.burst.map(|b| burst_thresholds(cell.alpha, b));
         let noise = plan.channel.noise;
         let mut err = R::zero();
         let (mut lost_count, mut drawn) = (0u32, 0u32);
@@ -173,7 +154,7 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
                 if j == i {
                     continue;
                 }
-                let truth = sub(self.pos[j], me);
+                let truth = vsub(self.pos[j], me);
                 let mut seen = match frame {
                     Frame::Relative => truth,
                     Frame::Global => self.pos[j],
@@ -183,8 +164,9 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
                     seen = [seen[0] + R::c(noise * nx), seen[1] + R::c(noise * ny)];
                 }
                 let l = i * n + j;
-                if k.range.is_some() && !in_range(truth, k.range) {
-                    self.rel.set_present(j, false);
+                let present = in_range(truth, k.range);
+                self.rel.present[j] = present;
+                if !present {
                     self.fresh[l] = true;
                     continue;
                 }
@@ -229,17 +211,17 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
                 };
                 let r = match frame {
                     Frame::Relative => belief,
-                    Frame::Global => sub(belief, me),
+                    Frame::Global => vsub(belief, me),
                 };
                 self.rel.set(j, r);
                 if lost {
-                    robot_err = robot_err + model::norm(sub(r, truth));
+                    robot_err = robot_err + vnorm(vsub(r, truth));
                     lost_count += 1;
                 }
             }
             err = err + robot_err;
-            let (delta, sel) = robot_update(&mut self.rel, i, k);
-            self.next[i] = add(me, delta);
+            let (delta, sel) = robot_update(&self.rel, i, k);
+            self.next[i] = vadd(me, delta);
             self.neighbors[i] = sel.map(|x| (x.n1, x.n2));
             self.margins[i] = sel.map_or(R::infinity(), |x| x.margin);
         }
@@ -272,17 +254,16 @@ fn lossy_run_with<R: Real, M: LinkMemory<R>>(
         packets: 0,
     };
     let mut state = LossyState::<R, M>::new(pos0, k);
-    let mut pair_sq = vec![R::zero(); n * n];
-    run.l.push(mean_distance(&state.pos, &ideal[..n]).f64());
-    run.form_err.push(form_err(&state.pos, k.spacing, &mut pair_sq).f64());
+    run.l.push(l_alpha(&state.pos, &ideal[..n]).f64());
+    run.form_err.push(form_err(&state.pos, k.spacing).f64());
     for s in 0..steps {
         let c = state.step(plan, k, cell, t, s);
         obs.step(s, state.previous(), Some(&state.neighbors));
         run.est_err_sum[s] = c.err.f64();
         run.lost[s] = c.lost;
         run.packets += c.drawn as u64;
-        run.l.push(mean_distance(&state.pos, &ideal[(s + 1) * n..(s + 2) * n]).f64());
-        run.form_err.push(form_err(&state.pos, k.spacing, &mut pair_sq).f64());
+        run.l.push(l_alpha(&state.pos, &ideal[(s + 1) * n..(s + 2) * n]).f64());
+        run.form_err.push(form_err(&state.pos, k.spacing).f64());
     }
     obs.step(steps, &state.pos, None);
     run

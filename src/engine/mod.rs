@@ -1,16 +1,28 @@
 //! The engines: each turns a plan and a range of trial indices into `TrialResult`s, the same
-//! record whichever engine made it.
+//! record whichever engine made it. `Engine` is the one interface the rest of the crate uses.
 pub mod cpu;
 pub mod gpu;
 
 use crate::error::InputError;
-use crate::plan::Plan;
-use crate::real::Precision;
-use crate::results::TrialResult;
-use crate::spec::Backend;
+use crate::model::outcome::TrialResult;
+use crate::model::plan::Plan;
+use crate::model::real::Precision;
 use anyhow::Result;
 use gpu::{Gpu, GpuTiming};
+use serde::{Deserialize, Serialize};
 use std::ops::Range;
+
+/// Which engine a run asks for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Backend {
+    /// The CPU reference engine.
+    Cpu,
+    /// The GPU engine on any adapter, software ones included.
+    Gpu,
+    /// A hardware GPU when there is one, else the CPU engine.
+    Auto,
+}
 
 /// Trials per CPU chunk unless told otherwise: enough to keep every core busy, small enough
 /// that a chunk of per-step series stays a few tens of MiB.
@@ -41,7 +53,7 @@ impl Engine {
     /// says which on stderr.
     pub fn open(req: &EngineRequest) -> Result<Engine, InputError> {
         let f32_only = |what: &str| {
-            InputError(format!("{what}: the GPU engine computes in f32; use --precision f32, or --backend cpu for f64"))
+            InputError::new(format!("{what}: the GPU engine computes in f32; use --precision f32, or --backend cpu for f64"))
         };
         match req.backend {
             Backend::Cpu => Ok(Engine::Cpu),
@@ -50,10 +62,10 @@ impl Engine {
                     return Err(f32_only("--backend gpu with --precision f64"));
                 }
                 if let Some(what) = req.gpu_unsupported {
-                    return Err(InputError(format!("--backend gpu: the GPU engine does not implement {what} yet; use --backend cpu or auto")));
+                    return Err(InputError::new(format!("--backend gpu: the GPU engine does not implement {what} yet; use --backend cpu or auto")));
                 }
                 let g = Gpu::open(req.adapter.as_deref(), false)
-                    .map_err(|e| InputError(format!("--backend gpu: {e}; use --backend cpu or auto")))?;
+                    .map_err(|e| InputError::new(format!("--backend gpu: {e}; use --backend cpu or auto")))?;
                 Ok(Engine::Gpu(Box::new(g)))
             }
             Backend::Auto => {
@@ -111,7 +123,7 @@ impl Engine {
     pub fn run_chunk(&self, plan: &Plan, precision: Precision, range: Range<u64>) -> Result<(Vec<TrialResult>, GpuTiming)> {
         match self {
             Engine::Cpu => {
-                let trials = cpu::run_chunk(plan, precision, range).map_err(|e| InputError(e.to_string()))?;
+                let trials = cpu::run_chunk(plan, precision, range).map_err(|e| InputError::new(e.to_string()))?;
                 Ok((trials, GpuTiming::default()))
             }
             Engine::Gpu(g) => g.run_chunk(plan, range),

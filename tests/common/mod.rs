@@ -1,8 +1,15 @@
-//! Running the binary from the black-box tests. Each test crate uses only some of these.
+//! Shared by the black-box tests: running the binary, reading result folders through the
+//! typed tables, and the engines every engine test runs on. Each test crate uses only some.
 #![allow(dead_code)]
 
+use std::io::Write;
 use std::path::Path;
 use std::process::{Command, Output};
+use swarmplc::engine::gpu::Gpu;
+use swarmplc::engine::Engine;
+use swarmplc::report::summary::cell_keys;
+use swarmplc::report::tables::{pair_keys, read_all, step_keys, trial_keys, CurveRow, PairRow, Record, SummaryRow, TrialRow};
+use swarmplc::run::rebuild::read_manifest;
 
 pub fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_swarmplc"))
@@ -23,4 +30,67 @@ pub fn stdout(o: &Output) -> String {
 /// The first line of stderr that is one of ours ("error: …").
 pub fn first_error_line(o: &Output) -> String {
     stderr(o).lines().find(|l| l.starts_with("error")).unwrap_or("").to_string()
+}
+
+/// The rows of `trials.csv` of the result folder `dir`, checked against its manifest.
+pub fn trials_of(dir: &Path) -> Vec<TrialRow> {
+    let m = read_manifest(dir).unwrap();
+    read_all(&dir.join(TrialRow::FILE), trial_keys(m.trial_range[0]..m.trial_range[1], &cell_keys(&m.experiment))).unwrap()
+}
+
+pub fn curves_of(dir: &Path) -> Vec<CurveRow> {
+    let m = read_manifest(dir).unwrap();
+    read_all(&dir.join(CurveRow::FILE), step_keys(&cell_keys(&m.experiment), m.experiment.swarm.steps)).unwrap()
+}
+
+pub fn summary_of(dir: &Path) -> Vec<SummaryRow> {
+    let m = read_manifest(dir).unwrap();
+    read_all(&dir.join(SummaryRow::FILE), cell_keys(&m.experiment)).unwrap()
+}
+
+pub fn pairs_of(dir: &Path) -> Vec<PairRow> {
+    let m = read_manifest(dir).unwrap();
+    read_all(&dir.join(PairRow::FILE), pair_keys(&m.experiment.alphas, &m.experiment.schemes)).unwrap()
+}
+
+/// A line on the terminal even when the test harness captures the test's output.
+pub fn notice(line: &str) {
+    let _ = writeln!(std::io::stderr().lock(), "{line}");
+}
+
+/// A GPU adapter, software ones included. Without one the test fails under CI=true and is
+/// skipped with a visible notice elsewhere.
+pub fn gpu(test: &str) -> Option<Gpu> {
+    match Gpu::open(None, false) {
+        Ok(g) => Some(g),
+        Err(e) if std::env::var("CI").as_deref() == Ok("true") => panic!("CI=true and no GPU adapter: {e}"),
+        Err(e) => {
+            notice(&format!("{test}: skipped: no adapter ({e})"));
+            None
+        }
+    }
+}
+
+pub fn gpu_engine(test: &str) -> Option<Engine> {
+    gpu(test).map(|g| Engine::Gpu(Box::new(g)))
+}
+
+/// Defines each test once per engine, as `cpu::NAME` and `gpu::NAME`, from one body that
+/// receives the engine: no backend can silently drop out of the suite.
+#[macro_export]
+macro_rules! engine_tests {
+    ($( $(#[$meta:meta])* fn $name:ident($engine:ident) $body:block )*) => {
+        mod cpu {
+            use super::*;
+            $( $(#[$meta])* #[test] fn $name() { let $engine: &swarmplc::engine::Engine = &swarmplc::engine::Engine::Cpu; $body } )*
+        }
+        mod gpu {
+            use super::*;
+            $( $(#[$meta])* #[test] fn $name() {
+                let Some(e) = common::gpu_engine(concat!("gpu::", stringify!($name))) else { return };
+                let $engine: &swarmplc::engine::Engine = &e;
+                $body
+            } )*
+        }
+    };
 }

@@ -89,7 +89,7 @@ pub fn placement_words(key: [u32; 2], trial: u32, robot: u32, attempt: u32) -> (
 /// Random123's known-answer vectors (tests/data/philox_kat.txt): (counter, key, expected).
 pub fn kat_vectors() -> Vec<([u32; 4], [u32; 2], [u32; 4])> {
     let hex = |s: &str| u32::from_str_radix(s, 16).expect("hex word");
-    include_str!("../tests/data/philox_kat.txt")
+    include_str!("../../tests/data/philox_kat.txt")
         .lines()
         .filter(|l| l.starts_with("philox4x32 10 "))
         .map(|l| {

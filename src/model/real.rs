@@ -2,8 +2,9 @@
 
 use num_traits::Float;
 use std::fmt::{Debug, Display, LowerExp};
+use std::str::FromStr;
 
-pub trait Real: Float + Debug + Display + LowerExp + Send + Sync + Default + 'static {
+pub trait Real: Float + Debug + Display + LowerExp + FromStr + Send + Sync + Default + 'static {
     /// Conversion from a host constant (rounded to nearest in f32).
     fn c(x: f64) -> Self;
     fn f64(self) -> f64;
@@ -46,20 +47,4 @@ impl Precision {
             Precision::F64 => "f64",
         }
     }
-}
-
-/// A number for a CSV field: the shortest text that reads back to the same value, in
-/// exponent notation only where plain digits would run long.
-pub fn fmt_num<R: Real>(x: R) -> String {
-    let a = x.abs();
-    if x == R::zero() || (a >= R::c(1e-5) && a < R::c(1e16)) {
-        format!("{x}")
-    } else {
-        format!("{x:e}")
-    }
-}
-
-/// An optional number: an empty field for None.
-pub fn fmt_opt(x: Option<f64>) -> String {
-    x.map(fmt_num).unwrap_or_default()
 }

@@ -2,8 +2,8 @@
 //! aggregates (`accumulators.json`) that shards merge from, and how two experiments differ.
 
 use crate::error::InputError;
-use crate::plan::Shard;
-use crate::results::Curves;
+use crate::report::curves::Curves;
+use crate::run::shard::Shard;
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
@@ -61,6 +61,6 @@ pub fn first_difference(a: &Value, b: &Value, path: &str) -> Option<String> {
 pub fn same_experiment(what: &str, expected: &Value, found: &Value) -> Result<(), InputError> {
     match first_difference(expected, found, "experiment") {
         None => Ok(()),
-        Some(d) => Err(InputError(format!("{what} is of a different experiment: {d}"))),
+        Some(d) => Err(InputError::new(format!("{what} is of a different experiment: {d}"))),
     }
 }

@@ -4,6 +4,7 @@
 //! checkpointed a chunk, its staging folder stays for `--resume`.
 
 use crate::error::InputError;
+use crate::report::OutFile;
 use anyhow::{Context, Result};
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -30,10 +31,10 @@ fn sibling(target: &Path, tag: &str, unique: bool) -> PathBuf {
 pub fn check_target(target: &Path, force: bool, flag: &str) -> Result<(), InputError> {
     if target.exists() {
         if !target.is_dir() {
-            return Err(InputError(format!("{flag} {} is a file, not a folder: give a folder path", target.display())));
+            return Err(InputError::new(format!("{flag} {} is a file, not a folder: give a folder path", target.display())));
         }
         if !force {
-            return Err(InputError(format!(
+            return Err(InputError::new(format!(
                 "output folder {} exists: pass --force to replace it, or --out another folder",
                 target.display()
             )));
@@ -50,7 +51,7 @@ impl Staged {
         let stage = sibling(target, "partial", false);
         if stage.exists() && !resume {
             if !force {
-                return Err(InputError(format!(
+                return Err(InputError::new(format!(
                     "an interrupted run left {}: pass --resume to finish it, or --force to start over",
                     stage.display()
                 ))
@@ -59,7 +60,7 @@ impl Staged {
             fs::remove_dir_all(&stage).with_context(|| format!("cannot clear {}", stage.display()))?;
         }
         if resume && !stage.is_dir() {
-            return Err(InputError(format!("--resume: there is no interrupted run to finish ({} does not exist)", stage.display())).into());
+            return Err(InputError::new(format!("--resume: there is no interrupted run to finish ({} does not exist)", stage.display())).into());
         }
         let created: Vec<PathBuf> =
             target.ancestors().skip(1).filter(|p| !p.as_os_str().is_empty() && !p.exists()).map(Path::to_path_buf).collect();
@@ -136,4 +137,12 @@ pub fn write_atomic(path: &Path, write: impl FnOnce(&mut dyn std::io::Write) -> 
         let _ = fs::remove_file(&tmp);
     }
     result
+}
+
+/// Writes each file into `dir`, each through `write_atomic`.
+pub fn write_files(dir: &Path, files: &[OutFile]) -> Result<()> {
+    for f in files {
+        write_atomic(&dir.join(&f.name), |w| Ok(w.write_all(&f.bytes)?))?;
+    }
+    Ok(())
 }

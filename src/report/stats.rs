@@ -3,7 +3,7 @@
 //! correction, no continuity correction: scipy's `wilcoxon(d, method="approx")`) and Holm's
 //! adjustment. Checked against scipy and statsmodels fixtures (tests/data/stats_fixtures.json).
 
-use crate::rng;
+use crate::model::rng;
 use rayon::prelude::*;
 
 /// Counter word c3 of the bootstrap's random stream (the engines use 0x01… for placement).

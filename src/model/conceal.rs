@@ -1,114 +1,14 @@
 //! The concealment schemes of MODEL.md §3 and ERRATA.md, one small pure function each, and the
-//! per-link memory that feeds them. `shaders/conceal.wgsl` mirrors this file name for name.
+//! per-link memories that feed them (model::scheme declares which scheme uses which).
+//! `shaders/conceal.wgsl` mirrors this file name for name.
 //!
 //! A history h = [x(s−4), x(s−3), x(s−2), x(s−1)] holds its `len` newest samples right-aligned.
 //! Every prediction that is not finite (an overflow on a history near the float range) falls
 //! back to hold, so no scheme returns NaN or ±Inf from a finite history.
 
-/// Calls `$f::<$r, M>($args)` with M the memory type of `$scheme`: one monomorphised copy
-/// per scheme, so the engine's inner loop has no dispatch.
-macro_rules! with_memory {
-    ($scheme:expr, $r:ty, $f:ident($($arg:expr),* $(,)?)) => {{
-        use $crate::conceal::{code, Ekf, History, KfCv, Scheme};
-        match $scheme {
-            Scheme::Zoh => $f::<$r, History<$r, { code::ZOH }>>($($arg),*),
-            Scheme::Linear => $f::<$r, History<$r, { code::LINEAR }>>($($arg),*),
-            Scheme::Ee => $f::<$r, History<$r, { code::EE }>>($($arg),*),
-            Scheme::Eee => $f::<$r, History<$r, { code::EEE }>>($($arg),*),
-            Scheme::Eef => $f::<$r, History<$r, { code::EEF }>>($($arg),*),
-            Scheme::Eeef => $f::<$r, History<$r, { code::EEEF }>>($($arg),*),
-            Scheme::Ekf => $f::<$r, Ekf<$r>>($($arg),*),
-            Scheme::KfCv => $f::<$r, KfCv<$r>>($($arg),*),
-        }
-    }};
-}
-pub(crate) use with_memory;
-
-use crate::model::Consts;
-use crate::real::Real;
-use std::fmt;
-use std::str::FromStr;
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Scheme {
-    Zoh,
-    Linear,
-    Ee,
-    Eee,
-    Eef,
-    Eeef,
-    Ekf,
-    KfCv,
-}
-
-impl Scheme {
-    pub const ALL: [Scheme; 8] =
-        [Scheme::Zoh, Scheme::Linear, Scheme::Ee, Scheme::Eee, Scheme::Eef, Scheme::Eeef, Scheme::Ekf, Scheme::KfCv];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Scheme::Zoh => "zoh",
-            Scheme::Linear => "linear",
-            Scheme::Ee => "ee",
-            Scheme::Eee => "eee",
-            Scheme::Eef => "eef",
-            Scheme::Eeef => "eeef",
-            Scheme::Ekf => "ekf",
-            Scheme::KfCv => "kf-cv",
-        }
-    }
-
-    /// Samples the scheme needs to extrapolate (fewer: hold).
-    pub fn needs(self) -> usize {
-        match self {
-            Scheme::Zoh | Scheme::Ekf | Scheme::KfCv => 1,
-            Scheme::Linear | Scheme::Ee | Scheme::Eee => 2,
-            Scheme::Eef | Scheme::Eeef => 4,
-        }
-    }
-
-    /// The code the shaders know the scheme by (`History`'s const parameter for the rest).
-    pub fn code(self) -> u8 {
-        match self {
-            Scheme::Zoh => code::ZOH,
-            Scheme::Linear => code::LINEAR,
-            Scheme::Ee => code::EE,
-            Scheme::Eee => code::EEE,
-            Scheme::Eef => code::EEF,
-            Scheme::Eeef => code::EEEF,
-            Scheme::Ekf => code::EKF,
-            Scheme::KfCv => code::KFCV,
-        }
-    }
-
-    /// Floats of one link coordinate's memory (LinkMemory::WORDS of its type).
-    pub fn memory_words(self) -> usize {
-        fn words<R: Real, M: LinkMemory<R>>() -> usize {
-            M::WORDS
-        }
-        with_memory!(self, f32, words())
-    }
-
-    pub fn names() -> String {
-        Scheme::ALL.map(Scheme::name).join(", ")
-    }
-}
-
-impl fmt::Display for Scheme {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for Scheme {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        Scheme::ALL
-            .into_iter()
-            .find(|x| x.name() == s)
-            .ok_or_else(|| format!("unknown scheme \"{s}\"; allowed: {}", Scheme::names()))
-    }
-}
+use crate::model::params::Consts;
+use crate::model::real::Real;
+use crate::model::scheme::{predict_history, with_memory, Scheme};
 
 #[inline(always)]
 fn finite_or_hold<R: Real>(pred: R, x2: R) -> R {
@@ -192,24 +92,6 @@ pub fn eeef<R: Real>(x0: R, x1: R, x2: R, x3: R, eps: R) -> R {
     }
 }
 
-/// The prediction of a history scheme from h (oldest first, `len` newest valid).
-#[inline]
-pub fn predict_history<R: Real>(scheme: Scheme, h: &[R; 4], len: usize, eps: R) -> R {
-    let x2 = h[3];
-    if len < scheme.needs() {
-        return x2;
-    }
-    match scheme {
-        Scheme::Zoh => zoh(x2),
-        Scheme::Linear => linear(h[2], x2),
-        Scheme::Ee => ee(h[2], x2, eps),
-        Scheme::Eee => eee(h[2], x2, eps),
-        Scheme::Eef => eef(h[0], h[1], h[2], x2, eps),
-        Scheme::Eeef => eeef(h[0], h[1], h[2], x2, eps),
-        Scheme::Ekf | Scheme::KfCv => unreachable!("filters keep their own state"),
-    }
-}
-
 /// What one link coordinate remembers, and how it turns an arrival or a loss into a belief.
 pub trait LinkMemory<R: Real>: Copy + Send + Sync {
     /// The first sample (step 0, when every packet arrives).
@@ -225,27 +107,12 @@ pub trait LinkMemory<R: Real>: Copy + Send + Sync {
     fn to_words(&self, out: &mut [R]);
 }
 
-/// The last four values of a link, received or estimated, for the history schemes.
+/// The last four values of a link, received or estimated, for the history schemes; `S` is the
+/// scheme's code.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct History<R, const S: u8> {
     pub h: [R; 4],
     pub len: u8,
-}
-
-/// Scheme codes for `History`'s const parameter (const generics cannot take the enum).
-pub mod code {
-    pub const ZOH: u8 = 0;
-    pub const LINEAR: u8 = 1;
-    pub const EE: u8 = 2;
-    pub const EEE: u8 = 3;
-    pub const EEF: u8 = 4;
-    pub const EEEF: u8 = 5;
-    pub const EKF: u8 = 6;
-    pub const KFCV: u8 = 7;
-}
-
-fn scheme_of(c: u8) -> Scheme {
-    Scheme::ALL[c as usize]
 }
 
 impl<R: Real, const S: u8> History<R, S> {
@@ -268,7 +135,7 @@ impl<R: Real, const S: u8> LinkMemory<R> for History<R, S> {
     fn advance(&mut self, received: Option<R>, k: &Consts<R>) -> R {
         let x = match received {
             Some(x) => x,
-            None => predict_history(scheme_of(S), &self.h, self.len as usize, k.eps),
+            None => predict_history(Scheme::from_code(S), &self.h, self.len as usize, k.eps),
         };
         self.push(x);
         x

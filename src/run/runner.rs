@@ -5,19 +5,24 @@
 
 use crate::engine::gpu::GpuTiming;
 use crate::engine::{Engine, EngineRequest, DEFAULT_GPU_MEMORY_MIB};
-use crate::output::{write_atomic, Staged};
-use crate::plan::{Plan, Shard};
-use crate::provenance::{read_json, same_experiment, Accumulators, Checkpoint, ACCUMULATORS, CHECKPOINT};
-use crate::real::Precision;
-use crate::results::{Curves, TrialResult};
-use crate::spec::{Backend, Experiment};
-use crate::tables::{write_curves, TrialsWriter};
+use crate::error::InputError;
+use crate::model::outcome::TrialResult;
+use crate::model::params::CONVERGED_PER_SPACING;
+use crate::model::plan::Plan;
+use crate::model::real::Precision;
+use crate::report::curves::Curves;
+use crate::report::summary::DEFAULT_BOOTSTRAP;
+use crate::report::tables::{write_header, write_rows, write_table, CurveRow, Record, TrialRow};
+use crate::run::checkpoint::{read_json, same_experiment, Accumulators, Checkpoint, ACCUMULATORS, CHECKPOINT};
+use crate::run::manifest::{EngineInfo, Manifest, Origin, MANIFEST};
+use crate::run::output::{write_atomic, write_files, Staged};
+use crate::run::shard::{chunks_from, shard_plan, Shard};
+use crate::spec::Experiment;
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use serde::Serialize;
-use std::fs::{File, OpenOptions};
-use std::io::{BufWriter, Seek};
 use std::borrow::Cow;
+use std::fs::{File, OpenOptions};
+use std::io::{BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -46,21 +51,9 @@ impl Default for RunOptions {
             quiet: true,
             adapter: None,
             gpu_memory: DEFAULT_GPU_MEMORY_MIB << 20,
-            bootstrap: crate::report::DEFAULT_BOOTSTRAP,
+            bootstrap: DEFAULT_BOOTSTRAP,
         }
     }
-}
-
-/// The engine a run used, as the manifest records it.
-#[derive(Clone, Debug, Serialize)]
-pub struct EngineInfo {
-    pub backend: &'static str,
-    pub device: String,
-    pub threads: usize,
-    pub chunk_trials: u64,
-    pub gpu_upload_s: f64,
-    pub gpu_compute_s: f64,
-    pub gpu_readback_s: f64,
 }
 
 /// Runs `body` on a pool of `threads` (all cores when None).
@@ -81,13 +74,13 @@ pub fn run_chunks(
     with_threads(opts.threads, || -> Result<EngineInfo> {
         let chunk = engine.chunk_size(plan, opts.chunk, opts.gpu_memory)?;
         let mut timing = GpuTiming::default();
-        for range in plan.chunks_from(from, chunk) {
+        for range in chunks_from(plan, from, chunk) {
             let (trials, t) = engine.run_chunk(plan, precision, range)?;
             timing += t;
             sink(&trials)?;
         }
         Ok(EngineInfo {
-            backend: engine.name(),
+            backend: engine.name().into(),
             device: engine.device(),
             threads: rayon::current_num_threads(),
             chunk_trials: chunk,
@@ -96,24 +89,6 @@ pub fn run_chunks(
             gpu_readback_s: timing.readback_s,
         })
     })?
-}
-
-#[derive(Serialize)]
-struct Manifest<'a> {
-    swarmplc_version: &'static str,
-    experiment: &'a Experiment,
-    seed: u64,
-    trials: u64,
-    shard: Option<Shard>,
-    trial_range: [u64; 2],
-    precision: &'static str,
-    backend_requested: Backend,
-    engine: EngineInfo,
-    resumed_at_trial: Option<u64>,
-    wall_time_s: f64,
-    robot_steps: u64,
-    robot_steps_per_s: f64,
-    files: [&'static str; 7],
 }
 
 /// What a finished run reports back.
@@ -148,7 +123,7 @@ fn start(out: &Staged, plan: &Plan, experiment: &serde_json::Value, shard: Optio
         let c: Checkpoint = read_json(&checkpoint)?;
         same_experiment("the interrupted run", &c.experiment, experiment)?;
         if c.shard != shard {
-            return Err(crate::error::InputError(format!("the interrupted run is shard {:?}, this request {:?}", c.shard, shard)).into());
+            return Err(InputError::new(format!("the interrupted run is shard {:?}, this request {:?}", c.shard, shard)).into());
         }
         // Rows past the checkpoint belong to a chunk that did not finish: cut them.
         let mut trials = OpenOptions::new().write(true).open(&path).with_context(|| format!("cannot reopen {}", path.display()))?;
@@ -157,7 +132,7 @@ fn start(out: &Staged, plan: &Plan, experiment: &serde_json::Value, shard: Optio
         return Ok(Start { next_trial: c.next_trial, trials, curves: c.curves.into_owned(), resumed: true });
     }
     let mut trials = File::create(&path).with_context(|| format!("cannot write {}", path.display()))?;
-    crate::tables::write_trials_header(&mut trials)?;
+    write_header::<TrialRow, _>(&mut trials)?;
     Ok(Start { next_trial: plan.trials.start, trials, curves: Curves::new(plan.cells.len(), plan.swarm.steps), resumed: false })
 }
 
@@ -175,7 +150,7 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
         precision: exp.precision,
         quiet: opts.quiet,
     })?;
-    let plan = Plan::shard(exp, shard);
+    let plan = shard_plan(exp, shard);
     let experiment = serde_json::to_value(exp)?;
     let Start { next_trial, trials, mut curves, resumed } = start(&out, &plan, &experiment, shard)?;
     if resumed {
@@ -189,16 +164,22 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
             .progress_chars("=> "),
     );
     bar.set_position(next_trial - plan.trials.start);
-    let mut writer = TrialsWriter::new(BufWriter::new(trials), &plan);
+    let mut writer = BufWriter::new(trials);
+    let converged_below = CONVERGED_PER_SPACING * plan.swarm.spacing;
     let fault: Option<usize> = std::env::var(FAULT_AFTER_CHUNK).ok().and_then(|v| v.parse().ok());
     let (mut chunks_done, mut done) = (0usize, next_trial);
     let begun = Instant::now();
     let result = run_chunks(&engine, &plan, next_trial, exp.precision, &opts, |trials| {
-        writer.write(&plan, trials)?;
+        let rows: Vec<TrialRow> = trials
+            .iter()
+            .flat_map(|t| plan.cells.iter().zip(&t.cells).map(|(cell, run)| TrialRow::new(t.trial, cell, run, converged_below)))
+            .collect();
+        write_rows(&mut writer, &rows)?;
         trials.iter().for_each(|t| curves.add(t));
         done = trials.last().map_or(done, |t| t.trial + 1);
         // The rows reach the disk before the checkpoint that counts them.
-        let file = writer.flush()?.get_mut();
+        writer.flush()?;
+        let file = writer.get_mut();
         file.sync_data()?;
         let bytes = file.stream_position()?;
         let c = Checkpoint {
@@ -233,28 +214,23 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
     let wall_s = begun.elapsed().as_secs_f64();
     bar.finish_and_clear();
     writer.flush()?;
-    write_atomic(&out.path("curves.csv"), |w| write_curves(w, &plan, &curves))?;
-    with_threads(opts.threads, || crate::report::write_report(out.stage(), exp, opts.bootstrap))??;
+    write_atomic(&out.path(CurveRow::FILE), |w| write_table(w, &curves.rows(&plan)))?;
+    let files = with_threads(opts.threads, || crate::report::build(out.stage(), exp, plan.trials.clone(), opts.bootstrap))??;
+    write_files(out.stage(), &files)?;
     let acc = Accumulators { experiment, shard, first_trial: plan.trials.start, end_trial: plan.trials.end, curves };
     write_atomic(&out.path(ACCUMULATORS), |w| Ok(serde_json::to_writer(w, &acc)?))?;
     let robot_steps = Plan { trials: next_trial..plan.trials.end, ..plan.clone() }.robot_steps();
-    let manifest = Manifest {
-        swarmplc_version: env!("CARGO_PKG_VERSION"),
-        experiment: exp,
-        seed: exp.seed,
-        trials: exp.trials,
-        shard,
-        trial_range: [plan.trials.start, plan.trials.end],
-        precision: exp.precision.name(),
+    let origin = Origin::Run {
+        precision: exp.precision.name().into(),
         backend_requested: exp.backend,
         engine: engine_info,
         resumed_at_trial: resumed.then_some(next_trial),
         wall_time_s: wall_s,
         robot_steps,
         robot_steps_per_s: robot_steps as f64 / wall_s,
-        files: ["trials.csv", "curves.csv", "summary.csv", "pairs.csv", "report.html", ACCUMULATORS, "manifest.json"],
     };
-    write_atomic(&out.path("manifest.json"), |w| Ok(serde_json::to_writer_pretty(w, &manifest)?))?;
+    let manifest = Manifest::new(exp, shard, [plan.trials.start, plan.trials.end], origin);
+    write_atomic(&out.path(MANIFEST), |w| Ok(serde_json::to_writer_pretty(w, &manifest)?))?;
     std::fs::remove_file(out.path(CHECKPOINT)).ok();
     let out = out.commit()?;
     Ok(RunReport { out, wall_s, robot_steps })

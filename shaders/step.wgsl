@@ -1,0 +1,159 @@
+// The geometry of one step and the metrics of a swarm; mirrors src/model/step.rs function for
+// function, in the same order. Vector helpers spell out their arithmetic in the order the CPU
+// uses rather than calling the builtins (`dot` may fuse). Beliefs are read through
+// `belief(base, j)` and the present mask is all true (no range on the GPU yet).
+
+fn vdot(a: vec2<f32>, b: vec2<f32>) -> f32 {
+    return a.x * b.x + a.y * b.y;
+}
+
+fn vnorm(a: vec2<f32>) -> f32 {
+    return sqrt(a.x * a.x + a.y * a.y);
+}
+
+// Beliefs of the robot being updated sit at rel[base + j·T].
+fn belief(base: u32, j: u32) -> vec2<f32> {
+    return rel[base + j * P.trials];
+}
+
+// Beliefs::distance.
+fn distance(base: u32, j: u32) -> f32 {
+    return vnorm(belief(base, j));
+}
+
+struct Selection {
+    n1: u32,
+    n2: u32,
+    margin: f32,
+    found: bool,
+}
+
+// The result of an argmin scan: the index (found false when every robot was skipped) and the
+// gap to the runner-up.
+struct Argmin {
+    at: u32,
+    gap: f32,
+    found: bool,
+}
+
+// n1: the nearest robot (argmin_except with skip [me, me]).
+fn nearest(base: u32, me: u32) -> Argmin {
+    var best = BIG;
+    var second = BIG;
+    var r = Argmin(0u, 0.0, false);
+    for (var j = 0u; j < P.n; j++) {
+        if (j == me) {
+            continue;
+        }
+        let v = distance(base, j);
+        if (v < best) {
+            second = best;
+            best = v;
+            r.at = j;
+            r.found = true;
+        } else if (v < second) {
+            second = v;
+        }
+    }
+    r.gap = second - best;
+    return r;
+}
+
+// n2: the robot that closes the smallest perimeter |r_j| + |r_j − r_n1| with n1.
+fn smallest_perimeter(base: u32, me: u32, n1: u32) -> Argmin {
+    let r1 = belief(base, n1);
+    var best = BIG;
+    var second = BIG;
+    var r = Argmin(0u, 0.0, false);
+    for (var j = 0u; j < P.n; j++) {
+        if (j == me || j == n1) {
+            continue;
+        }
+        let v = distance(base, j) + vnorm(belief(base, j) - r1);
+        if (v < best) {
+            second = best;
+            best = v;
+            r.at = j;
+            r.found = true;
+        } else if (v < second) {
+            second = v;
+        }
+    }
+    r.gap = second - best;
+    return r;
+}
+
+fn select_neighbors(base: u32, me: u32) -> Selection {
+    var sel = Selection(0u, 0u, 0.0, false);
+    let a = nearest(base, me);
+    if (!a.found) {
+        return sel;
+    }
+    let b = smallest_perimeter(base, me, a.at);
+    sel = Selection(a.at, b.at, min(a.gap, b.gap), b.found);
+    return sel;
+}
+
+// Zero when |t| = 0 (Rust: None).
+fn move_delta(r1: vec2<f32>, r2: vec2<f32>) -> vec2<f32> {
+    let m = vec2<f32>((r1.x + r2.x) * 0.5, (r1.y + r2.y) * 0.5);
+    let t = r2 - r1;
+    let tn = vnorm(t);
+    if (tn == 0.0) {
+        return vec2<f32>(0.0, 0.0);
+    }
+    var nu = vec2<f32>(-t.y / tn, t.x / tn);
+    if (-vdot(m, nu) < 0.0) {
+        nu = -nu;
+    }
+    let target_pt = vec2<f32>(m.x + P.apex * nu.x, m.y + P.apex * nu.y);
+    let third = 1.0 / 3.0;
+    let c = vec2<f32>((r1.x + r2.x) * third, (r1.y + r2.y) * third);
+    let cn = vnorm(c);
+    var u = nu;
+    if (cn != 0.0) {
+        u = vec2<f32>(-c.x / cn, -c.y / cn);
+    }
+    let e = target_pt;
+    let er_len = vdot(e, u);
+    let er = vec2<f32>(er_len * u.x, er_len * u.y);
+    let et = e - er;
+    return vec2<f32>(
+        P.gain_radial * er.x + P.gain_tangential * et.x,
+        P.gain_radial * er.y + P.gain_tangential * et.y,
+    );
+}
+
+fn robot_update(base: u32, i: u32) -> vec2<f32> {
+    let sel = select_neighbors(base, i);
+    if (!sel.found) {
+        return vec2<f32>(0.0, 0.0);
+    }
+    return move_delta(belief(base, sel.n1), belief(base, sel.n2));
+}
+
+// Robot i's share of form_err, on squared distances to the robots at position(run, j).
+fn form_err_term(b: u32, run: u32, i: u32, t: u32) -> f32 {
+    let pi = pos[pos_at(b, run, i, t)];
+    var a = BIG;
+    var c = BIG;
+    for (var j = 0u; j < P.n; j++) {
+        if (j == i) {
+            continue;
+        }
+        let d = pos[pos_at(b, run, j, t)] - pi;
+        let d2 = vdot(d, d);
+        if (d2 < a) {
+            c = a;
+            a = d2;
+        } else if (d2 < c) {
+            c = d2;
+        }
+    }
+    return (abs(sqrt(a) - P.spacing) + abs(sqrt(c) - P.spacing)) * 0.5;
+}
+
+// Robot i's share of l_α: |p_i − p_i^ideal|, summed in robot order by `reduce_metrics`.
+fn l_alpha_term(b: u32, run: u32, i: u32, t: u32) -> f32 {
+    return vnorm(pos[pos_at(b, run, i, t)] - pos[pos_at(b, 0u, i, t)]);
+}

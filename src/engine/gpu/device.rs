@@ -1,0 +1,269 @@
+//! The device: adapters, opening one with explicit limits, the pipelines, and the plumbing of
+//! buffers, dispatches and readbacks that the runs and probes share.
+
+use super::run::advance_layout;
+use super::shader::{self, Params};
+use anyhow::{anyhow, bail, Context, Result};
+use std::sync::{Arc, Mutex};
+
+/// Invocations per workgroup of every entry point (`@workgroup_size(64)`).
+pub const WORKGROUP: u32 = 64;
+
+/// What `swarmplc adapters` prints of an adapter.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct AdapterSummary {
+    pub name: String,
+    pub backend: String,
+    pub device_type: String,
+    pub driver: String,
+    pub driver_info: String,
+    pub max_storage_buffer_binding_size: u64,
+    pub max_buffer_size: u64,
+    pub max_compute_workgroups_per_dimension: u32,
+    pub max_storage_buffers_per_shader_stage: u32,
+}
+
+fn summary(a: &wgpu::Adapter) -> AdapterSummary {
+    let (i, l) = (a.get_info(), a.limits());
+    AdapterSummary {
+        name: i.name,
+        backend: format!("{:?}", i.backend),
+        device_type: format!("{:?}", i.device_type),
+        driver: i.driver,
+        driver_info: i.driver_info,
+        max_storage_buffer_binding_size: l.max_storage_buffer_binding_size,
+        max_buffer_size: l.max_buffer_size,
+        max_compute_workgroups_per_dimension: l.max_compute_workgroups_per_dimension,
+        max_storage_buffers_per_shader_stage: l.max_storage_buffers_per_shader_stage,
+    }
+}
+
+fn instance() -> wgpu::Instance {
+    // Honours WGPU_BACKEND (and the other WGPU_* instance variables).
+    wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env())
+}
+
+fn adapters() -> Vec<wgpu::Adapter> {
+    let inst = instance();
+    pollster::block_on(inst.enumerate_adapters(wgpu::Backends::all()))
+}
+
+/// Every adapter wgpu can see, with the limits that matter here.
+pub fn list_adapters() -> Vec<AdapterSummary> {
+    adapters().iter().map(summary).collect()
+}
+
+fn is_hardware(t: wgpu::DeviceType) -> bool {
+    matches!(t, wgpu::DeviceType::DiscreteGpu | wgpu::DeviceType::IntegratedGpu | wgpu::DeviceType::VirtualGpu)
+}
+
+fn rank(t: wgpu::DeviceType) -> u8 {
+    match t {
+        wgpu::DeviceType::DiscreteGpu => 0,
+        wgpu::DeviceType::IntegratedGpu => 1,
+        wgpu::DeviceType::VirtualGpu => 2,
+        wgpu::DeviceType::Cpu => 3,
+        wgpu::DeviceType::Other => 4,
+    }
+}
+
+/// Why no GPU engine could be had.
+#[derive(Debug, thiserror::Error)]
+pub enum GpuUnavailable {
+    #[error("no GPU adapter found (wgpu sees none; for a software adapter install Mesa's lavapipe: apt-get install mesa-vulkan-drivers libvulkan1)")]
+    NoAdapter,
+    #[error("no hardware GPU adapter found (only software adapters: {0})")]
+    NoHardware(String),
+    #[error("no adapter matches \"{wanted}\"; adapters: {have}")]
+    NoMatch { wanted: String, have: String },
+    #[error("adapter {name}: cannot open a device: {reason}")]
+    Device { name: String, reason: String },
+}
+
+/// An open device with the engine's pipelines.
+pub struct Gpu {
+    pub(super) device: wgpu::Device,
+    pub(super) queue: wgpu::Queue,
+    pub(super) info: wgpu::AdapterInfo,
+    pub(super) limits: wgpu::Limits,
+    pub(super) advance: wgpu::ComputePipeline,
+    pub(super) philox: wgpu::ComputePipeline,
+    pub(super) conceal: wgpu::ComputePipeline,
+    pub(super) errors: Arc<Mutex<Vec<String>>>,
+}
+
+/// Host-side seconds of one chunk.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct GpuTiming {
+    pub upload_s: f64,
+    pub compute_s: f64,
+    pub readback_s: f64,
+}
+
+impl std::ops::AddAssign for GpuTiming {
+    fn add_assign(&mut self, o: GpuTiming) {
+        self.upload_s += o.upload_s;
+        self.compute_s += o.compute_s;
+        self.readback_s += o.readback_s;
+    }
+}
+
+impl Gpu {
+    /// Opens the adapter named by `name` (or WGPU_ADAPTER_NAME; a case-insensitive substring),
+    /// else the best one: discrete, integrated, virtual, then software. `hardware_only` refuses
+    /// software adapters (for `--backend auto`).
+    pub fn open(name: Option<&str>, hardware_only: bool) -> Result<Gpu, GpuUnavailable> {
+        let mut all = adapters();
+        if all.is_empty() {
+            return Err(GpuUnavailable::NoAdapter);
+        }
+        let names = |v: &[wgpu::Adapter]| v.iter().map(|a| a.get_info().name).collect::<Vec<_>>().join(", ");
+        let wanted = name.map(str::to_string).or_else(|| std::env::var("WGPU_ADAPTER_NAME").ok());
+        if let Some(w) = &wanted {
+            let have = names(&all);
+            all.retain(|a| a.get_info().name.to_lowercase().contains(&w.to_lowercase()));
+            if all.is_empty() {
+                return Err(GpuUnavailable::NoMatch { wanted: w.clone(), have });
+            }
+        }
+        if hardware_only {
+            let have = names(&all);
+            all.retain(|a| is_hardware(a.get_info().device_type));
+            if all.is_empty() {
+                return Err(GpuUnavailable::NoHardware(have));
+            }
+        }
+        all.sort_by_key(|a| rank(a.get_info().device_type));
+        Gpu::with_adapter(&all[0])
+    }
+
+    fn with_adapter(adapter: &wgpu::Adapter) -> Result<Gpu, GpuUnavailable> {
+        let info = adapter.get_info();
+        let have = adapter.limits();
+        // Ask for exactly what the engine uses: large storage buffers, ten bindings.
+        let limits = wgpu::Limits {
+            max_storage_buffer_binding_size: have.max_storage_buffer_binding_size,
+            max_buffer_size: have.max_buffer_size,
+            max_storage_buffers_per_shader_stage: 8.min(have.max_storage_buffers_per_shader_stage),
+            max_compute_workgroup_size_x: 64,
+            max_compute_invocations_per_workgroup: 64,
+            max_compute_workgroups_per_dimension: have.max_compute_workgroups_per_dimension,
+            ..wgpu::Limits::downlevel_defaults()
+        };
+        let desc = wgpu::DeviceDescriptor {
+            label: Some("swarmplc"),
+            required_features: wgpu::Features::empty(),
+            required_limits: limits.clone(),
+            memory_hints: wgpu::MemoryHints::Performance,
+            ..Default::default()
+        };
+        let (device, queue) = pollster::block_on(adapter.request_device(&desc))
+            .map_err(|e| GpuUnavailable::Device { name: info.name.clone(), reason: e.to_string() })?;
+        let errors = Arc::new(Mutex::new(Vec::new()));
+        let sink = errors.clone();
+        device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| sink.lock().unwrap().push(e.to_string())));
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("swarmplc shaders"),
+            source: wgpu::ShaderSource::Wgsl(shader::source().into()),
+        });
+        let layout = advance_layout(&device);
+        let pipeline = |entry: &str, layout: Option<&wgpu::PipelineLayout>| {
+            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(entry),
+                layout,
+                module: &module,
+                entry_point: Some(entry),
+                compilation_options: Default::default(),
+                cache: None,
+            })
+        };
+        let gpu = Gpu {
+            advance: pipeline("advance", Some(&layout)),
+            philox: pipeline("philox_probe", None),
+            conceal: pipeline("conceal_probe", None),
+            device,
+            queue,
+            info,
+            limits,
+            errors,
+        };
+        gpu.check().map_err(|e| GpuUnavailable::Device { name: gpu.info.name.clone(), reason: e.to_string() })?;
+        Ok(gpu)
+    }
+
+    /// "name (backend, type, driver)".
+    pub fn describe(&self) -> String {
+        let i = &self.info;
+        format!("{} ({:?}, {:?}, {} {})", i.name, i.backend, i.device_type, i.driver, i.driver_info)
+    }
+
+    /// Fails with the first validation or device error since the last check.
+    pub(super) fn check(&self) -> Result<()> {
+        let mut e = self.errors.lock().unwrap();
+        if let Some(first) = e.first() {
+            let msg = format!("GPU error on {}: {first}", self.info.name);
+            e.clear();
+            bail!(msg);
+        }
+        Ok(())
+    }
+
+    pub(super) fn storage(&self, label: &str, bytes: u64) -> wgpu::Buffer {
+        self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: bytes.max(16).next_multiple_of(16),
+            usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        })
+    }
+
+    pub(super) fn params_buffer(&self, p: &Params) -> wgpu::Buffer {
+        let b = self.storage("params", std::mem::size_of::<Params>() as u64);
+        self.queue.write_buffer(&b, 0, bytemuck::bytes_of(p));
+        b
+    }
+
+    /// Invocations per row of a two-dimensional dispatch (shaders: `invocation`).
+    pub(super) fn dispatch_width(&self) -> u32 {
+        self.limits.max_compute_workgroups_per_dimension * WORKGROUP
+    }
+
+    /// Encodes one dispatch of `invocations` (rows of `dispatch_width`), with the bind group's
+    /// dynamic offset if it has one.
+    pub(super) fn dispatch(&self, enc: &mut wgpu::CommandEncoder, pipeline: &wgpu::ComputePipeline, group: &wgpu::BindGroup, offset: &[u32], invocations: u64) {
+        let groups = invocations.div_ceil(WORKGROUP as u64);
+        let row = self.limits.max_compute_workgroups_per_dimension as u64;
+        let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: None, timestamp_writes: None });
+        pass.set_pipeline(pipeline);
+        pass.set_bind_group(0, group, offset);
+        pass.dispatch_workgroups(groups.min(row) as u32, groups.div_ceil(row) as u32, 1);
+    }
+
+    pub(super) fn wait(&self) -> Result<()> {
+        self.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| anyhow!("GPU {}: {e}", self.info.name))?;
+        self.check()
+    }
+
+    /// Copies `src` back to the host.
+    pub(super) fn read(&self, src: &wgpu::Buffer, bytes: u64) -> Result<Vec<u8>> {
+        let bytes = bytes.max(4).next_multiple_of(4);
+        let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size: bytes,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut enc = self.device.create_command_encoder(&Default::default());
+        enc.copy_buffer_to_buffer(src, 0, &staging, 0, bytes);
+        self.queue.submit([enc.finish()]);
+        let (tx, rx) = std::sync::mpsc::channel();
+        staging.map_async(wgpu::MapMode::Read, .., move |r| {
+            let _ = tx.send(r);
+        });
+        self.wait()?;
+        rx.recv().context("readback callback lost")?.map_err(|e| anyhow!("GPU readback failed: {e}"))?;
+        let data = staging.get_mapped_range(..).to_vec();
+        staging.unmap();
+        Ok(data)
+    }
+}

@@ -1,0 +1,20 @@
+//! The model of MODEL.md (docs/model.md): everything a trial computes, independent of the
+//! engine that runs it. Nothing here depends on another folder of the crate.
+//!
+//! | MODEL.md | here |
+//! |---|---|
+//! | §1 parameters | `params` |
+//! | §2 one step | `step` (geometry, metrics), mirrored by `shaders/step.wgsl` |
+//! | §3 schemes | `scheme` (the registry), `conceal` (functions, memories), mirrored by `shaders/conceal.wgsl` |
+//! | §4 randomness | `rng` (mirrored by `shaders/rng.wgsl`), `start` (initial positions) |
+//! | §5 what a trial reports | `outcome` |
+
+pub mod conceal;
+pub mod outcome;
+pub mod params;
+pub mod plan;
+pub mod real;
+pub mod rng;
+pub mod scheme;
+pub mod start;
+pub mod step;

@@ -1,0 +1,74 @@
+//! What a trial reports (MODEL.md §5): the same record from either engine.
+
+/// One trial's lossy run of one cell, per step s = 0..S.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CellRun {
+    /// l_α(s): mean distance between the lossy and the ideal swarm.
+    pub l: Vec<f64>,
+    /// Sum over the packets lost at step s of |ĉ_ij − p_j|, and how many were lost.
+    pub est_err_sum: Vec<f64>,
+    pub lost: Vec<u32>,
+    /// form_err of the lossy swarm.
+    pub form_err: Vec<f64>,
+    /// Packets that could have been lost (steps 1..S−1 carry draws; step 0 always arrives and
+    /// the packets of step S would steer no move, so they are not sent).
+    pub packets: u64,
+}
+
+/// Packets of a run that could be lost: n·(n − 1) at each of steps 1 … S − 1.
+pub fn packets(steps: usize, robots: usize) -> u64 {
+    (steps.saturating_sub(1) * robots * (robots - 1)) as u64
+}
+
+/// A trial: its index in the experiment and one run per cell, in plan order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrialResult {
+    pub trial: u64,
+    pub cells: Vec<CellRun>,
+}
+
+/// The per-trial row of `trials.csv`. None is "no value" (an empty field).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrialSummary {
+    pub l_mean: f64,
+    pub l_final: f64,
+    pub est_err_mean: Option<f64>,
+    pub form_err_final: f64,
+    pub converge_step: Option<usize>,
+    pub lost_fraction: Option<f64>,
+}
+
+impl CellRun {
+    pub fn steps(&self) -> usize {
+        self.l.len() - 1
+    }
+
+    /// est_err(s): mean error over the packets lost at step s; None when none was lost.
+    pub fn est_err(&self, s: usize) -> Option<f64> {
+        (self.lost[s] > 0).then(|| self.est_err_sum[s] / self.lost[s] as f64)
+    }
+
+    pub fn lost_total(&self) -> u64 {
+        self.lost.iter().map(|&c| c as u64).sum()
+    }
+
+    /// The first step from which form_err stays below `threshold` to the end.
+    pub fn converge_step(&self, threshold: f64) -> Option<usize> {
+        let tail = self.form_err.iter().rev().take_while(|&&f| f < threshold).count();
+        (tail > 0).then(|| self.form_err.len() - tail)
+    }
+
+    /// l_mean is the mean of l_α(1..S); est_err_mean pools every lost packet of the trial.
+    pub fn summary(&self, converge_threshold: f64) -> TrialSummary {
+        let s = self.steps();
+        let lost = self.lost_total();
+        TrialSummary {
+            l_mean: self.l[1..].iter().sum::<f64>() / s as f64,
+            l_final: self.l[s],
+            est_err_mean: (lost > 0).then(|| self.est_err_sum.iter().sum::<f64>() / lost as f64),
+            form_err_final: self.form_err[s],
+            converge_step: self.converge_step(converge_threshold),
+            lost_fraction: (self.packets > 0).then(|| lost as f64 / self.packets as f64),
+        }
+    }
+}

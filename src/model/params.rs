@@ -1,0 +1,141 @@
+//! The parameters of one swarm and its channel (MODEL.md §1, §4 and the extensions of
+//! docs/model.md §9), and the constants a step needs, computed once on the host.
+
+use crate::model::real::Real;
+use serde::{Deserialize, Serialize};
+
+/// Coordinates a scheme extrapolates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Frame {
+    /// p_j − p_i, the paper's local frame.
+    #[default]
+    Relative,
+    /// p_j.
+    Global,
+}
+
+/// The swarm parameters of MODEL.md §1, resolved (every default filled in).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SwarmParams {
+    pub robots: usize,
+    pub spacing: f64,
+    pub gain_distance: f64,
+    pub gain_angle: f64,
+    pub dt: f64,
+    pub steps: usize,
+    pub init_side: f64,
+    pub min_separation: f64,
+    pub frame: Frame,
+    /// Consecutive estimates a link may make before further losses hold (None: no limit).
+    #[serde(default)]
+    pub conceal_horizon: Option<u32>,
+    /// Communication range: a robot further away is not in C_i (None: unlimited).
+    #[serde(default)]
+    pub range: Option<f64>,
+}
+
+impl SwarmParams {
+    /// MODEL.md §1 defaults for n robots.
+    pub fn defaults(robots: usize) -> Self {
+        SwarmParams {
+            robots,
+            spacing: 1.0,
+            gain_distance: 1.0,
+            gain_angle: 1.0,
+            dt: 0.1,
+            steps: 210,
+            init_side: 2.0 * (robots as f64).sqrt(),
+            min_separation: 0.1,
+            frame: Frame::Relative,
+            conceal_horizon: None,
+            range: None,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum ChannelModel {
+    /// Each packet lost independently with probability α.
+    #[default]
+    Bernoulli,
+    /// Bursty loss: per link a two-state chain whose Bad state loses every packet, with mean
+    /// loss α and mean burst length `burst`.
+    GilbertElliott,
+}
+
+/// How packets travel: the loss model and the sensor noise on what arrives.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
+pub struct Channel {
+    pub model: ChannelModel,
+    /// Mean burst length (Gilbert–Elliott only), in steps.
+    #[serde(default)]
+    pub burst: Option<f64>,
+    /// Standard deviation of Gaussian noise on each received coordinate, in length units.
+    #[serde(default)]
+    pub noise: f64,
+}
+
+/// Filter constants of MODEL.md §3 (units d_u²).
+pub const EKF_Q: [f64; 3] = [1e-4, 1e-4, 1e-4];
+pub const EKF_R: f64 = 1e-4;
+pub const EKF_P0: [f64; 3] = [EKF_R, 1.0, 0.01];
+pub const KFCV_Q: f64 = 1e-4;
+pub const KFCV_R: f64 = 1e-4;
+pub const KFCV_P0: [f64; 2] = [KFCV_R, 1.0];
+/// ε = 1e−6·d_u, the schemes' guard against dividing by (almost) zero.
+pub const EPS_PER_SPACING: f64 = 1e-6;
+/// A swarm has converged while form_err stays below this many d_u.
+pub const CONVERGED_PER_SPACING: f64 = 0.05;
+
+/// Everything a step needs, computed once on the host in f64 and rounded to R, so no
+/// transcendental function runs inside a step. The GPU receives the same values in its
+/// `Params` (engine::gpu::shader).
+#[derive(Clone, Copy, Debug)]
+pub struct Consts<R> {
+    pub spacing: R,
+    pub eps: R,
+    /// 1 − e^(−aT): the radial (distance) gain of one step.
+    pub gain_radial: R,
+    /// 1 − e^(−kT): the tangential (angle) gain of one step.
+    pub gain_tangential: R,
+    /// (√3/2)·d_u: height of the target triangle.
+    pub apex: R,
+    pub min_sep_sq: R,
+    pub init_side: R,
+    /// Communication range (None: unlimited).
+    pub range: Option<R>,
+    /// e^(−aT): the EKF's first β.
+    pub ekf_beta0: R,
+    pub ekf_q: [R; 3],
+    pub ekf_r: R,
+    pub ekf_p0: [R; 3],
+    pub kfcv_q: R,
+    pub kfcv_r: R,
+    pub kfcv_p0: [R; 2],
+}
+
+impl<R: Real> Consts<R> {
+    pub fn new(p: &SwarmParams) -> Self {
+        let s2 = p.spacing * p.spacing;
+        Consts {
+            spacing: R::c(p.spacing),
+            eps: R::c(EPS_PER_SPACING * p.spacing),
+            gain_radial: R::c(-(-p.gain_distance * p.dt).exp_m1()),
+            gain_tangential: R::c(-(-p.gain_angle * p.dt).exp_m1()),
+            apex: R::c(0.75f64.sqrt() * p.spacing),
+            min_sep_sq: R::c(p.min_separation * p.min_separation),
+            init_side: R::c(p.init_side),
+            range: p.range.map(R::c),
+            ekf_beta0: R::c((-p.gain_distance * p.dt).exp()),
+            // x and c are lengths (d_u²); β is a pure number.
+            ekf_q: [R::c(EKF_Q[0] * s2), R::c(EKF_Q[1] * s2), R::c(EKF_Q[2])],
+            ekf_r: R::c(EKF_R * s2),
+            ekf_p0: [R::c(EKF_P0[0] * s2), R::c(EKF_P0[1] * s2), R::c(EKF_P0[2])],
+            kfcv_q: R::c(KFCV_Q * s2),
+            kfcv_r: R::c(KFCV_R * s2),
+            kfcv_p0: [R::c(KFCV_P0[0] * s2), R::c(KFCV_P0[1] * s2)],
+        }
+    }
+}

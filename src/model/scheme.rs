@@ -1,0 +1,155 @@
+//! The concealment schemes of MODEL.md §3, declared once. Each entry gives the enum variant and
+//! its code (its place in `Scheme::ALL` and the number the shaders know it by), its name, the
+//! samples it needs, and for a history scheme its prediction from h = [x(s−4) .. x(s−1)] in Rust
+//! and in WGSL; a filter names its memory type. Everything else about a scheme is derived here:
+//! the enum, the name list, `needs`, the memory words, `predict_history` in both languages and
+//! `with_memory!`, which runs a generic function monomorphised for the scheme's memory.
+
+use crate::model::conceal::{ee, eee, eeef, eef, linear, zoh, LinkMemory};
+use crate::model::real::Real;
+use std::fmt;
+use std::str::FromStr;
+
+/// `$d` is a `$` token, so that this macro can define `with_memory!` (stable macro_rules cannot
+/// escape `$` otherwise).
+macro_rules! schemes {
+    (
+        $d:tt
+        history { $( $(#[$hdoc:meta])* $hv:ident = $hc:literal, $hname:literal, needs $needs:literal,
+                     $predict:expr, wgsl $wgsl:literal; )* }
+        filters { $( $(#[$fdoc:meta])* $fv:ident = $fc:literal, $fname:literal, $filter:ident; )* }
+    ) => {
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+        #[repr(u8)]
+        pub enum Scheme {
+            $( $(#[$hdoc])* $hv = $hc, )*
+            $( $(#[$fdoc])* $fv = $fc, )*
+        }
+
+        impl Scheme {
+            /// Every scheme, in code order.
+            pub const ALL: [Scheme; [$($hc,)* $($fc,)*].len()] = [$(Scheme::$hv,)* $(Scheme::$fv,)*];
+
+            pub fn name(self) -> &'static str {
+                match self {
+                    $(Scheme::$hv => $hname,)*
+                    $(Scheme::$fv => $fname,)*
+                }
+            }
+
+            /// Samples the scheme needs to extrapolate (fewer: hold). A filter starts from one.
+            pub fn needs(self) -> usize {
+                match self {
+                    $(Scheme::$hv => $needs,)*
+                    $(Scheme::$fv => 1,)*
+                }
+            }
+
+            /// The WGSL expression of a history scheme's prediction from `h` and `eps` (None for
+            /// a filter, which keeps its own state).
+            pub fn wgsl_prediction(self) -> Option<&'static str> {
+                match self {
+                    $(Scheme::$hv => Some($wgsl),)*
+                    $(Scheme::$fv => None,)*
+                }
+            }
+        }
+
+        /// The prediction of a history scheme from h (oldest first, `len` newest valid).
+        #[inline]
+        pub fn predict_history<R: Real>(scheme: Scheme, h: &[R; 4], len: usize, eps: R) -> R {
+            if len < scheme.needs() {
+                return h[3];
+            }
+            match scheme {
+                $(Scheme::$hv => ($predict)(h, eps),)*
+                $(Scheme::$fv => unreachable!("{} keeps its own state", $fname),)*
+            }
+        }
+
+        /// Calls `$f::<$r, M>($args)` with M the link memory of `$scheme`: one monomorphised
+        /// copy per scheme, so an engine's inner loop has no dispatch.
+        macro_rules! with_memory {
+            ($d scheme:expr, $d r:ty, $d f:ident($d ($d arg:expr),* $d (,)?)) => {{
+                use $d crate::model::conceal::{Ekf, History, KfCv};
+                use $d crate::model::scheme::Scheme;
+                match $d scheme {
+                    $(Scheme::$hv => $d f::<$d r, History<$d r, { Scheme::$hv as u8 }>>($d ($d arg),*),)*
+                    $(Scheme::$fv => $d f::<$d r, $filter<$d r>>($d ($d arg),*),)*
+                }
+            }};
+        }
+        pub(crate) use with_memory;
+    };
+}
+
+schemes! {
+    $
+    history {
+        /// Zero-order hold: the last value.
+        Zoh = 0, "zoh", needs 1, |h: &[R; 4], _eps| zoh(h[3]), wgsl "zoh(h[3])";
+        /// Linear extrapolation.
+        Linear = 1, "linear", needs 2, |h: &[R; 4], _eps| linear(h[2], h[3]), wgsl "linear(h[2], h[3])";
+        /// Exponential extrapolation (eq. (9) and the corrected (18)).
+        Ee = 2, "ee", needs 2, |h: &[R; 4], eps| ee(h[2], h[3], eps), wgsl "ee(h[2], h[3], eps)";
+        /// Extended exponential extrapolation: `ee` reflected about the last value.
+        Eee = 3, "eee", needs 2, |h: &[R; 4], eps| eee(h[2], h[3], eps), wgsl "eee(h[2], h[3], eps)";
+        /// Exponential plus first-degree polynomial.
+        Eef = 4, "eef", needs 4, |h: &[R; 4], eps| eef(h[0], h[1], h[2], h[3], eps),
+            wgsl "eef(h[0], h[1], h[2], h[3], eps)";
+        /// `eef` reflected about the last value.
+        Eeef = 5, "eeef", needs 4, |h: &[R; 4], eps| eeef(h[0], h[1], h[2], h[3], eps),
+            wgsl "eeef(h[0], h[1], h[2], h[3], eps)";
+    }
+    filters {
+        /// Extended Kalman filter on the exponential-convergence model.
+        Ekf = 6, "ekf", Ekf;
+        /// Constant-velocity Kalman predictor.
+        KfCv = 7, "kf-cv", KfCv;
+    }
+}
+
+impl Scheme {
+    /// The scheme a code stands for (the const parameter of `History`).
+    pub fn from_code(code: u8) -> Scheme {
+        Scheme::ALL[code as usize]
+    }
+
+    /// The number the shaders know the scheme by.
+    pub fn code(self) -> u8 {
+        self as u8
+    }
+
+    /// Floats of one link coordinate's memory (`LinkMemory::WORDS` of its type).
+    pub fn memory_words(self) -> usize {
+        fn words<R: Real, M: LinkMemory<R>>() -> usize {
+            M::WORDS
+        }
+        with_memory!(self, f32, words())
+    }
+
+    /// The largest memory of any scheme, in floats.
+    pub fn max_memory_words() -> usize {
+        Scheme::ALL.iter().map(|s| s.memory_words()).max().unwrap_or(0)
+    }
+
+    pub fn names() -> String {
+        Scheme::ALL.map(Scheme::name).join(", ")
+    }
+}
+
+impl fmt::Display for Scheme {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Scheme {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Scheme::ALL
+            .into_iter()
+            .find(|x| x.name() == s)
+            .ok_or_else(|| format!("unknown scheme \"{s}\"; allowed: {}", Scheme::names()))
+    }
+}

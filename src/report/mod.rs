@@ -1,0 +1,42 @@
+//! From a run's tables to what a researcher reads: the typed tables (the only CSV reader and
+//! writer), the aggregates behind `curves.csv`, the statistics, the claims, the figures and
+//! the page. Nothing here writes to disk: `build` returns the files, the run layer writes them.
+
+pub mod claims;
+pub mod curves;
+pub mod page;
+pub mod plot;
+pub mod stats;
+pub mod summary;
+pub mod tables;
+
+use crate::spec::Experiment;
+use anyhow::Result;
+use std::ops::Range;
+use std::path::Path;
+use summary::{cell_keys, Stats};
+use tables::{read_all, step_keys, write_table, CurveRow, PairRow, Record, SummaryRow, TrialRow};
+
+/// A file of a result folder, by name, with its bytes.
+pub struct OutFile {
+    pub name: String,
+    pub bytes: Vec<u8>,
+}
+
+impl OutFile {
+    fn table<T: Record>(rows: &[T]) -> Result<OutFile> {
+        let mut bytes = Vec::new();
+        write_table(&mut bytes, rows)?;
+        Ok(OutFile { name: T::FILE.into(), bytes })
+    }
+}
+
+/// The statistics (`summary.csv`, `pairs.csv`), the figures and `report.html` of the result
+/// folder `dir`, from its `trials.csv` (which holds the trials `trials`) and `curves.csv`.
+pub fn build(dir: &Path, exp: &Experiment, trials: Range<u64>, bootstrap: usize) -> Result<Vec<OutFile>> {
+    let stats: Stats = summary::stats(&dir.join(TrialRow::FILE), exp, trials, bootstrap)?;
+    let curves: Vec<CurveRow> = read_all(&dir.join(CurveRow::FILE), step_keys(&cell_keys(exp), exp.swarm.steps))?;
+    let mut files = vec![OutFile::table::<SummaryRow>(&stats.summary)?, OutFile::table::<PairRow>(&stats.pairs)?];
+    files.extend(page::page(exp, &curves, &stats));
+    Ok(files)
+}

@@ -1,0 +1,86 @@
+//! `manifest.json`: what a result folder holds and how it was made, for a run and for a merge.
+
+use crate::engine::Backend;
+use crate::run::checkpoint::ACCUMULATORS;
+use crate::run::shard::Shard;
+use crate::spec::Experiment;
+use serde::{Deserialize, Serialize};
+
+pub const MANIFEST: &str = "manifest.json";
+
+/// The files of a finished result folder besides its figures.
+pub const FILES: [&str; 7] = ["trials.csv", "curves.csv", "summary.csv", "pairs.csv", "report.html", ACCUMULATORS, MANIFEST];
+
+/// The engine a run used.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct EngineInfo {
+    pub backend: String,
+    pub device: String,
+    pub threads: usize,
+    pub chunk_trials: u64,
+    pub gpu_upload_s: f64,
+    pub gpu_compute_s: f64,
+    pub gpu_readback_s: f64,
+}
+
+/// How the folder came about: a run (of the whole experiment or one shard), or a merge.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Origin {
+    Run {
+        precision: String,
+        backend_requested: Backend,
+        engine: EngineInfo,
+        resumed_at_trial: Option<u64>,
+        wall_time_s: f64,
+        robot_steps: u64,
+        robot_steps_per_s: f64,
+    },
+    Merge {
+        merged_from: Vec<MergedShard>,
+    },
+}
+
+/// One shard a merged folder was made from.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct MergedShard {
+    pub dir: String,
+    pub shard: Shard,
+    pub engine: Option<EngineInfo>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Manifest {
+    pub swarmplc_version: String,
+    /// The resolved experiment, every default filled in.
+    pub experiment: Experiment,
+    pub seed: u64,
+    pub trials: u64,
+    pub shard: Option<Shard>,
+    pub trial_range: [u64; 2],
+    #[serde(flatten)]
+    pub origin: Origin,
+    pub files: Vec<String>,
+}
+
+impl Manifest {
+    pub fn new(experiment: &Experiment, shard: Option<Shard>, trial_range: [u64; 2], origin: Origin) -> Manifest {
+        Manifest {
+            swarmplc_version: env!("CARGO_PKG_VERSION").into(),
+            experiment: experiment.clone(),
+            seed: experiment.seed,
+            trials: experiment.trials,
+            shard,
+            trial_range,
+            origin,
+            files: FILES.iter().map(|f| f.to_string()).collect(),
+        }
+    }
+
+    pub fn engine(&self) -> Option<&EngineInfo> {
+        match &self.origin {
+            Origin::Run { engine, .. } => Some(engine),
+            Origin::Merge { .. } => None,
+        }
+    }
+}
