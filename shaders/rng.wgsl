@@ -1,4 +1,4 @@
-// Philox4x32-10 with 32-bit arithmetic only; mirrors src/rng.rs.
+// Philox4x32-10 with 32-bit arithmetic only; mirrors src/model/rng.rs.
 
 // The 32×32 → 64-bit product as (hi, lo), the high half built from 16-bit halves.
 fn mulhilo(a: u32, b: u32) -> vec2<u32> {

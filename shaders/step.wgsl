@@ -36,16 +36,26 @@ struct Argmin {
     found: bool,
 }
 
-// n1: the nearest robot (argmin_except with skip [me, me]).
-fn nearest(base: u32, me: u32) -> Argmin {
+// Beliefs::distance, plus with `perimeter` the distance to r1: the scores of the two scans.
+fn score(base: u32, j: u32, r1: vec2<f32>, perimeter: bool) -> f32 {
+    var v = distance(base, j);
+    if (perimeter) {
+        v = v + vnorm(belief(base, j) - r1);
+    }
+    return v;
+}
+
+// The smallest score of robots 0..n, skipping `skip0` and `skip1` (strict <, so ties go to the
+// lower index), with its gap to the runner-up. The scan starts from the largest float.
+fn argmin_except(base: u32, skip0: u32, skip1: u32, r1: vec2<f32>, perimeter: bool) -> Argmin {
     var best = BIG;
     var second = BIG;
     var r = Argmin(0u, 0.0, false);
     for (var j = 0u; j < P.n; j++) {
-        if (j == me) {
+        if (j == skip0 || j == skip1) {
             continue;
         }
-        let v = distance(base, j);
+        let v = score(base, j, r1, perimeter);
         if (v < best) {
             second = best;
             best = v;
@@ -59,28 +69,14 @@ fn nearest(base: u32, me: u32) -> Argmin {
     return r;
 }
 
+// n1: the nearest robot.
+fn nearest(base: u32, me: u32) -> Argmin {
+    return argmin_except(base, me, me, vec2<f32>(0.0, 0.0), false);
+}
+
 // n2: the robot that closes the smallest perimeter |r_j| + |r_j − r_n1| with n1.
 fn smallest_perimeter(base: u32, me: u32, n1: u32) -> Argmin {
-    let r1 = belief(base, n1);
-    var best = BIG;
-    var second = BIG;
-    var r = Argmin(0u, 0.0, false);
-    for (var j = 0u; j < P.n; j++) {
-        if (j == me || j == n1) {
-            continue;
-        }
-        let v = distance(base, j) + vnorm(belief(base, j) - r1);
-        if (v < best) {
-            second = best;
-            best = v;
-            r.at = j;
-            r.found = true;
-        } else if (v < second) {
-            second = v;
-        }
-    }
-    r.gap = second - best;
-    return r;
+    return argmin_except(base, me, n1, belief(base, n1), true);
 }
 
 fn select_neighbors(base: u32, me: u32) -> Selection {

@@ -20,7 +20,8 @@ use std::time::Instant;
 
 /// The benchmark's experiment: the paper's swarm, `scheme` at α = 0.2.
 pub fn bench_experiment(trials: u64, scheme: Scheme) -> Experiment {
-    let text = format!("name = \"bench\"\ntrials = {trials}\nseed = 1\nschemes = [\"{scheme}\"]\n[channel]\nalpha = [0.2]\n");
+    let text =
+        format!("name = \"bench\"\ntrials = {trials}\nseed = 1\nschemes = [\"{scheme}\"]\n[channel]\nalpha = [0.2]\n");
     Experiment::parse(&text, "bench", "bench").expect("the bench experiment is valid")
 }
 
@@ -42,7 +43,13 @@ impl BenchRow {
     }
 }
 
-pub fn bench(engine: &Engine, exp: &Experiment, precision: Precision, opts: &RunOptions, repeat: usize) -> Result<BenchRow> {
+pub fn bench(
+    engine: &Engine,
+    exp: &Experiment,
+    precision: Precision,
+    opts: &RunOptions,
+    repeat: usize,
+) -> Result<BenchRow> {
     let plan = exp.plan();
     let mut best: Option<BenchRow> = None;
     for _ in 0..repeat.max(1) {
@@ -85,7 +92,9 @@ pub struct SchemeCost {
 pub fn scheme_costs(calls: usize) -> Vec<SchemeCost> {
     fn cost<R: Real, M: LinkMemory<R>>(calls: usize) -> (f64, f64) {
         let k = Consts::<R>::new(&SwarmParams::defaults(10));
-        let x = |i: usize, t: usize| R::c(0.5 + (i % 17) as f64 * 0.1 + 0.8f64.powi(t as i32) * (1.0 + (i % 5) as f64 * 0.3));
+        let x = |i: usize, t: usize| {
+            R::c(0.5 + (i % 17) as f64 * 0.1 + 0.8f64.powi(t as i32) * (1.0 + (i % 5) as f64 * 0.3))
+        };
         let memories: Vec<M> = (0..1024)
             .map(|i| {
                 let mut m = M::start(x(i, 0), &k);
@@ -126,9 +135,14 @@ pub fn write_cost_plot(dir: &Path, costs: &[SchemeCost]) -> Result<PathBuf> {
         .iter()
         .filter_map(|c| {
             let rows: Vec<&SummaryRow> = summary.iter().filter(|r| r.cell.scheme == c.scheme).collect();
-            let points: Vec<(f64, f64)> = rows.iter().map(|r| (c.ns_conceal, r.l_mean.mean.unwrap_or(f64::NAN))).collect();
+            let points: Vec<(f64, f64)> =
+                rows.iter().map(|r| (c.ns_conceal, r.l_mean.mean.unwrap_or(f64::NAN))).collect();
             let alphas: Vec<String> = rows.iter().map(|r| crate::report::tables::fmt_num(r.cell.alpha)).collect();
-            (!points.is_empty()).then(|| Series { name: format!("{} (α {})", c.scheme.name(), alphas.join(", ")), points, band: Vec::new() })
+            (!points.is_empty()).then(|| Series {
+                name: format!("{} (α {})", c.scheme.name(), alphas.join(", ")),
+                points,
+                band: Vec::new(),
+            })
         })
         .collect();
     let plot = LinePlot {

@@ -142,8 +142,10 @@ fn run(a: RunArgs) -> Result<()> {
         Some(s) => exp.out_dir().with_file_name(format!("{}.shard-{}-of-{}", exp.name, s.index, s.count)),
         None => exp.out_dir(),
     });
-    let opts = RunOptions { chunk: a.chunk, threads: a.threads, quiet: a.quiet, bootstrap: a.bootstrap, ..a.gpu.options()? };
-    let report = run_experiment(RunRequest { exp: &exp, target: &target, force: a.force, resume: a.resume, shard, opts })?;
+    let opts =
+        RunOptions { chunk: a.chunk, threads: a.threads, quiet: a.quiet, bootstrap: a.bootstrap, ..a.gpu.options()? };
+    let report =
+        run_experiment(RunRequest { exp: &exp, target: &target, force: a.force, resume: a.resume, shard, opts })?;
     if !a.quiet {
         eprintln!(
             "wrote {}: {} trials, {:.3e} robot-steps in {:.2} s ({:.3e} robot-steps/s)",
@@ -229,17 +231,29 @@ pub struct TraceArgs {
 fn trace(a: TraceArgs) -> Result<()> {
     let exp = Experiment::load_or_default(a.file.as_deref())?;
     if a.trial >= exp.trials {
-        return Err(InputError::new(format!("--trial {} is outside the experiment: allowed 0 ≤ trial < {} (its trials)", a.trial, exp.trials)).into());
+        return Err(InputError::new(format!(
+            "--trial {} is outside the experiment: allowed 0 ≤ trial < {} (its trials)",
+            a.trial, exp.trials
+        ))
+        .into());
     }
     check_alpha("--alpha", a.alpha)?;
     if a.out.is_dir() {
-        return Err(InputError::new(format!("--out {} is a folder: give a file path such as trace.csv", a.out.display())).into());
+        return Err(InputError::new(format!(
+            "--out {} is a folder: give a file path such as trace.csv",
+            a.out.display()
+        ))
+        .into());
     }
     if a.out.exists() && !a.force {
         return Err(InputError::new(format!("--out {} exists: pass --force to replace it", a.out.display())).into());
     }
     if let Some(&s) = a.snapshot.iter().find(|&&s| s > exp.swarm.steps) {
-        return Err(InputError::new(format!("--snapshot {s} is outside the run: allowed 0 ≤ step ≤ {}", exp.swarm.steps)).into());
+        return Err(InputError::new(format!(
+            "--snapshot {s} is outside the run: allowed 0 ≤ step ≤ {}",
+            exp.swarm.steps
+        ))
+        .into());
     }
     let p = a.precision.unwrap_or(exp.precision);
     let mut svg = None;
@@ -299,7 +313,13 @@ fn bench_command(a: BenchArgs) -> Result<()> {
         engines.push(Engine::Cpu);
     }
     if a.backend != BenchBackend::Cpu {
-        let req = EngineRequest { backend: Backend::Gpu, gpu_unsupported: None, adapter: opts.adapter.clone(), precision: a.precision, quiet: true };
+        let req = EngineRequest {
+            backend: Backend::Gpu,
+            gpu_unsupported: None,
+            adapter: opts.adapter.clone(),
+            precision: a.precision,
+            quiet: true,
+        };
         engines.push(Engine::open(&req)?);
     }
     for e in &engines {
@@ -311,17 +331,29 @@ fn bench_command(a: BenchArgs) -> Result<()> {
         a.precision.name(),
         a.repeat
     );
-    println!("{:>7} {:>6} {:>12} {:>9} {:>14} {:>9} {:>10} {:>11}", "trials", "engine", "robot-steps", "wall_s", "robot-steps/s", "upload_s", "compute_s", "readback_s");
+    println!(
+        "{:>7} {:>6} {:>12} {:>9} {:>14} {:>9} {:>10} {:>11}",
+        "trials", "engine", "robot-steps", "wall_s", "robot-steps/s", "upload_s", "compute_s", "readback_s"
+    );
     for &n in &sizes {
         let exp = bench_experiment(n, a.scheme);
-        let rows: Vec<BenchRow> = engines.iter().map(|e| bench(e, &exp, a.precision, &opts, a.repeat)).collect::<Result<_>>()?;
+        let rows: Vec<BenchRow> =
+            engines.iter().map(|e| bench(e, &exp, a.precision, &opts, a.repeat)).collect::<Result<_>>()?;
         for r in &rows {
             let gpu_split = if r.engine == "gpu" {
                 format!("{:>9.4} {:>10.4} {:>11.4}", r.upload_s, r.compute_s, r.readback_s)
             } else {
                 format!("{:>9} {:>10} {:>11}", "-", "-", "-")
             };
-            println!("{:>7} {:>6} {:>12.4e} {:>9.4} {:>14.4e} {}", r.trials, r.engine, r.robot_steps as f64, r.best_s, r.rate(), gpu_split);
+            println!(
+                "{:>7} {:>6} {:>12.4e} {:>9.4} {:>14.4e} {}",
+                r.trials,
+                r.engine,
+                r.robot_steps as f64,
+                r.best_s,
+                r.rate(),
+                gpu_split
+            );
         }
         if rows.len() == 2 {
             println!("{:>7} gpu/cpu rate ratio {:.3}", n, rows[1].rate() / rows[0].rate());
@@ -331,13 +363,28 @@ fn bench_command(a: BenchArgs) -> Result<()> {
 }
 
 /// `bench --schemes`: the cost table of BENCHMARKS.md.
-fn bench_schemes(trials: u64, precision: Precision, opts: &RunOptions, repeat: usize, accuracy: Option<&Path>) -> Result<()> {
+fn bench_schemes(
+    trials: u64,
+    precision: Precision,
+    opts: &RunOptions,
+    repeat: usize,
+    accuracy: Option<&Path>,
+) -> Result<()> {
     if let Some(dir) = accuracy.filter(|d| !d.join("summary.csv").is_file()) {
-        return Err(InputError::new(format!("--accuracy {}: no summary.csv there; give a result folder of swarmplc run", dir.display())).into());
+        return Err(InputError::new(format!(
+            "--accuracy {}: no summary.csv there; give a result folder of swarmplc run",
+            dir.display()
+        ))
+        .into());
     }
     let costs = scheme_costs(20_000_000);
-    println!("per scheme, f32, one thread; robot-steps/s on the CPU engine, {trials} trials, alpha 0.2, best of {repeat}");
-    println!("{:>7} {:>13} {:>12} {:>15} {:>14} {:>16}", "scheme", "ns/conceal", "ns/arrival", "words/link", "robot-steps/s", "ns/robot-step");
+    println!(
+        "per scheme, f32, one thread; robot-steps/s on the CPU engine, {trials} trials, alpha 0.2, best of {repeat}"
+    );
+    println!(
+        "{:>7} {:>13} {:>12} {:>15} {:>14} {:>16}",
+        "scheme", "ns/conceal", "ns/arrival", "words/link", "robot-steps/s", "ns/robot-step"
+    );
     if let Some(dir) = accuracy {
         println!("wrote {}", write_cost_plot(dir, &costs)?.display());
     }
@@ -419,7 +466,8 @@ pub struct ValidateArgs {
 fn validate(a: ValidateArgs) -> Result<()> {
     let exp = Experiment::load_or_default(a.file.as_deref())?;
     let trials = check_trials(a.trials)?;
-    let g = Gpu::open(a.gpu.adapter.as_deref(), false).map_err(|e| InputError::new(format!("validate needs a GPU adapter: {e}")))?;
+    let g = Gpu::open(a.gpu.adapter.as_deref(), false)
+        .map_err(|e| InputError::new(format!("validate needs a GPU adapter: {e}")))?;
     let v = crate::validate::validate(&g, &exp, trials)?;
     println!("GPU {} against the CPU f32 engine, {} ({trials} trials)", v.device, exp.name);
     for c in &v.checks {

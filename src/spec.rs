@@ -155,7 +155,9 @@ impl Experiment {
         let name = f.name.unwrap_or_else(|| default_name.to_string());
         check_name(&name)?;
 
-        let robots = int_in("swarm.robots", f.swarm.robots.unwrap_or(10).into(), MIN_ROBOTS as i128, MAX_ROBOTS as i128)? as usize;
+        let robots =
+            int_in("swarm.robots", f.swarm.robots.unwrap_or(10).into(), MIN_ROBOTS as i128, MAX_ROBOTS as i128)?
+                as usize;
         let d = SwarmParams::defaults(robots);
         let spacing = positive("swarm.spacing", f.swarm.spacing.unwrap_or(d.spacing))?;
         let swarm = SwarmParams {
@@ -164,7 +166,8 @@ impl Experiment {
             gain_distance: non_negative("swarm.gain_distance", f.swarm.gain_distance.unwrap_or(d.gain_distance))?,
             gain_angle: non_negative("swarm.gain_angle", f.swarm.gain_angle.unwrap_or(d.gain_angle))?,
             dt: positive("swarm.dt", f.swarm.dt.unwrap_or(d.dt))?,
-            steps: int_in("swarm.steps", f.swarm.steps.unwrap_or(d.steps as i64).into(), 1, MAX_STEPS as i128)? as usize,
+            steps: int_in("swarm.steps", f.swarm.steps.unwrap_or(d.steps as i64).into(), 1, MAX_STEPS as i128)?
+                as usize,
             init_side: positive("swarm.init_side", f.swarm.init_side.unwrap_or(d.init_side * spacing))?,
             min_separation: non_negative(
                 "swarm.min_separation",
@@ -186,7 +189,9 @@ impl Experiment {
         for (i, &a) in alphas.iter().enumerate() {
             check_alpha(&format!("channel.alpha[{i}]"), a)?;
             if alphas[..i].contains(&a) {
-                return Err(InputError::new(format!("channel.alpha[{i}] = {a} repeats an earlier value: list each α once")));
+                return Err(InputError::new(format!(
+                    "channel.alpha[{i}] = {a} repeats an earlier value: list each α once"
+                )));
             }
         }
 
@@ -194,13 +199,18 @@ impl Experiment {
             None => Scheme::ALL.to_vec(),
             Some(names) => {
                 if names.is_empty() {
-                    return Err(InputError::new(format!("schemes = [] is empty: list at least one of {}", Scheme::names())));
+                    return Err(InputError::new(format!(
+                        "schemes = [] is empty: list at least one of {}",
+                        Scheme::names()
+                    )));
                 }
                 let mut v: Vec<Scheme> = Vec::new();
                 for (i, s) in names.iter().enumerate() {
                     let sc: Scheme = s.parse().map_err(|e| InputError::new(format!("schemes[{i}]: {e}")))?;
                     if v.contains(&sc) {
-                        return Err(InputError::new(format!("schemes[{i}] = \"{s}\" is listed twice: list each scheme once")));
+                        return Err(InputError::new(format!(
+                            "schemes[{i}] = \"{s}\" is listed twice: list each scheme once"
+                        )));
                     }
                     v.push(sc);
                 }
@@ -210,12 +220,22 @@ impl Experiment {
 
         let model = f.channel.model.unwrap_or_default();
         let burst = match (model, f.channel.burst) {
-            (ChannelModel::Bernoulli, Some(_)) => return Err(InputError::new("channel.burst is for model = \"gilbert-elliott\"; the Bernoulli channel has no bursts")),
+            (ChannelModel::Bernoulli, Some(_)) => {
+                return Err(InputError::new(
+                    "channel.burst is for model = \"gilbert-elliott\"; the Bernoulli channel has no bursts",
+                ))
+            }
             (ChannelModel::Bernoulli, None) => None,
-            (ChannelModel::GilbertElliott, None) => return Err(InputError::new("channel.burst is missing: a gilbert-elliott channel needs its mean burst length ≥ 1")),
+            (ChannelModel::GilbertElliott, None) => {
+                return Err(InputError::new(
+                    "channel.burst is missing: a gilbert-elliott channel needs its mean burst length ≥ 1",
+                ))
+            }
             (ChannelModel::GilbertElliott, Some(b)) => {
                 if !(b.is_finite() && b >= 1.0) {
-                    return Err(InputError::new(format!("channel.burst = {b} is out of range: allowed 1 ≤ burst (steps)")));
+                    return Err(InputError::new(format!(
+                        "channel.burst = {b} is out of range: allowed 1 ≤ burst (steps)"
+                    )));
                 }
                 for (i, &a) in alphas.iter().enumerate() {
                     if a > b / (b + 1.0) {
@@ -289,8 +309,18 @@ impl Experiment {
 
     /// What the engines run: the cells α × scheme (α-major), every trial.
     pub fn plan(&self) -> Plan {
-        let cells = self.alphas.iter().flat_map(|&alpha| self.schemes.iter().map(move |&scheme| Cell::new(alpha, scheme))).collect();
-        Plan { swarm: self.swarm.clone(), cells, key: rng::key_of(self.seed), trials: 0..self.trials, channel: self.channel }
+        let cells = self
+            .alphas
+            .iter()
+            .flat_map(|&alpha| self.schemes.iter().map(move |&scheme| Cell::new(alpha, scheme)))
+            .collect();
+        Plan {
+            swarm: self.swarm.clone(),
+            cells,
+            key: rng::key_of(self.seed),
+            trials: 0..self.trials,
+            channel: self.channel,
+        }
     }
 
     /// Robot-steps of the whole experiment: the ideal twin plus one lossy run per cell.

@@ -22,7 +22,13 @@ impl<R: Real> Observer<R> for Recorder<'_, R> {
     fn step(&mut self, s: usize, pos: &[V2<R>], neighbors: Option<&[Neighbors]>) {
         let n = pos.len();
         for (i, p) in pos.iter().enumerate() {
-            self.rows.push(TraceRow { step: s, robot: i, ideal: self.ideal[s * n + i], lossy: *p, neighbors: neighbors.and_then(|nb| nb[i]) });
+            self.rows.push(TraceRow {
+                step: s,
+                robot: i,
+                ideal: self.ideal[s * n + i],
+                lossy: *p,
+                neighbors: neighbors.and_then(|nb| nb[i]),
+            });
         }
     }
 }
@@ -52,10 +58,20 @@ pub fn write_trace(
     p: Precision,
     snapshot_steps: &[usize],
 ) -> Result<Option<String>> {
-    fn rows<R: Real>(out: &mut dyn Write, exp: &Experiment, trial: u64, alpha: f64, scheme: Scheme, steps: &[usize]) -> Result<Option<String>> {
+    fn rows<R: Real>(
+        out: &mut dyn Write,
+        exp: &Experiment,
+        trial: u64,
+        alpha: f64,
+        scheme: Scheme,
+        steps: &[usize],
+    ) -> Result<Option<String>> {
         let trace = trace::<R>(exp, trial, alpha, scheme)?;
         write_table(out, &trace)?;
-        let title = format!("{} trial {trial}, alpha {alpha}, {scheme}: ideal (rings), lossy (dots), neighbors (lines)", exp.name);
+        let title = format!(
+            "{} trial {trial}, alpha {alpha}, {scheme}: ideal (rings), lossy (dots), neighbors (lines)",
+            exp.name
+        );
         Ok((!steps.is_empty()).then(|| snapshots_svg(&title, &snapshots(&trace, steps))))
     }
     match p {
@@ -75,7 +91,11 @@ pub fn snapshots<R: Real>(rows: &[TraceRow<R>], steps: &[usize]) -> Vec<Snapshot
                 step: s,
                 ideal: at.iter().map(|r| xy(r.ideal)).collect(),
                 lossy: at.iter().map(|r| xy(r.lossy)).collect(),
-                edges: at.iter().filter_map(|r| r.neighbors.map(|(a, b)| [(r.robot, a), (r.robot, b)])).flatten().collect(),
+                edges: at
+                    .iter()
+                    .filter_map(|r| r.neighbors.map(|(a, b)| [(r.robot, a), (r.robot, b)]))
+                    .flatten()
+                    .collect(),
             })
         })
         .collect()

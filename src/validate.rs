@@ -69,7 +69,8 @@ pub fn validate(gpu: &Gpu, exp: &Experiment, trials: u64) -> Result<Validation> 
         .iter()
         .enumerate()
         .map(|(k, cell)| {
-            let agree = g.iter().zip(&c).filter(|(a, b)| max_dev(&a.cells[k].l, &b.cells[k].l, usize::MAX) <= 1e-3).count();
+            let agree =
+                g.iter().zip(&c).filter(|(a, b)| max_dev(&a.cells[k].l, &b.cells[k].l, usize::MAX) <= 1e-3).count();
             (format!("alpha {} {}", cell.alpha, cell.scheme), agree as f64 / trials as f64)
         })
         .collect();
@@ -84,7 +85,11 @@ fn philox(gpu: &Gpu) -> Result<Check> {
     let kats = rng::kat_vectors();
     let got = gpu.philox(&kats.iter().map(|(c, k, _)| (*c, *k)).collect::<Vec<_>>())?;
     let bad = kats.iter().zip(&got).filter(|((_, _, want), got)| want != *got).count();
-    Ok(Check { name: "philox known answers", passed: bad == 0, detail: format!("{} of {} vectors reproduced", kats.len() - bad, kats.len()) })
+    Ok(Check {
+        name: "philox known answers",
+        passed: bad == 0,
+        detail: format!("{} of {} vectors reproduced", kats.len() - bad, kats.len()),
+    })
 }
 
 /// Histories drawn from the schemes' own model families and from plain noise, 1 to 8 samples,
@@ -222,7 +227,9 @@ pub fn draws(g: &[TrialResult], c: &[TrialResult]) -> Check {
     Check {
         name: "starts and loss patterns bit-identical",
         passed: bad == 0,
-        detail: format!("{total} (trial, cell) runs: {bad} with a different lost-packet count at some step or a different start"),
+        detail: format!(
+            "{total} (trial, cell) runs: {bad} with a different lost-packet count at some step or a different start"
+        ),
     }
 }
 
@@ -234,7 +241,11 @@ pub fn early_steps(g: &[TrialResult], c: &[TrialResult]) -> Check {
     Check {
         name: "per-trial l_alpha, steps 0-30",
         passed: frac >= 0.99,
-        detail: format!("{ok} of {} (trial, cell) pairs within 1e-3 at every step ({:.2} %; at least 99 % required)", pairs.len(), 100.0 * frac),
+        detail: format!(
+            "{ok} of {} (trial, cell) pairs within 1e-3 at every step ({:.2} %; at least 99 % required)",
+            pairs.len(),
+            100.0 * frac
+        ),
     }
 }
 
@@ -251,7 +262,13 @@ pub fn curves(plan: &Plan, g: &[TrialResult], c: &[TrialResult]) -> Check {
             let dev = (x.mean - y.mean).abs();
             let se = (x.sem().unwrap_or(0.0).powi(2) + y.sem().unwrap_or(0.0).powi(2)).sqrt();
             let allowed = (0.02 * y.mean.abs()).max(3.0 * se);
-            worst = worst.max(if allowed > 0.0 { dev / allowed } else if dev > 0.0 { f64::INFINITY } else { 0.0 });
+            worst = worst.max(if allowed > 0.0 {
+                dev / allowed
+            } else if dev > 0.0 {
+                f64::INFINITY
+            } else {
+                0.0
+            });
             if dev > allowed {
                 bad += 1;
             }
@@ -260,6 +277,8 @@ pub fn curves(plan: &Plan, g: &[TrialResult], c: &[TrialResult]) -> Check {
     Check {
         name: "curves l_mean",
         passed: bad == 0,
-        detail: format!("{bad} (cell, step) means beyond 2 % or 3 combined standard errors (worst at {worst:.2} of the allowance)"),
+        detail: format!(
+            "{bad} (cell, step) means beyond 2 % or 3 combined standard errors (worst at {worst:.2} of the allowance)"
+        ),
     }
 }

@@ -20,7 +20,23 @@ fn written(dir: &Path) -> Vec<String> {
     v
 }
 
-const SMALL: &str = "name = \"small\"\ntrials = 6\nschemes = [\"zoh\", \"eef\"]\n[swarm]\nsteps = 30\n[channel]\nalpha = [0.2, 0.5]\n";
+/// What a run of SMALL writes.
+const SMALL_FILES: [&str; 11] = [
+    "accumulators.json",
+    "curves.csv",
+    "fig_est_err_vs_alpha.svg",
+    "fig_l_alpha_0.2.svg",
+    "fig_l_alpha_0.5.svg",
+    "fig_l_mean_vs_alpha.svg",
+    "manifest.json",
+    "pairs.csv",
+    "report.html",
+    "summary.csv",
+    "trials.csv",
+];
+
+const SMALL: &str =
+    "name = \"small\"\ntrials = 6\nschemes = [\"zoh\", \"eef\"]\n[swarm]\nsteps = 30\n[channel]\nalpha = [0.2, 0.5]\n";
 
 /// Runs `args` on an experiment file with `toml`, expects exit 2, an error line containing
 /// every one of `words`, and nothing written.
@@ -47,10 +63,13 @@ fn a_run_writes_its_files_with_the_documented_columns() {
     let o = swarmplc(dir.path(), &["run", "small.toml", "--quiet"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let out = dir.path().join("results/small");
-    assert_eq!(written(&out), ["accumulators.json", "curves.csv", "fig_est_err_vs_alpha.svg", "fig_l_alpha_0.2.svg", "fig_l_alpha_0.5.svg", "fig_l_mean_vs_alpha.svg", "manifest.json", "pairs.csv", "report.html", "summary.csv", "trials.csv"]);
+    assert_eq!(written(&out), SMALL_FILES);
     let trials = fs::read_to_string(out.join("trials.csv")).unwrap();
     let mut lines = trials.lines();
-    assert_eq!(lines.next().unwrap(), "trial,alpha,scheme,l_mean,l_final,est_err_mean,form_err_final,converge_step,lost_fraction");
+    assert_eq!(
+        lines.next().unwrap(),
+        "trial,alpha,scheme,l_mean,l_final,est_err_mean,form_err_final,converge_step,lost_fraction"
+    );
     assert_eq!(lines.count(), 6 * 4);
     assert!(trials.contains("\n0,0.2,zoh,") && trials.contains("\n5,0.5,eef,"));
     let curves = fs::read_to_string(out.join("curves.csv")).unwrap();
@@ -60,7 +79,8 @@ fn a_run_writes_its_files_with_the_documented_columns() {
     assert_eq!(rows.len(), 4 * 31);
     // Step 0: nothing lost yet, l = 0, no est_err; 6 trials.
     assert!(rows[0].starts_with("0.2,zoh,0,6,0,0,0,,"), "{}", rows[0]);
-    let manifest: serde_json::Value = serde_json::from_str(&fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    let manifest: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
     assert_eq!(manifest["engine"]["backend"], "cpu");
     assert_eq!(manifest["seed"], 2015);
     assert_eq!(manifest["robot_steps"], 6 * 5 * 30 * 10);
@@ -73,7 +93,8 @@ fn same_seed_same_bytes_and_the_seed_matters() {
     fs::write(dir.path().join("small.toml"), SMALL).unwrap();
     let read = |d: &str| fs::read(dir.path().join(d).join("trials.csv")).unwrap();
     for (out, seed, threads) in [("a", "7", "1"), ("b", "7", "2"), ("c", "8", "2")] {
-        let o = swarmplc(dir.path(), &["run", "small.toml", "--quiet", "--out", out, "--seed", seed, "--threads", threads]);
+        let o =
+            swarmplc(dir.path(), &["run", "small.toml", "--quiet", "--out", out, "--seed", seed, "--threads", threads]);
         assert!(o.status.success(), "{}", stderr(&o));
     }
     assert_eq!(read("a"), read("b"));
@@ -94,7 +115,7 @@ fn an_existing_output_folder_is_refused_unless_forced_and_replaced_whole() {
     assert_eq!(written(&dir.path().join("out")), ["keep.txt"], "untouched");
     let o = swarmplc(dir.path(), &["run", "small.toml", "--quiet", "--out", "out", "--force"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert_eq!(written(&dir.path().join("out")), ["accumulators.json", "curves.csv", "fig_est_err_vs_alpha.svg", "fig_l_alpha_0.2.svg", "fig_l_alpha_0.5.svg", "fig_l_mean_vs_alpha.svg", "manifest.json", "pairs.csv", "report.html", "summary.csv", "trials.csv"]);
+    assert_eq!(written(&dir.path().join("out")), SMALL_FILES);
     assert_eq!(written(dir.path()), ["out"], "no staging folder left behind");
 }
 
@@ -183,7 +204,10 @@ fn predict_refuses_bad_samples() {
 fn trace_writes_every_robot_at_every_step() {
     let dir = tempfile::tempdir().unwrap();
     fs::write(dir.path().join("small.toml"), SMALL).unwrap();
-    let o = swarmplc(dir.path(), &["trace", "small.toml", "--trial", "3", "--alpha", "0.5", "--scheme", "eef", "--out", "t.csv"]);
+    let o = swarmplc(
+        dir.path(),
+        &["trace", "small.toml", "--trial", "3", "--alpha", "0.5", "--scheme", "eef", "--out", "t.csv"],
+    );
     assert!(o.status.success(), "{}", stderr(&o));
     let text = fs::read_to_string(dir.path().join("t.csv")).unwrap();
     assert!(text.starts_with("step,robot,x_ideal,y_ideal,x_lossy,y_lossy,n1,n2\n"), "the documented header");
@@ -201,7 +225,7 @@ fn trace_writes_every_robot_at_every_step() {
     assert!(o.status.success());
     let trials = trials_of(&dir.path().join("results/small"));
     let row = trials.iter().find(|r| (r.trial, r.cell.alpha, r.cell.scheme) == (3, 0.5, Scheme::Eef)).unwrap();
-    assert!((l - row.l_final).abs() < 1e-5 * row.l_final.max(1e-3), "{l} vs {}", row.l_final);
+    assert!((l - row.summary.l_final).abs() < 1e-5 * row.summary.l_final.max(1e-3), "{l} vs {}", row.summary.l_final);
 }
 
 #[test]
@@ -232,7 +256,11 @@ fn bench_reports_a_rate() {
     let row = |trials: &str, steps: &str| {
         out.lines().any(|l| {
             let w: Vec<&str> = l.split_whitespace().collect();
-            w.len() >= 5 && w[0] == trials && w[1] == "cpu" && w[2] == steps && w[4].parse::<f64>().is_ok_and(|r| r > 0.0)
+            w.len() >= 5
+                && w[0] == trials
+                && w[1] == "cpu"
+                && w[2] == steps
+                && w[4].parse::<f64>().is_ok_and(|r| r > 0.0)
         })
     };
     assert!(row("16", "6.7200e4") && row("32", "1.3440e5"), "{out}");
@@ -242,7 +270,20 @@ fn bench_reports_a_rate() {
 fn trace_draws_formation_snapshots() {
     let dir = tempfile::tempdir().unwrap();
     fs::write(dir.path().join("small.toml"), SMALL).unwrap();
-    let args = ["trace", "small.toml", "--trial", "1", "--alpha", "0.2", "--scheme", "zoh", "--out", "t.csv", "--snapshot", "0,10,30"];
+    let args = [
+        "trace",
+        "small.toml",
+        "--trial",
+        "1",
+        "--alpha",
+        "0.2",
+        "--scheme",
+        "zoh",
+        "--out",
+        "t.csv",
+        "--snapshot",
+        "0,10,30",
+    ];
     let o = swarmplc(dir.path(), &args);
     assert!(o.status.success(), "{}", stderr(&o));
     let svg = fs::read_to_string(dir.path().join("t.svg")).unwrap();
@@ -262,8 +303,11 @@ fn trace_draws_formation_snapshots() {
 fn bench_schemes_plots_cost_against_accuracy() {
     let dir = tempfile::tempdir().unwrap();
     fs::write(dir.path().join("small.toml"), SMALL).unwrap();
-    assert!(swarmplc(dir.path(), &["run", "small.toml", "--quiet", "--backend", "cpu", "--bootstrap", "50"]).status.success());
-    let o = swarmplc(dir.path(), &["bench", "--schemes", "--trials", "4", "--repeat", "1", "--accuracy", "results/small"]);
+    assert!(swarmplc(dir.path(), &["run", "small.toml", "--quiet", "--backend", "cpu", "--bootstrap", "50"])
+        .status
+        .success());
+    let o =
+        swarmplc(dir.path(), &["bench", "--schemes", "--trials", "4", "--repeat", "1", "--accuracy", "results/small"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let out = stdout(&o);
     for s in ["zoh", "linear", "ee", "eee", "eef", "eeef", "ekf", "kf-cv"] {

@@ -34,7 +34,13 @@ fn an_equilateral_triangle_is_a_fixed_point() {
     let h = 0.75f64.sqrt();
     let tri: Vec<V2<f64>> = vec![[0.3, 0.2], [1.3, 0.2], [0.8, 0.2 + h]];
     assert!(form_err(&tri, 1.0) < 1e-15);
-    let plan = Plan { swarm: p, cells: vec![Cell::new(0.0, Scheme::Zoh)], key: key_of(1), trials: 0..1, channel: Default::default() };
+    let plan = Plan {
+        swarm: p,
+        cells: vec![Cell::new(0.0, Scheme::Zoh)],
+        key: key_of(1),
+        trials: 0..1,
+        channel: Default::default(),
+    };
     let traj = ideal_twin(&plan, &k, &tri);
     for (s, step) in traj.chunks(3).enumerate() {
         for (a, b) in step.iter().zip(&tri) {
@@ -94,8 +100,10 @@ fn run_bytes(engine: &Engine, exp: &Experiment, opts: RunOptions) -> Vec<u8> {
     write_header::<TrialRow, _>(&mut bytes).unwrap();
     let mut curves = Curves::new(plan.cells.len(), plan.swarm.steps);
     run_chunks(engine, &plan, 0, Precision::F32, &opts, |ts| {
-        let rows: Vec<TrialRow> =
-            ts.iter().flat_map(|t| plan.cells.iter().zip(&t.cells).map(|(c, r)| TrialRow::new(t.trial, c, r, 0.05))).collect();
+        let rows: Vec<TrialRow> = ts
+            .iter()
+            .flat_map(|t| plan.cells.iter().zip(&t.cells).map(|(c, r)| TrialRow::new(t.trial, c, r, 0.05)))
+            .collect();
         write_rows(&mut bytes, &rows)?;
         ts.iter().for_each(|t| curves.add(t));
         Ok(())

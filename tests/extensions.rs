@@ -28,20 +28,30 @@ fn a_horizon_of_zero_turns_every_history_scheme_into_hold() {
     let base = "trials = 8\n[swarm]\nsteps = 80\n[channel]\nalpha = [0.5]\n";
     let (_, zoh) = run(&format!("schemes = [\"zoh\"]\n{base}"), 8);
     for s in ["linear", "ee", "eef", "eeef"] {
-        let (_, held) = run(&format!("trials = 8\nschemes = [\"{s}\"]\n[swarm]\nsteps = 80\nconceal_horizon = 0\n[channel]\nalpha = [0.5]\n"), 8);
+        let (_, held) = run(
+            &format!(
+                "trials = 8\nschemes = [\"{s}\"]\n[swarm]\nsteps = 80\nconceal_horizon = 0\n[channel]\nalpha = [0.5]\n"
+            ),
+            8,
+        );
         assert_eq!(held, zoh, "{s} with horizon 0 is zero-order hold");
         let (_, free) = run(&format!("schemes = [\"{s}\"]\n{base}"), 8);
         assert_ne!(free, zoh, "{s} without a horizon is not");
     }
     // A horizon longer than any run of losses changes nothing.
-    let (_, long) = run("schemes = [\"eef\"]\ntrials = 8\n[swarm]\nsteps = 80\nconceal_horizon = 1000\n[channel]\nalpha = [0.5]\n", 8);
+    let (_, long) = run(
+        "schemes = [\"eef\"]\ntrials = 8\n[swarm]\nsteps = 80\nconceal_horizon = 1000\n[channel]\nalpha = [0.5]\n",
+        8,
+    );
     let (_, none) = run(&format!("schemes = [\"eef\"]\n{base}"), 8);
     assert_eq!(long, none);
 }
 
 #[test]
 fn range_limits() {
-    let text = |range: &str| format!("trials = 6\nschemes = [\"eef\"]\n[swarm]\nsteps = 50\n{range}\n[channel]\nalpha = [0.3]\n");
+    let text = |range: &str| {
+        format!("trials = 6\nschemes = [\"eef\"]\n[swarm]\nsteps = 50\n{range}\n[channel]\nalpha = [0.3]\n")
+    };
     let (_, none) = run(&text(""), 6);
     let (_, huge) = run(&text("range = 1e9"), 6);
     assert_eq!(huge, none, "a range beyond every distance is no range");
@@ -55,7 +65,8 @@ fn range_limits() {
     }
     // In between: fewer packets than robot pairs, still lost at about α.
     let (_, mid) = run(&text("range = 2.0"), 6);
-    let (packets, lost): (u64, u64) = mid.iter().map(|t| (t.cells[0].packets, t.cells[0].lost_total())).fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+    let (packets, lost): (u64, u64) =
+        mid.iter().map(|t| (t.cells[0].packets, t.cells[0].lost_total())).fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
     assert!(packets > 0 && packets < 6 * 49 * 90, "{packets}");
     let p = lost as f64 / packets as f64;
     assert!((p - 0.3).abs() < 4.0 * (0.21 / packets as f64).sqrt(), "{p}");
@@ -73,11 +84,19 @@ fn sensor_noise_is_standard_normal_and_reaches_the_swarm() {
     let nf = n as f64;
     let tol = 4.0 / nf.sqrt();
     assert!((sx / nf).abs() < tol && (sy / nf).abs() < tol, "means");
-    assert!((sxx / nf - 1.0).abs() < 4.0 * (2.0 / nf).sqrt() && (syy / nf - 1.0).abs() < 4.0 * (2.0 / nf).sqrt(), "variances");
+    assert!(
+        (sxx / nf - 1.0).abs() < 4.0 * (2.0 / nf).sqrt() && (syy / nf - 1.0).abs() < 4.0 * (2.0 / nf).sqrt(),
+        "variances"
+    );
     assert!((sxy / nf).abs() < tol, "independent coordinates");
     // Without loss, noise alone moves the swarm off its ideal twin, more for more noise.
     let l_mean = |noise: f64| {
-        let (_, r) = run(&format!("trials = 10\nschemes = [\"zoh\"]\n[swarm]\nsteps = 60\n[channel]\nalpha = [0.0]\nnoise = {noise}\n"), 10);
+        let (_, r) = run(
+            &format!(
+                "trials = 10\nschemes = [\"zoh\"]\n[swarm]\nsteps = 60\n[channel]\nalpha = [0.0]\nnoise = {noise}\n"
+            ),
+            10,
+        );
         r.iter().map(|t| t.cells[0].l[1..].iter().sum::<f64>() / 60.0).sum::<f64>() / 10.0
     };
     let (quiet, some, more) = (l_mean(0.0), l_mean(0.01), l_mean(0.05));
@@ -125,8 +144,12 @@ fn gilbert_elliott_thresholds_give_the_mean_loss_and_burst_length() {
 
 #[test]
 fn the_engine_loses_at_the_mean_rate_on_a_bursty_channel() {
-    let (_, r) = run("trials = 30\nschemes = [\"zoh\"]\n[channel]\nmodel = \"gilbert-elliott\"\nalpha = [0.2]\nburst = 4.0\n", 30);
-    let (lost, packets): (u64, u64) = r.iter().map(|t| (t.cells[0].lost_total(), t.cells[0].packets)).fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+    let (_, r) = run(
+        "trials = 30\nschemes = [\"zoh\"]\n[channel]\nmodel = \"gilbert-elliott\"\nalpha = [0.2]\nburst = 4.0\n",
+        30,
+    );
+    let (lost, packets): (u64, u64) =
+        r.iter().map(|t| (t.cells[0].lost_total(), t.cells[0].packets)).fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
     let p = lost as f64 / packets as f64;
     assert!((p - 0.2).abs() < 0.01, "{p}");
     // The same α with independent losses loses as many packets but in other places.
@@ -141,7 +164,10 @@ fn bad_extension_settings_are_refused() {
         ("[channel]\nburst = 3.0\n", "channel.burst is for model = \"gilbert-elliott\""),
         ("[channel]\nmodel = \"gilbert-elliott\"\n", "channel.burst is missing"),
         ("[channel]\nmodel = \"gilbert-elliott\"\nburst = 0.5\n", "channel.burst = 0.5 is out of range"),
-        ("[channel]\nmodel = \"gilbert-elliott\"\nburst = 2.0\nalpha = [0.2, 0.9]\n", "channel.alpha[1] = 0.9 needs channel.burst ≥ 9"),
+        (
+            "[channel]\nmodel = \"gilbert-elliott\"\nburst = 2.0\nalpha = [0.2, 0.9]\n",
+            "channel.alpha[1] = 0.9 needs channel.burst ≥ 9",
+        ),
         ("[channel]\nnoise = -0.1\n", "channel.noise = -0.1"),
         ("[channel]\nmodel = \"markov\"\n", "markov"),
         ("[swarm]\nconceal_horizon = -1\n", "swarm.conceal_horizon = -1"),
@@ -159,13 +185,18 @@ fn bad_extension_settings_are_refused() {
 #[test]
 fn the_gpu_engine_refuses_what_it_does_not_compute_and_auto_falls_back() {
     let dir = tempfile::tempdir().unwrap();
-    fs::write(dir.path().join("e.toml"), "name = \"e\"\ntrials = 3\nschemes = [\"zoh\"]\n[swarm]\nsteps = 10\nrange = 3.0\n").unwrap();
+    fs::write(
+        dir.path().join("e.toml"),
+        "name = \"e\"\ntrials = 3\nschemes = [\"zoh\"]\n[swarm]\nsteps = 10\nrange = 3.0\n",
+    )
+    .unwrap();
     let o = swarmplc(dir.path(), &["run", "e.toml", "--backend", "gpu", "--quiet"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("does not implement swarm.range yet"));
     let o = swarmplc(dir.path(), &["run", "e.toml", "--backend", "auto"]);
     assert!(o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("using the CPU engine (the GPU engine does not implement swarm.range yet)"));
+    assert!(String::from_utf8_lossy(&o.stderr)
+        .contains("using the CPU engine (the GPU engine does not implement swarm.range yet)"));
 }
 
 #[test]

@@ -28,7 +28,8 @@ fn wgsl_philox_reproduces_the_known_answer_vectors() {
         assert_eq!(&got, want, "counter {c:08x?} key {k:08x?}");
     }
     // And the loss-draw counters of a few packets, against the Rust generator.
-    let cases: Vec<([u32; 4], [u32; 2])> = (0..64).map(|i| ([i, 7 * i + 1, i % 10, i / 4], rng::key_of(2015))).collect();
+    let cases: Vec<([u32; 4], [u32; 2])> =
+        (0..64).map(|i| ([i, 7 * i + 1, i % 10, i / 4], rng::key_of(2015))).collect();
     let got = g.philox(&cases).unwrap();
     for ((c, k), w) in cases.iter().zip(got) {
         assert_eq!(w, rng::philox4x32_10(*c, *k));
@@ -86,7 +87,8 @@ fn the_agreement_checks_catch_disagreement() {
 #[test]
 fn gpu_chunks_do_not_change_a_result() {
     let Some(g) = gpu("gpu_chunks_do_not_change_a_result") else { return };
-    let plan = experiment("trials = 12\nschemes = [\"eef\", \"ekf\"]\n[swarm]\nsteps = 40\n[channel]\nalpha = [0.5]\n").plan();
+    let plan =
+        experiment("trials = 12\nschemes = [\"eef\", \"ekf\"]\n[swarm]\nsteps = 40\n[channel]\nalpha = [0.5]\n").plan();
     let (whole, _) = g.run_chunk(&plan, 0..12).unwrap();
     let mut parts = g.run_chunk(&plan, 0..5).unwrap().0;
     parts.extend(g.run_chunk(&plan, 5..12).unwrap().0);
@@ -125,8 +127,12 @@ fn run_with_the_gpu_backend_writes_what_the_cpu_backend_writes() {
     assert_eq!(c.len(), 60 * 6);
     let mut close = 0;
     for (a, b) in c.iter().zip(&g) {
-        assert_eq!((a.trial, a.cell, a.lost_fraction), (b.trial, b.cell, b.lost_fraction), "trial, cell and realised losses match exactly");
-        close += ((a.l_mean - b.l_mean).abs() <= 1e-3) as usize;
+        assert_eq!(
+            (a.trial, a.cell, a.summary.lost_fraction),
+            (b.trial, b.cell, b.summary.lost_fraction),
+            "trial, cell and realised losses match exactly"
+        );
+        close += ((a.summary.l_mean - b.summary.l_mean).abs() <= 1e-3) as usize;
     }
     assert!(close as f64 >= 0.99 * c.len() as f64, "l_mean within 1e-3 in only {close} of {} rows", c.len());
 }
@@ -170,7 +176,9 @@ fn a_gpu_run_that_fails_mid_way_resumes_to_the_same_bytes() {
     fs::write(d.join("small.toml"), SMALL).unwrap();
     let run = |out: &str, extra: &[&str], fault: bool| {
         let mut c = bin();
-        c.current_dir(d).args(["run", "small.toml", "--quiet", "--backend", "gpu", "--chunk", "6", "--out", out]).args(extra);
+        c.current_dir(d)
+            .args(["run", "small.toml", "--quiet", "--backend", "gpu", "--chunk", "6", "--out", out])
+            .args(extra);
         if fault {
             c.env("SWARMPLC_FAULT_AFTER_CHUNK", "2");
         }
@@ -210,7 +218,8 @@ fn without_any_adapter_gpu_is_an_error_and_auto_falls_back() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
     assert!(err.contains("backend auto: using the CPU engine"), "{err}");
-    let m: serde_json::Value = serde_json::from_str(&fs::read_to_string(dir.path().join("auto/manifest.json")).unwrap()).unwrap();
+    let m: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(dir.path().join("auto/manifest.json")).unwrap()).unwrap();
     assert_eq!(m["engine"]["backend"], "cpu");
     assert_eq!(m["backend_requested"], "auto");
 }

@@ -30,8 +30,18 @@ fn curves_close(a: &Path, b: &Path, rel: f64) {
     let (a, b) = (curves_of(a), curves_of(b));
     assert_eq!(a.len(), b.len());
     for (x, y) in a.iter().zip(&b) {
-        assert_eq!((x.cell, x.step, x.trials), (y.cell, y.step, y.trials), "alpha, scheme, step and trial count are exact");
-        for (u, v) in [(x.l_mean, y.l_mean), (x.l_sd, y.l_sd), (x.l_sem, y.l_sem), (x.est_err_mean, y.est_err_mean), (x.form_err_mean, y.form_err_mean)] {
+        assert_eq!(
+            (x.cell, x.step, x.trials),
+            (y.cell, y.step, y.trials),
+            "alpha, scheme, step and trial count are exact"
+        );
+        for (u, v) in [
+            (x.l_mean, y.l_mean),
+            (x.l_sd, y.l_sd),
+            (x.l_sem, y.l_sem),
+            (x.est_err_mean, y.est_err_mean),
+            (x.form_err_mean, y.form_err_mean),
+        ] {
             match (u, v) {
                 (Some(u), Some(v)) => assert!((u - v).abs() <= rel * v.abs(), "{u} vs {v}"),
                 _ => assert_eq!(u, v),
@@ -69,10 +79,33 @@ fn merge_refuses_sets_that_are_not_one_whole_experiment() {
     let dir = setup();
     let d = dir.path();
     for k in 0..3 {
-        ok(&swarmplc(d, &["run", "sw.toml", "--quiet", "--backend", "cpu", "--trials", "12", "--shard", &format!("{k}/3")]));
+        ok(&swarmplc(
+            d,
+            &["run", "sw.toml", "--quiet", "--backend", "cpu", "--trials", "12", "--shard", &format!("{k}/3")],
+        ));
     }
-    ok(&swarmplc(d, &["run", "sw.toml", "--quiet", "--backend", "cpu", "--trials", "12", "--shard", "1/3", "--seed", "9", "--out", "other-seed"]));
-    ok(&swarmplc(d, &["run", "sw.toml", "--quiet", "--backend", "cpu", "--trials", "12", "--shard", "1/2", "--out", "halves"]));
+    ok(&swarmplc(
+        d,
+        &[
+            "run",
+            "sw.toml",
+            "--quiet",
+            "--backend",
+            "cpu",
+            "--trials",
+            "12",
+            "--shard",
+            "1/3",
+            "--seed",
+            "9",
+            "--out",
+            "other-seed",
+        ],
+    ));
+    ok(&swarmplc(
+        d,
+        &["run", "sw.toml", "--quiet", "--backend", "cpu", "--trials", "12", "--shard", "1/2", "--out", "halves"],
+    ));
     ok(&swarmplc(d, &["run", "sw.toml", "--quiet", "--backend", "cpu", "--trials", "12", "--out", "whole"]));
     let s = |k: u32| format!("results/sw.shard-{k}-of-3");
     for (dirs, words) in [
@@ -99,7 +132,11 @@ fn bad_shards_are_refused() {
     for bad in ["4/4", "0/0", "x", "1/", "-1/4", "2/1"] {
         let o = swarmplc(dir.path(), &["run", "sw.toml", "--quiet", &format!("--shard={bad}")]);
         assert_eq!(o.status.code(), Some(2), "{bad}");
-        assert!(first_error_line(&o).contains(&format!("--shard {bad} is not allowed")), "{bad}: {}", first_error_line(&o));
+        assert!(
+            first_error_line(&o).contains(&format!("--shard {bad} is not allowed")),
+            "{bad}: {}",
+            first_error_line(&o)
+        );
         assert!(!dir.path().join("results").exists());
     }
 }
@@ -144,7 +181,9 @@ fn a_fault_keeps_finished_chunks_and_resume_finishes() {
     let d = dir.path();
     let run = |extra: &[&str], fault: Option<&str>| {
         let mut c = bin();
-        c.current_dir(d).args(["run", "sw.toml", "--quiet", "--backend", "cpu", "--chunk", "10", "--out", "f"]).args(extra);
+        c.current_dir(d)
+            .args(["run", "sw.toml", "--quiet", "--backend", "cpu", "--chunk", "10", "--out", "f"])
+            .args(extra);
         if let Some(k) = fault {
             c.env("SWARMPLC_FAULT_AFTER_CHUNK", k);
         }
@@ -153,10 +192,16 @@ fn a_fault_keeps_finished_chunks_and_resume_finishes() {
     let o = run(&[], Some("2"));
     assert_eq!(o.status.code(), Some(1));
     let e = first_error_line(&o);
-    assert!(e.contains("stopped after trial 20") && e.contains("--resume") && e.contains("injected fault after chunk 2"), "{e}");
+    assert!(
+        e.contains("stopped after trial 20") && e.contains("--resume") && e.contains("injected fault after chunk 2"),
+        "{e}"
+    );
     let kept = swarmplc::report::tables::read_all::<swarmplc::report::tables::TrialRow>(
         &d.join(".f.partial/trials.csv"),
-        swarmplc::report::tables::trial_keys(0..20, &swarmplc::report::summary::cell_keys(&swarmplc::spec::Experiment::parse(EXP, "sw", "sw").unwrap())),
+        swarmplc::report::tables::trial_keys(
+            0..20,
+            &swarmplc::report::summary::cell_keys(&swarmplc::spec::Experiment::parse(EXP, "sw", "sw").unwrap()),
+        ),
     );
     assert_eq!(kept.unwrap().len(), 20 * 6, "the two finished chunks are kept, whole");
     // A second fault during the resumed run, then a clean finish.
@@ -191,7 +236,10 @@ fn an_unwritable_output_fails_before_any_trial() {
     let dir = setup();
     fs::write(dir.path().join("plain-file"), "x").unwrap();
     let start = Instant::now();
-    let o = swarmplc(dir.path(), &["run", "sw.toml", "--quiet", "--backend", "cpu", "--trials", "100000", "--out", "plain-file/out"]);
+    let o = swarmplc(
+        dir.path(),
+        &["run", "sw.toml", "--quiet", "--backend", "cpu", "--trials", "100000", "--out", "plain-file/out"],
+    );
     assert!(!o.status.success());
     assert!(first_error_line(&o).contains("cannot write to plain-file"), "{}", first_error_line(&o));
     // 10⁵ trials would take minutes: it failed before running them.

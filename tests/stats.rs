@@ -78,7 +78,7 @@ fn report_tables_agree_with_trials_csv() {
     let out = d.join("results/st");
     let trials = trials_of(&out);
     let l_mean = |alpha: f64, scheme: Scheme| -> Vec<f64> {
-        trials.iter().filter(|r| r.cell.alpha == alpha && r.cell.scheme == scheme).map(|r| r.l_mean).collect()
+        trials.iter().filter(|r| r.cell.alpha == alpha && r.cell.scheme == scheme).map(|r| r.summary.l_mean).collect()
     };
     let summary = summary_of(&out);
     assert_eq!(summary.len(), 6);
@@ -100,7 +100,8 @@ fn report_tables_agree_with_trials_csv() {
     for r in &pairs {
         let (a, b) = (l_mean(r.alpha, r.a), l_mean(r.alpha, r.b));
         let d: Vec<f64> = a.iter().zip(&b).map(|(x, y)| x - y).collect();
-        let (wins, ties) = (d.iter().filter(|&&v| v < 0.0).count() as u64, d.iter().filter(|&&v| v == 0.0).count() as u64);
+        let (wins, ties) =
+            (d.iter().filter(|&&v| v < 0.0).count() as u64, d.iter().filter(|&&v| v == 0.0).count() as u64);
         assert_eq!((r.wins, r.ties), (wins, ties));
         assert_eq!(r.wins + r.ties + r.losses, 60);
         assert!(close(r.prob_improvement.unwrap(), (wins as f64 + ties as f64 / 2.0) / 60.0, 1e-12));
@@ -138,7 +139,10 @@ fn merged_shards_rebuild_the_same_statistics() {
     run(&[]);
     run(&["--shard", "0/2"]);
     run(&["--shard", "1/2"]);
-    let o = swarmplc(d, &["merge", "results/st.shard-0-of-2", "results/st.shard-1-of-2", "--out", "merged", "--bootstrap", "300"]);
+    let o = swarmplc(
+        d,
+        &["merge", "results/st.shard-0-of-2", "results/st.shard-1-of-2", "--out", "merged", "--bootstrap", "300"],
+    );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     for f in ["summary.csv", "pairs.csv"] {
         assert_eq!(fs::read(d.join("merged").join(f)).unwrap(), fs::read(d.join("results/st").join(f)).unwrap(), "{f}");
@@ -162,8 +166,19 @@ fn the_report_page_is_self_contained_and_states_the_paper_claims() {
     assert_eq!(page.matches("keeps the swarm closer to the lossless one than").count(), 2 * 3 * 2);
     for r in pairs_of(&out).iter().filter(|r| (r.a, r.b) == (Scheme::Eef, Scheme::Ekf)) {
         let (d, p) = (r.mean_diff.unwrap(), r.p_holm.unwrap());
-        let want = if p >= 0.05 { "not shown" } else if d < 0.0 { "supported" } else { "contradicted" };
-        let row = page.split("<tr>").find(|row| row.contains(&format!("eef keeps the swarm closer to the lossless one than ekf (α = {})", r.alpha))).unwrap();
+        let want = if p >= 0.05 {
+            "not shown"
+        } else if d < 0.0 {
+            "supported"
+        } else {
+            "contradicted"
+        };
+        let row = page
+            .split("<tr>")
+            .find(|row| {
+                row.contains(&format!("eef keeps the swarm closer to the lossless one than ekf (α = {})", r.alpha))
+            })
+            .unwrap();
         assert!(row.contains(want), "{row} should say {want}");
     }
     assert!(page.contains("larger α hurts every scheme") && page.contains("form its lattice faster"));

@@ -53,7 +53,9 @@ impl Engine {
     /// says which on stderr.
     pub fn open(req: &EngineRequest) -> Result<Engine, InputError> {
         let f32_only = |what: &str| {
-            InputError::new(format!("{what}: the GPU engine computes in f32; use --precision f32, or --backend cpu for f64"))
+            InputError::new(format!(
+                "{what}: the GPU engine computes in f32; use --precision f32, or --backend cpu for f64"
+            ))
         };
         match req.backend {
             Backend::Cpu => Ok(Engine::Cpu),
@@ -62,7 +64,9 @@ impl Engine {
                     return Err(f32_only("--backend gpu with --precision f64"));
                 }
                 if let Some(what) = req.gpu_unsupported {
-                    return Err(InputError::new(format!("--backend gpu: the GPU engine does not implement {what} yet; use --backend cpu or auto")));
+                    return Err(InputError::new(format!(
+                        "--backend gpu: the GPU engine does not implement {what} yet; use --backend cpu or auto"
+                    )));
                 }
                 let g = Gpu::open(req.adapter.as_deref(), false)
                     .map_err(|e| InputError::new(format!("--backend gpu: {e}; use --backend cpu or auto")))?;
@@ -120,7 +124,12 @@ impl Engine {
     }
 
     /// Runs trials `range` (no more than `chunk_size`).
-    pub fn run_chunk(&self, plan: &Plan, precision: Precision, range: Range<u64>) -> Result<(Vec<TrialResult>, GpuTiming)> {
+    pub fn run_chunk(
+        &self,
+        plan: &Plan,
+        precision: Precision,
+        range: Range<u64>,
+    ) -> Result<(Vec<TrialResult>, GpuTiming)> {
         match self {
             Engine::Cpu => {
                 let trials = cpu::run_chunk(plan, precision, range).map_err(|e| InputError::new(e.to_string()))?;
@@ -135,5 +144,9 @@ fn cpu_name() -> String {
     let model = std::fs::read_to_string("/proc/cpuinfo").ok().and_then(|s| {
         s.lines().find(|l| l.starts_with("model name")).and_then(|l| l.split(':').nth(1)).map(|m| m.trim().to_string())
     });
-    format!("{} ({} threads)", model.unwrap_or_else(|| std::env::consts::ARCH.to_string()), rayon::current_num_threads())
+    format!(
+        "{} ({} threads)",
+        model.unwrap_or_else(|| std::env::consts::ARCH.to_string()),
+        rayon::current_num_threads()
+    )
 }

@@ -189,7 +189,14 @@ impl<R: Real> Filter<R> for Ekf<R> {
         let innov = y - self.z[0];
         self.z = [self.z[0] + kg[0] * innov, self.z[1] + kg[1] * innov, self.z[2] + kg[2] * innov];
         self.z[2] = self.z[2].max(R::zero()).min(R::one());
-        self.p = [p00 - kg[0] * p00, p01 - kg[0] * p01, p02 - kg[0] * p02, p11 - kg[1] * p01, p12 - kg[1] * p02, p22 - kg[2] * p02];
+        self.p = [
+            p00 - kg[0] * p00,
+            p01 - kg[0] * p01,
+            p02 - kg[0] * p02,
+            p11 - kg[1] * p01,
+            p12 - kg[1] * p02,
+            p22 - kg[2] * p02,
+        ];
     }
 
     fn estimate(&self) -> R {
@@ -315,4 +322,3 @@ pub fn predict_after<R: Real>(scheme: Scheme, samples: &[R], k: &Consts<R>) -> R
     assert!(!samples.is_empty(), "predict_after needs a sample");
     with_memory!(scheme, R, run(samples, k))
 }
-

@@ -27,7 +27,8 @@ pub struct TrialResult {
     pub cells: Vec<CellRun>,
 }
 
-/// The per-trial row of `trials.csv`. None is "no value" (an empty field).
+/// What a trial reports of one cell: the values of its row in `trials.csv`. None is "no
+/// value" (an empty field).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TrialSummary {
     pub l_mean: f64,

@@ -53,7 +53,9 @@ pub fn claims(exp: &Experiment, pairs: &[PairRow], summary: &[SummaryRow]) -> Ve
             for worse in [Ee, Eee, Ekf] {
                 if let Some((d, l, h, p)) = paired(pairs, alpha, better, worse) {
                     out.push(Claim {
-                        claim: format!("{better} keeps the swarm closer to the lossless one than {worse} (α = {alpha})"),
+                        claim: format!(
+                            "{better} keeps the swarm closer to the lossless one than {worse} (α = {alpha})"
+                        ),
                         measured: format!("l_mean {better} − {worse} = {d:.4} [{l:.4}, {h:.4}]"),
                         statistic: format!("paired Wilcoxon, Holm p = {p:.3e}"),
                         verdict: verdict(d, p).into(),
@@ -74,22 +76,39 @@ pub fn claims(exp: &Experiment, pairs: &[PairRow], summary: &[SummaryRow]) -> Ve
             .collect();
         out.push(Claim {
             claim: "larger α hurts every scheme".into(),
-            measured: format!("mean l_mean higher at α = 0.5 than at 0.2 for {} of {} schemes ({})", worse.len(), exp.schemes.len(), worse.join(", ")),
+            measured: format!(
+                "mean l_mean higher at α = 0.5 than at 0.2 for {} of {} schemes ({})",
+                worse.len(),
+                exp.schemes.len(),
+                worse.join(", ")
+            ),
             statistic: "descriptive (compare the bootstrap CIs in summary.csv)".into(),
-            verdict: if worse.len() == exp.schemes.len() { "supported (descriptively)".into() } else { "contradicted for some schemes".into() },
+            verdict: if worse.len() == exp.schemes.len() {
+                "supported (descriptively)".into()
+            } else {
+                "contradicted for some schemes".into()
+            },
         });
     }
     for &alpha in &exp.alphas {
-        let conv: BTreeMap<Scheme, f64> =
-            exp.schemes.iter().filter_map(|&s| Some((s, at(alpha, s)?.converged_fraction.unwrap_or(f64::NAN)))).collect();
+        let conv: BTreeMap<Scheme, f64> = exp
+            .schemes
+            .iter()
+            .filter_map(|&s| Some((s, at(alpha, s)?.converged_fraction.unwrap_or(f64::NAN))))
+            .collect();
         if let (Some(f), Some(ff)) = (conv.get(&Eef), conv.get(&Eeef)) {
-            let others: Vec<String> = [Ee, Eee, Ekf].iter().filter_map(|o| conv.get(o).map(|v| format!("{o} {v:.3}"))).collect();
+            let others: Vec<String> =
+                [Ee, Eee, Ekf].iter().filter_map(|o| conv.get(o).map(|v| format!("{o} {v:.3}"))).collect();
             let best_other = [Ee, Eee, Ekf].iter().filter_map(|o| conv.get(o)).cloned().fold(f64::NAN, f64::max);
             out.push(Claim {
                 claim: format!("EEF and EEEF let the swarm form its lattice faster (α = {alpha})"),
                 measured: format!("converged fraction eef {f:.3}, eeef {ff:.3}; {}", others.join(", ")),
                 statistic: "descriptive (fraction reaching form_err < 0.05 d_u; medians in summary.csv)".into(),
-                verdict: if f.min(*ff) >= best_other { "supported (descriptively)".into() } else { "not supported".into() },
+                verdict: if f.min(*ff) >= best_other {
+                    "supported (descriptively)".into()
+                } else {
+                    "not supported".into()
+                },
             });
         }
     }

@@ -20,7 +20,8 @@ fn curve_plots(curves: &[CurveRow], exp: &Experiment) -> Vec<(String, LinePlot)>
                 .schemes
                 .iter()
                 .map(|&s| {
-                    let rows: Vec<&CurveRow> = curves.iter().filter(|r| r.cell.alpha == alpha && r.cell.scheme == s).collect();
+                    let rows: Vec<&CurveRow> =
+                        curves.iter().filter(|r| r.cell.alpha == alpha && r.cell.scheme == s).collect();
                     let pt = |r: &&CurveRow| (r.step as f64, r.l_mean.unwrap_or(nan), r.l_sem.unwrap_or(nan));
                     Series {
                         name: s.name().into(),
@@ -56,7 +57,9 @@ fn sweep_plots(stats: &Stats, exp: &Experiment) -> Vec<(String, LinePlot)> {
                     name: s.name().into(),
                     points: rows.iter().map(|r| (r.cell.alpha, value(r).unwrap_or(nan))).collect(),
                     band: if band {
-                        rows.iter().map(|r| (r.cell.alpha, r.l_mean.ci_low.unwrap_or(nan), r.l_mean.ci_high.unwrap_or(nan))).collect()
+                        rows.iter()
+                            .map(|r| (r.cell.alpha, r.l_mean.ci_low.unwrap_or(nan), r.l_mean.ci_high.unwrap_or(nan)))
+                            .collect()
                     } else {
                         Vec::new()
                     },
@@ -96,7 +99,12 @@ fn html_table<T: Record>(rows: &[T]) -> String {
     for r in rows {
         s.push_str("<tr>");
         for v in r.fields() {
-            let shown = v.parse::<f64>().ok().filter(|_| v.contains('.') || v.contains('e')).map(|x| format!("{x:.4}")).unwrap_or(v);
+            let shown = v
+                .parse::<f64>()
+                .ok()
+                .filter(|_| v.contains('.') || v.contains('e'))
+                .map(|x| format!("{x:.4}"))
+                .unwrap_or(v);
             let _ = write!(s, "<td>{shown}</td>");
         }
         s.push_str("</tr>");
@@ -115,9 +123,14 @@ pub fn page(exp: &Experiment, curves: &[CurveRow], stats: &Stats) -> Vec<OutFile
         let _ = write!(figures, "<figure>{svg}<figcaption>{file}</figcaption></figure>");
         files.push(OutFile { name: file.clone(), bytes: svg.into_bytes() });
     }
-    let mut claim_rows = String::from("<table><tr><th>claim of the paper</th><th>measured</th><th>statistic</th><th>verdict</th></tr>");
+    let mut claim_rows =
+        String::from("<table><tr><th>claim of the paper</th><th>measured</th><th>statistic</th><th>verdict</th></tr>");
     for c in claims(exp, &stats.pairs, &stats.summary) {
-        let _ = write!(claim_rows, "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>", c.claim, c.measured, c.statistic, c.verdict);
+        let _ = write!(
+            claim_rows,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            c.claim, c.measured, c.statistic, c.verdict
+        );
     }
     claim_rows.push_str("</table>");
     let s = &exp.swarm;

@@ -18,7 +18,8 @@ pub struct LinePlot {
 }
 
 /// Colour-blind-safe palette (Okabe and Ito), then greys.
-const COLOURS: [&str; 10] = ["#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000", "#F0E442", "#777777", "#AAAAAA"];
+const COLOURS: [&str; 10] =
+    ["#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000", "#F0E442", "#777777", "#AAAAAA"];
 
 const W: f64 = 720.0;
 const H: f64 = 440.0;
@@ -41,7 +42,11 @@ fn ticks(lo: f64, hi: f64) -> Vec<f64> {
 fn label(v: f64) -> String {
     let s = format!("{:.6}", v);
     let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s == "-0" { "0".into() } else { s.to_string() }
+    if s == "-0" {
+        "0".into()
+    } else {
+        s.to_string()
+    }
 }
 
 fn escape(s: &str) -> String {
@@ -52,9 +57,11 @@ impl LinePlot {
     pub fn svg(&self) -> String {
         let finite = |v: f64| v.is_finite();
         let xs = self.series.iter().flat_map(|s| s.points.iter().map(|p| p.0)).filter(|v| finite(*v));
-        let ys = self.series.iter().flat_map(|s| s.points.iter().map(|p| p.1).chain(s.band.iter().flat_map(|b| [b.1, b.2])));
+        let ys =
+            self.series.iter().flat_map(|s| s.points.iter().map(|p| p.1).chain(s.band.iter().flat_map(|b| [b.1, b.2])));
         let (x0, x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
-        let (mut y0, mut y1) = ys.filter(|v| finite(*v)).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+        let (mut y0, mut y1) =
+            ys.filter(|v| finite(*v)).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
         if !x0.is_finite() {
             return format!("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{W}\" height=\"60\"><text x=\"10\" y=\"30\">{}: no data</text></svg>", escape(&self.title));
         }
@@ -99,10 +106,20 @@ impl LinePlot {
                 let upper = band.iter().map(|b| format!("{:.1},{:.1}", px(b.0), py(b.2)));
                 let lower = band.iter().rev().map(|b| format!("{:.1},{:.1}", px(b.0), py(b.1)));
                 let pts: Vec<String> = upper.chain(lower).collect();
-                let _ = write!(s, "<polygon points=\"{}\" fill=\"{c}\" fill-opacity=\"0.15\" stroke=\"none\"/>", pts.join(" "));
+                let _ = write!(
+                    s,
+                    "<polygon points=\"{}\" fill=\"{c}\" fill-opacity=\"0.15\" stroke=\"none\"/>",
+                    pts.join(" ")
+                );
             }
-            let pts: Vec<String> = series.points.iter().filter(|p| finite(p.1)).map(|p| format!("{:.1},{:.1}", px(p.0), py(p.1))).collect();
-            let _ = write!(s, "<polyline points=\"{}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"1.8\"/>", pts.join(" "));
+            let pts: Vec<String> = series
+                .points
+                .iter()
+                .filter(|p| finite(p.1))
+                .map(|p| format!("{:.1},{:.1}", px(p.0), py(p.1)))
+                .collect();
+            let _ =
+                write!(s, "<polyline points=\"{}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"1.8\"/>", pts.join(" "));
             if series.points.len() <= 30 {
                 for p in series.points.iter().filter(|p| finite(p.1)) {
                     let _ = write!(s, "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"2.5\" fill=\"{c}\"/>", px(p.0), py(p.1));
@@ -159,11 +176,19 @@ pub fn snapshots_svg(title: &str, shots: &[Snapshot]) -> String {
         let _ = write!(s, "<rect x=\"{:.1}\" y=\"30\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"#ccc\"/><text x=\"{:.1}\" y=\"46\">step {}</text>", ox + 2.0, cell - 4.0, cell - 4.0, ox + 8.0, shot.step);
         for &(i, j) in &shot.edges {
             let (a, b) = (p(shot.lossy[i]), p(shot.lossy[j]));
-            let _ = write!(s, "<line x1=\"{:.1}\" y1=\"{:.1}\" x2=\"{:.1}\" y2=\"{:.1}\" stroke=\"{}\" stroke-opacity=\"0.6\"/>", a.0, a.1, b.0, b.1, COLOURS[1]);
+            let _ = write!(
+                s,
+                "<line x1=\"{:.1}\" y1=\"{:.1}\" x2=\"{:.1}\" y2=\"{:.1}\" stroke=\"{}\" stroke-opacity=\"0.6\"/>",
+                a.0, a.1, b.0, b.1, COLOURS[1]
+            );
         }
         for &q in &shot.ideal {
             let c = p(q);
-            let _ = write!(s, "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"5\" fill=\"none\" stroke=\"{}\"/>", c.0, c.1, COLOURS[0]);
+            let _ = write!(
+                s,
+                "<circle cx=\"{:.1}\" cy=\"{:.1}\" r=\"5\" fill=\"none\" stroke=\"{}\"/>",
+                c.0, c.1, COLOURS[0]
+            );
         }
         for &q in &shot.lossy {
             let c = p(q);

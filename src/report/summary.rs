@@ -37,11 +37,11 @@ fn columns(trials_csv: &Path, exp: &Experiment, trials: Range<u64>) -> Result<Ve
     let mut cols = vec![Column::default(); cells.len()];
     let mut k = 0;
     read_each::<TrialRow>(trials_csv, trial_keys(trials, &cells), |r| {
-        let c = &mut cols[k % cells.len()];
-        c.l_mean.push(r.l_mean);
-        c.l_final.push(r.l_final);
-        c.est_err.extend(r.est_err_mean);
-        c.converge.push(r.converge_step.map(|s| s as f64));
+        let (c, s) = (&mut cols[k % cells.len()], &r.summary);
+        c.l_mean.push(s.l_mean);
+        c.l_final.push(s.l_final);
+        c.est_err.extend(s.est_err_mean);
+        c.converge.push(s.converge_step.map(|s| s as f64));
         k += 1;
         Ok(())
     })?;
@@ -51,7 +51,14 @@ fn columns(trials_csv: &Path, exp: &Experiment, trials: Range<u64>) -> Result<Ve
 /// mean, sd, median, IQM and bootstrap interval of one column.
 fn describe(x: &[f64], bootstrap: usize, key: [u32; 2], stream: u32) -> Describe {
     let ci = bootstrap_ci(x, bootstrap, key, stream);
-    Describe { mean: mean(x), sd: sd(x), median: median(x), iqm: iqm(x), ci_low: ci.map(|c| c.0), ci_high: ci.map(|c| c.1) }
+    Describe {
+        mean: mean(x),
+        sd: sd(x),
+        median: median(x),
+        iqm: iqm(x),
+        ci_low: ci.map(|c| c.0),
+        ci_high: ci.map(|c| c.1),
+    }
 }
 
 /// The summary and paired comparisons of `trials.csv`, which holds the trials `trials` of the

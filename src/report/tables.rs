@@ -5,7 +5,7 @@
 //! field one naming the file, line and column.
 
 use crate::error::InputError;
-use crate::model::outcome::CellRun;
+use crate::model::outcome::{CellRun, TrialSummary};
 use crate::model::plan::Cell;
 use crate::model::real::Real;
 use crate::model::scheme::Scheme;
@@ -116,7 +116,10 @@ pub fn write_header<T: Record, W: Write + ?Sized>(out: &mut W) -> Result<()> {
 }
 
 /// Writes rows (no header), formatted whole and handed to `out` in one piece.
-pub fn write_rows<'a, T: Record + 'a, W: Write + ?Sized>(out: &mut W, rows: impl IntoIterator<Item = &'a T>) -> Result<()> {
+pub fn write_rows<'a, T: Record + 'a, W: Write + ?Sized>(
+    out: &mut W,
+    rows: impl IntoIterator<Item = &'a T>,
+) -> Result<()> {
     let mut csv = csv::Writer::from_writer(Vec::new());
     for r in rows {
         csv.write_record(r.fields())?;
@@ -127,14 +130,21 @@ pub fn write_rows<'a, T: Record + 'a, W: Write + ?Sized>(out: &mut W, rows: impl
 }
 
 /// A whole table: header and rows.
-pub fn write_table<'a, T: Record + 'a, W: Write + ?Sized>(out: &mut W, rows: impl IntoIterator<Item = &'a T>) -> Result<()> {
+pub fn write_table<'a, T: Record + 'a, W: Write + ?Sized>(
+    out: &mut W,
+    rows: impl IntoIterator<Item = &'a T>,
+) -> Result<()> {
     write_header::<T, W>(out)?;
     write_rows(out, rows)
 }
 
 /// Reads the table at `path`, checking that its rows carry exactly the keys of `expected`, in
 /// order, and calling `each` on every record.
-pub fn read_each<T: Record>(path: &Path, expected: impl IntoIterator<Item = T::Key>, mut each: impl FnMut(T) -> Result<()>) -> Result<()> {
+pub fn read_each<T: Record>(
+    path: &Path,
+    expected: impl IntoIterator<Item = T::Key>,
+    mut each: impl FnMut(T) -> Result<()>,
+) -> Result<()> {
     let file = path.display().to_string();
     let mut r = csv::ReaderBuilder::new()
         .flexible(true)
@@ -145,14 +155,20 @@ pub fn read_each<T: Record>(path: &Path, expected: impl IntoIterator<Item = T::K
     let columns: Vec<usize> = T::COLUMNS
         .iter()
         .map(|c| {
-            head.iter().position(|h| h == *c).ok_or_else(|| InputError::new(format!("{file}: no column {c} (the header is {})", head.iter().collect::<Vec<_>>().join(","))))
+            head.iter().position(|h| h == *c).ok_or_else(|| {
+                InputError::new(format!(
+                    "{file}: no column {c} (the header is {})",
+                    head.iter().collect::<Vec<_>>().join(",")
+                ))
+            })
         })
         .collect::<Result<_, _>>()?;
     let mut expected = expected.into_iter();
     let mut fields = csv::StringRecord::new();
     let (mut line, mut previous): (u64, Option<T::Key>) = (1, None);
     loop {
-        let more = r.read_record(&mut fields).map_err(|e| InputError::new(format!("{file}, line {}: {e}", line + 1)))?;
+        let more =
+            r.read_record(&mut fields).map_err(|e| InputError::new(format!("{file}, line {}: {e}", line + 1)))?;
         if !more {
             break;
         }
@@ -163,16 +179,28 @@ pub fn read_each<T: Record>(path: &Path, expected: impl IntoIterator<Item = T::K
         match expected.next() {
             Some(want) if want == key => {}
             Some(want) => {
-                let what = if previous.as_ref() == Some(&key) { "a repeated row".to_string() } else { format!("expected {want}") };
+                let what = if previous.as_ref() == Some(&key) {
+                    "a repeated row".to_string()
+                } else {
+                    format!("expected {want}")
+                };
                 return Err(InputError::new(format!("{file}, line {line}: {key} is {what}: the table does not match its experiment (rows missing, repeated or out of order)")).into());
             }
-            None => return Err(InputError::new(format!("{file}, line {line}: {key} is past the end of the experiment's rows")).into()),
+            None => {
+                return Err(InputError::new(format!(
+                    "{file}, line {line}: {key} is past the end of the experiment's rows"
+                ))
+                .into())
+            }
         }
         each(record)?;
         previous = Some(key);
     }
     if let Some(want) = expected.next() {
-        return Err(InputError::new(format!("{file} ends at line {line} before {want}: rows are missing (a cut file?)")).into());
+        return Err(InputError::new(format!(
+            "{file} ends at line {line} before {want}: rows are missing (a cut file?)"
+        ))
+        .into());
     }
     Ok(())
 }
@@ -211,28 +239,13 @@ impl fmt::Display for CellKey {
 pub struct TrialRow {
     pub trial: u64,
     pub cell: CellKey,
-    pub l_mean: f64,
-    pub l_final: f64,
-    pub est_err_mean: Option<f64>,
-    pub form_err_final: f64,
-    pub converge_step: Option<usize>,
-    pub lost_fraction: Option<f64>,
+    pub summary: TrialSummary,
 }
 
 impl TrialRow {
     /// The row of one trial's run of `cell`; a converged swarm stays below `converged_below`.
     pub fn new(trial: u64, cell: &Cell, run: &CellRun, converged_below: f64) -> TrialRow {
-        let s = run.summary(converged_below);
-        TrialRow {
-            trial,
-            cell: cell.into(),
-            l_mean: s.l_mean,
-            l_final: s.l_final,
-            est_err_mean: s.est_err_mean,
-            form_err_final: s.form_err_final,
-            converge_step: s.converge_step,
-            lost_fraction: s.lost_fraction,
-        }
+        TrialRow { trial, cell: cell.into(), summary: run.summary(converged_below) }
     }
 }
 
@@ -255,8 +268,17 @@ pub fn trial_keys(trials: std::ops::Range<u64>, cells: &[CellKey]) -> impl Itera
 
 impl Record for TrialRow {
     const FILE: &'static str = "trials.csv";
-    const COLUMNS: &'static [&'static str] =
-        &["trial", "alpha", "scheme", "l_mean", "l_final", "est_err_mean", "form_err_final", "converge_step", "lost_fraction"];
+    const COLUMNS: &'static [&'static str] = &[
+        "trial",
+        "alpha",
+        "scheme",
+        "l_mean",
+        "l_final",
+        "est_err_mean",
+        "form_err_final",
+        "converge_step",
+        "lost_fraction",
+    ];
     type Key = TrialKey;
     fn key(&self) -> TrialKey {
         TrialKey { trial: self.trial, cell: self.cell }
@@ -265,25 +287,28 @@ impl Record for TrialRow {
         Ok(TrialRow {
             trial: r.int("trial")?,
             cell: CellKey { alpha: r.num("alpha")?, scheme: r.scheme("scheme")? },
-            l_mean: r.num("l_mean")?,
-            l_final: r.num("l_final")?,
-            est_err_mean: r.opt_num("est_err_mean")?,
-            form_err_final: r.num("form_err_final")?,
-            converge_step: r.opt_int("converge_step")?,
-            lost_fraction: r.opt_num("lost_fraction")?,
+            summary: TrialSummary {
+                l_mean: r.num("l_mean")?,
+                l_final: r.num("l_final")?,
+                est_err_mean: r.opt_num("est_err_mean")?,
+                form_err_final: r.num("form_err_final")?,
+                converge_step: r.opt_int("converge_step")?,
+                lost_fraction: r.opt_num("lost_fraction")?,
+            },
         })
     }
     fn fields(&self) -> Vec<String> {
+        let s = &self.summary;
         vec![
             self.trial.to_string(),
             fmt_num(self.cell.alpha),
             self.cell.scheme.to_string(),
-            fmt_num(self.l_mean),
-            fmt_num(self.l_final),
-            fmt_opt(self.est_err_mean),
-            fmt_num(self.form_err_final),
-            fmt_opt_int(self.converge_step),
-            fmt_opt(self.lost_fraction),
+            fmt_num(s.l_mean),
+            fmt_num(s.l_final),
+            fmt_opt(s.est_err_mean),
+            fmt_num(s.form_err_final),
+            fmt_opt_int(s.converge_step),
+            fmt_opt(s.lost_fraction),
         ]
     }
 }
@@ -320,7 +345,8 @@ pub fn step_keys(cells: &[CellKey], steps: usize) -> impl Iterator<Item = StepKe
 
 impl Record for CurveRow {
     const FILE: &'static str = "curves.csv";
-    const COLUMNS: &'static [&'static str] = &["alpha", "scheme", "step", "trials", "l_mean", "l_sd", "l_sem", "est_err_mean", "form_err_mean"];
+    const COLUMNS: &'static [&'static str] =
+        &["alpha", "scheme", "step", "trials", "l_mean", "l_sd", "l_sem", "est_err_mean", "form_err_mean"];
     type Key = StepKey;
     fn key(&self) -> StepKey {
         StepKey { cell: self.cell, step: self.step }
@@ -393,8 +419,10 @@ pub struct SummaryRow {
     pub rank: usize,
 }
 
-const L_MEAN: [&str; 6] = ["l_mean_mean", "l_mean_sd", "l_mean_median", "l_mean_iqm", "l_mean_ci_low", "l_mean_ci_high"];
-const L_FINAL: [&str; 6] = ["l_final_mean", "l_final_sd", "l_final_median", "l_final_iqm", "l_final_ci_low", "l_final_ci_high"];
+const L_MEAN: [&str; 6] =
+    ["l_mean_mean", "l_mean_sd", "l_mean_median", "l_mean_iqm", "l_mean_ci_low", "l_mean_ci_high"];
+const L_FINAL: [&str; 6] =
+    ["l_final_mean", "l_final_sd", "l_final_median", "l_final_iqm", "l_final_ci_low", "l_final_ci_high"];
 
 impl Record for SummaryRow {
     const FILE: &'static str = "summary.csv";
@@ -439,7 +467,12 @@ impl Record for SummaryRow {
         let mut f = vec![fmt_num(self.cell.alpha), self.cell.scheme.to_string(), self.trials.to_string()];
         f.extend(self.l_mean.fields());
         f.extend(self.l_final.fields());
-        f.extend([fmt_opt(self.est_err_mean), fmt_opt(self.converge_step_median), fmt_opt(self.converged_fraction), self.rank.to_string()]);
+        f.extend([
+            fmt_opt(self.est_err_mean),
+            fmt_opt(self.converge_step_median),
+            fmt_opt(self.converged_fraction),
+            self.rank.to_string(),
+        ]);
         f
     }
 }
@@ -478,7 +511,8 @@ impl fmt::Display for PairKey {
 /// The keys of a pairs table: per α, every pair (A, B) with A before B in the scheme list.
 pub fn pair_keys<'a>(alphas: &'a [f64], schemes: &'a [Scheme]) -> impl Iterator<Item = PairKey> + 'a {
     alphas.iter().flat_map(move |&alpha| {
-        (0..schemes.len()).flat_map(move |i| (i + 1..schemes.len()).map(move |j| PairKey { alpha, a: schemes[i], b: schemes[j] }))
+        (0..schemes.len())
+            .flat_map(move |i| (i + 1..schemes.len()).map(move |j| PairKey { alpha, a: schemes[i], b: schemes[j] }))
     })
 }
 

@@ -39,7 +39,9 @@ pub struct Accumulators {
 
 pub fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T> {
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    serde_json::from_str(&text).with_context(|| format!("{} is not a valid {}", path.display(), path.file_name().unwrap_or_default().to_string_lossy()))
+    serde_json::from_str(&text).with_context(|| {
+        format!("{} is not a valid {}", path.display(), path.file_name().unwrap_or_default().to_string_lossy())
+    })
 }
 
 /// The first field (as a dotted path) where two JSON values differ, with both values.

@@ -9,7 +9,8 @@ use serde::{Deserialize, Serialize};
 pub const MANIFEST: &str = "manifest.json";
 
 /// The files of a finished result folder besides its figures.
-pub const FILES: [&str; 7] = ["trials.csv", "curves.csv", "summary.csv", "pairs.csv", "report.html", ACCUMULATORS, MANIFEST];
+pub const FILES: [&str; 7] =
+    ["trials.csv", "curves.csv", "summary.csv", "pairs.csv", "report.html", ACCUMULATORS, MANIFEST];
 
 /// The engine a run used.
 #[derive(Clone, Debug, Serialize, Deserialize)]

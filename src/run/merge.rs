@@ -28,7 +28,9 @@ fn read_part(dir: &Path) -> Result<Part> {
         }
     }
     let acc: Accumulators = read_json(&dir.join(ACCUMULATORS))?;
-    let shard = acc.shard.ok_or_else(|| InputError::new(format!("{} is not a shard: it was run without --shard", dir.display())))?;
+    let shard = acc
+        .shard
+        .ok_or_else(|| InputError::new(format!("{} is not a shard: it was run without --shard", dir.display())))?;
     Ok(Part { dir: dir.to_path_buf(), shard, manifest: read_manifest(dir)?, acc })
 }
 
@@ -64,7 +66,11 @@ fn check_set(parts: &mut [Part]) -> Result<(), InputError> {
     let have: Vec<u64> = parts.iter().map(|p| p.shard.index).collect();
     let missing: Vec<String> = (0..n).filter(|k| !have.contains(k)).map(|k| k.to_string()).collect();
     if !missing.is_empty() {
-        return Err(InputError::new(format!("incomplete set: missing shard{} {} of {n}", if missing.len() > 1 { "s" } else { "" }, missing.join(", "))));
+        return Err(InputError::new(format!(
+            "incomplete set: missing shard{} {} of {n}",
+            if missing.len() > 1 { "s" } else { "" },
+            missing.join(", ")
+        )));
     }
     Ok(())
 }
@@ -76,7 +82,8 @@ pub fn merge(dirs: &[PathBuf], target: &Path, force: bool, bootstrap: usize) -> 
     }
     let mut parts = dirs.iter().map(|d| read_part(d)).collect::<Result<Vec<_>>>()?;
     check_set(&mut parts)?;
-    let exp: Experiment = serde_json::from_value(parts[0].acc.experiment.clone()).context("the shards' experiment does not read back")?;
+    let exp: Experiment =
+        serde_json::from_value(parts[0].acc.experiment.clone()).context("the shards' experiment does not read back")?;
     let plan = exp.plan();
     let out = Staged::begin(target, force, false)?;
     let mut curves = parts[0].acc.curves.clone();
@@ -103,7 +110,13 @@ pub fn merge(dirs: &[PathBuf], target: &Path, force: bool, bootstrap: usize) -> 
     })?;
     write_atomic(&out.path(CurveRow::FILE), |w| write_table(w, &curves.rows(&plan)))?;
     write_files(out.stage(), &crate::report::build(out.stage(), &exp, plan.trials.clone(), bootstrap)?)?;
-    let acc = Accumulators { experiment: parts[0].acc.experiment.clone(), shard: None, first_trial: 0, end_trial: exp.trials, curves };
+    let acc = Accumulators {
+        experiment: parts[0].acc.experiment.clone(),
+        shard: None,
+        first_trial: 0,
+        end_trial: exp.trials,
+        curves,
+    };
     write_atomic(&out.path(ACCUMULATORS), |w| Ok(serde_json::to_writer(w, &acc)?))?;
     let merged_from = parts
         .iter()

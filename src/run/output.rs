@@ -31,7 +31,10 @@ fn sibling(target: &Path, tag: &str, unique: bool) -> PathBuf {
 pub fn check_target(target: &Path, force: bool, flag: &str) -> Result<(), InputError> {
     if target.exists() {
         if !target.is_dir() {
-            return Err(InputError::new(format!("{flag} {} is a file, not a folder: give a folder path", target.display())));
+            return Err(InputError::new(format!(
+                "{flag} {} is a file, not a folder: give a folder path",
+                target.display()
+            )));
         }
         if !force {
             return Err(InputError::new(format!(
@@ -60,14 +63,23 @@ impl Staged {
             fs::remove_dir_all(&stage).with_context(|| format!("cannot clear {}", stage.display()))?;
         }
         if resume && !stage.is_dir() {
-            return Err(InputError::new(format!("--resume: there is no interrupted run to finish ({} does not exist)", stage.display())).into());
+            return Err(InputError::new(format!(
+                "--resume: there is no interrupted run to finish ({} does not exist)",
+                stage.display()
+            ))
+            .into());
         }
-        let created: Vec<PathBuf> =
-            target.ancestors().skip(1).filter(|p| !p.as_os_str().is_empty() && !p.exists()).map(Path::to_path_buf).collect();
+        let created: Vec<PathBuf> = target
+            .ancestors()
+            .skip(1)
+            .filter(|p| !p.as_os_str().is_empty() && !p.exists())
+            .map(Path::to_path_buf)
+            .collect();
         if let Some(parent) = created.first() {
             fs::create_dir_all(parent).with_context(|| format!("cannot create {}", parent.display()))?;
         }
-        let staged = Staged { target: target.to_path_buf(), stage, created, committed: false, resuming: resume, keep: resume };
+        let staged =
+            Staged { target: target.to_path_buf(), stage, created, committed: false, resuming: resume, keep: resume };
         if !resume {
             fs::create_dir(&staged.stage).with_context(|| format!("cannot write to {}", staged.stage.display()))?;
         }
@@ -127,7 +139,8 @@ impl Drop for Staged {
 pub fn write_atomic(path: &Path, write: impl FnOnce(&mut dyn std::io::Write) -> Result<()>) -> Result<()> {
     let tmp = sibling(path, "partial", true);
     let result = (|| {
-        let mut f = std::io::BufWriter::new(fs::File::create(&tmp).with_context(|| format!("cannot write {}", tmp.display()))?);
+        let mut f =
+            std::io::BufWriter::new(fs::File::create(&tmp).with_context(|| format!("cannot write {}", tmp.display()))?);
         write(&mut f)?;
         use std::io::Write;
         f.flush()?;

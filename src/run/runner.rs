@@ -123,17 +123,27 @@ fn start(out: &Staged, plan: &Plan, experiment: &serde_json::Value, shard: Optio
         let c: Checkpoint = read_json(&checkpoint)?;
         same_experiment("the interrupted run", &c.experiment, experiment)?;
         if c.shard != shard {
-            return Err(InputError::new(format!("the interrupted run is shard {:?}, this request {:?}", c.shard, shard)).into());
+            return Err(InputError::new(format!(
+                "the interrupted run is shard {:?}, this request {:?}",
+                c.shard, shard
+            ))
+            .into());
         }
         // Rows past the checkpoint belong to a chunk that did not finish: cut them.
-        let mut trials = OpenOptions::new().write(true).open(&path).with_context(|| format!("cannot reopen {}", path.display()))?;
+        let mut trials =
+            OpenOptions::new().write(true).open(&path).with_context(|| format!("cannot reopen {}", path.display()))?;
         trials.set_len(c.trials_csv_bytes)?;
         trials.seek(std::io::SeekFrom::End(0))?;
         return Ok(Start { next_trial: c.next_trial, trials, curves: c.curves.into_owned(), resumed: true });
     }
     let mut trials = File::create(&path).with_context(|| format!("cannot write {}", path.display()))?;
     write_header::<TrialRow, _>(&mut trials)?;
-    Ok(Start { next_trial: plan.trials.start, trials, curves: Curves::new(plan.cells.len(), plan.swarm.steps), resumed: false })
+    Ok(Start {
+        next_trial: plan.trials.start,
+        trials,
+        curves: Curves::new(plan.cells.len(), plan.swarm.steps),
+        resumed: false,
+    })
 }
 
 /// Runs the experiment (or one shard of it) and writes `trials.csv`, `curves.csv`, the
@@ -157,7 +167,11 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
         out.keep_on_failure();
     }
     let total = plan.trials.end - plan.trials.start;
-    let bar = if opts.quiet { ProgressBar::hidden() } else { ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr()) };
+    let bar = if opts.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr())
+    };
     bar.set_style(
         ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} trials  {per_sec}  ETA {eta}")
             .expect("valid template")
@@ -172,7 +186,9 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
     let result = run_chunks(&engine, &plan, next_trial, exp.precision, &opts, |trials| {
         let rows: Vec<TrialRow> = trials
             .iter()
-            .flat_map(|t| plan.cells.iter().zip(&t.cells).map(|(cell, run)| TrialRow::new(t.trial, cell, run, converged_below)))
+            .flat_map(|t| {
+                plan.cells.iter().zip(&t.cells).map(|(cell, run)| TrialRow::new(t.trial, cell, run, converged_below))
+            })
             .collect();
         write_rows(&mut writer, &rows)?;
         trials.iter().for_each(|t| curves.add(t));
@@ -215,7 +231,8 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
     bar.finish_and_clear();
     writer.flush()?;
     write_atomic(&out.path(CurveRow::FILE), |w| write_table(w, &curves.rows(&plan)))?;
-    let files = with_threads(opts.threads, || crate::report::build(out.stage(), exp, plan.trials.clone(), opts.bootstrap))??;
+    let files =
+        with_threads(opts.threads, || crate::report::build(out.stage(), exp, plan.trials.clone(), opts.bootstrap))??;
     write_files(out.stage(), &files)?;
     let acc = Accumulators { experiment, shard, first_trial: plan.trials.start, end_trial: plan.trials.end, curves };
     write_atomic(&out.path(ACCUMULATORS), |w| Ok(serde_json::to_writer(w, &acc)?))?;

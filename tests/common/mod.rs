@@ -8,7 +8,9 @@ use std::process::{Command, Output};
 use swarmplc::engine::gpu::Gpu;
 use swarmplc::engine::Engine;
 use swarmplc::report::summary::cell_keys;
-use swarmplc::report::tables::{pair_keys, read_all, step_keys, trial_keys, CurveRow, PairRow, Record, SummaryRow, TrialRow};
+use swarmplc::report::tables::{
+    pair_keys, read_all, step_keys, trial_keys, CurveRow, PairRow, Record, SummaryRow, TrialRow,
+};
 use swarmplc::run::rebuild::read_manifest;
 
 pub fn bin() -> Command {
@@ -35,7 +37,8 @@ pub fn first_error_line(o: &Output) -> String {
 /// The rows of `trials.csv` of the result folder `dir`, checked against its manifest.
 pub fn trials_of(dir: &Path) -> Vec<TrialRow> {
     let m = read_manifest(dir).unwrap();
-    read_all(&dir.join(TrialRow::FILE), trial_keys(m.trial_range[0]..m.trial_range[1], &cell_keys(&m.experiment))).unwrap()
+    read_all(&dir.join(TrialRow::FILE), trial_keys(m.trial_range[0]..m.trial_range[1], &cell_keys(&m.experiment)))
+        .unwrap()
 }
 
 pub fn curves_of(dir: &Path) -> Vec<CurveRow> {

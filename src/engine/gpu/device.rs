@@ -230,7 +230,14 @@ impl Gpu {
 
     /// Encodes one dispatch of `invocations` (rows of `dispatch_width`), with the bind group's
     /// dynamic offset if it has one.
-    pub(super) fn dispatch(&self, enc: &mut wgpu::CommandEncoder, pipeline: &wgpu::ComputePipeline, group: &wgpu::BindGroup, offset: &[u32], invocations: u64) {
+    pub(super) fn dispatch(
+        &self,
+        enc: &mut wgpu::CommandEncoder,
+        pipeline: &wgpu::ComputePipeline,
+        group: &wgpu::BindGroup,
+        offset: &[u32],
+        invocations: u64,
+    ) {
         let groups = invocations.div_ceil(WORKGROUP as u64);
         let row = self.limits.max_compute_workgroups_per_dimension as u64;
         let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: None, timestamp_writes: None });

@@ -33,7 +33,14 @@ impl Gpu {
         Ok(out.into_iter().map(f32::from_bits).collect())
     }
 
-    fn probe(&self, pipeline: &wgpu::ComputePipeline, p: Params, input: &[u32], cases: usize, out_words: usize) -> Result<Vec<u32>> {
+    fn probe(
+        &self,
+        pipeline: &wgpu::ComputePipeline,
+        p: Params,
+        input: &[u32],
+        cases: usize,
+        out_words: usize,
+    ) -> Result<Vec<u32>> {
         let params = self.params_buffer(&p);
         let inp = self.storage("probe_in", 4 * input.len() as u64);
         self.queue.write_buffer(&inp, 0, bytemuck::cast_slice(input));

@@ -24,7 +24,8 @@ impl Gpu {
     /// Bytes of each chunk buffer per trial of the plan (pos, rel, links, series, robot_err,
     /// robot_terms); a chunk of T trials needs T times each.
     fn per_trial_bytes(plan: &Plan) -> [u64; 6] {
-        let (n, s1, c, lw) = (plan.swarm.robots as u64, plan.swarm.steps as u64 + 1, plan.cells.len() as u64, link_words(plan) as u64);
+        let (n, s1, c, lw) =
+            (plan.swarm.robots as u64, plan.swarm.steps as u64 + 1, plan.cells.len() as u64, link_words(plan) as u64);
         [2 * (c + 1) * n * 8, (c + 1) * n * n * 8, c * n * n * 2 * lw * 4, c * s1 * 16, c * n * 8, c * n * 8]
     }
 
@@ -53,7 +54,8 @@ impl Gpu {
     /// The chunk's buffers.
     fn chunk_buffers(&self, plan: &Plan, trials: u64) -> Chunk {
         let per = Gpu::per_trial_bytes(plan);
-        let cell_words: Vec<[u32; 4]> = plan.cells.iter().map(|c| [c.threshold, c.scheme.code() as u32, 0, 0]).collect();
+        let cell_words: Vec<[u32; 4]> =
+            plan.cells.iter().map(|c| [c.threshold, c.scheme.code() as u32, 0, 0]).collect();
         let cells = self.storage("cells", 16 * cell_words.len() as u64);
         self.queue.write_buffer(&cells, 0, bytemuck::cast_slice(&cell_words));
         let b: Vec<wgpu::Buffer> = ["pos", "rel", "links", "series", "robot_err", "robot_terms"]
@@ -167,7 +169,13 @@ impl Gpu {
     /// memories, `LinkMemory::to_words` per link coordinate) of trials first_trial,
     /// first_trial + 1, ... . Returns the positions after the step. Isolates one step of the
     /// implementation from the chaos of whole runs.
-    pub fn step_from(&self, plan: &Plan, first_trial: u32, states: &[StepState], s: usize) -> Result<Vec<Vec<V2<f32>>>> {
+    pub fn step_from(
+        &self,
+        plan: &Plan,
+        first_trial: u32,
+        states: &[StepState],
+        s: usize,
+    ) -> Result<Vec<Vec<V2<f32>>>> {
         let mut plan = plan.clone();
         plan.cells.truncate(1);
         let (n, t) = (plan.swarm.robots, states.len());
@@ -210,7 +218,11 @@ pub(super) fn advance_layout(device: &wgpu::Device) -> wgpu::PipelineLayout {
     let storage = |binding: u32, read_only: bool| wgpu::BindGroupLayoutEntry {
         binding,
         visibility: wgpu::ShaderStages::COMPUTE,
-        ty: wgpu::BindingType::Buffer { ty: wgpu::BufferBindingType::Storage { read_only }, has_dynamic_offset: false, min_binding_size: None },
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only },
+            has_dynamic_offset: false,
+            min_binding_size: None,
+        },
         count: None,
     };
     let mut entries = vec![
@@ -227,7 +239,8 @@ pub(super) fn advance_layout(device: &wgpu::Device) -> wgpu::PipelineLayout {
         storage(1, true),
     ];
     entries.extend((3..=8).map(|b| storage(b, false)));
-    let bgl = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("advance"), entries: &entries });
+    let bgl =
+        device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("advance"), entries: &entries });
     device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
         label: Some("advance"),
         bind_group_layouts: &[Some(&bgl)],

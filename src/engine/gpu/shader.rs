@@ -178,7 +178,10 @@ pub fn header() -> String {
 fn memory_word_code() -> String {
     let words = 0..Scheme::max_memory_words();
     let checks: Vec<String> = words.clone().map(|f| format!("is_finite(w[{f}])")).collect();
-    let mut s = format!("fn mem_is_finite(m: ptr<function, Mem>) -> bool {{\n    let w = (*m).w;\n    return {};\n}}\n", checks.join(" && "));
+    let mut s = format!(
+        "fn mem_is_finite(m: ptr<function, Mem>) -> bool {{\n    let w = (*m).w;\n    return {};\n}}\n",
+        checks.join(" && ")
+    );
     s += "fn load_mem(at: u32, words: u32) -> Mem {\n    var m: Mem;\n";
     for f in words.clone() {
         let _ = writeln!(s, "    if (words > {f}u) {{ m.w[{f}] = links[at + {f}u * P.trials]; }}");

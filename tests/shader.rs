@@ -1,0 +1,41 @@
+//! The WGSL program without a GPU: naga parses and validates the composed source, and its
+//! reflection of `struct Params` must match the Rust struct the host uploads, field by field.
+
+use swarmplc::engine::gpu::shader::{self, Params};
+
+fn module() -> naga::Module {
+    naga::front::wgsl::parse_str(&shader::source())
+        .unwrap_or_else(|e| panic!("{}", e.emit_to_string(&shader::source())))
+}
+
+#[test]
+fn the_shader_source_is_valid_wgsl() {
+    let m = module();
+    naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
+        .validate(&m)
+        .unwrap_or_else(|e| panic!("{}", e.emit_to_string(&shader::source())));
+    for entry in ["advance", "philox_probe", "conceal_probe"] {
+        assert!(m.entry_points.iter().any(|e| e.name == entry), "entry point {entry}");
+    }
+}
+
+#[test]
+fn params_has_the_same_layout_in_rust_and_wgsl() {
+    let m = module();
+    let (_, ty) =
+        m.types.iter().find(|(_, t)| t.name.as_deref() == Some("Params")).expect("struct Params in the shaders");
+    let naga::TypeInner::Struct { members, span } = &ty.inner else { panic!("Params is not a struct") };
+    assert_eq!(*span as usize, std::mem::size_of::<Params>(), "struct size");
+    let rust = Params::fields();
+    assert_eq!(members.len(), rust.len(), "field count");
+    let layouter = {
+        let mut l = naga::proc::Layouter::default();
+        l.update(m.to_ctx()).unwrap();
+        l
+    };
+    for (w, (name, offset, size)) in members.iter().zip(rust) {
+        assert_eq!(w.name.as_deref(), Some(name), "field order");
+        assert_eq!(w.offset as usize, offset, "offset of {name}");
+        assert_eq!(layouter[w.ty].size as usize, size, "size of {name}");
+    }
+}
