@@ -11,6 +11,9 @@
 // touch neighboring words.
 // Per cell: (loss threshold, scheme code, 0, 0).
 @group(0) @binding(1) var<storage, read> cells: array<vec4<u32>>;
+// Per cell and trial, cell·T + t (MODEL.md §6): (diverge step + 1, or 0 while live; the frozen
+// l_α and form_err as bits; packets drawn while live).
+@group(0) @binding(2) var<storage, read_write> state: array<vec4<u32>>;
 // Positions, double-buffered by step parity: ((b·runs + run)·n + i)·T + t.
 @group(0) @binding(3) var<storage, read_write> pos: array<vec2<f32>>;
 // Beliefs of robot i: ((run·n + i)·n + j)·T + t.
@@ -19,10 +22,10 @@
 @group(0) @binding(5) var<storage, read_write> links: array<f32>;
 // Per cell, step, trial: (l_α, est_err sum, lost count as bits, form_err).
 @group(0) @binding(6) var<storage, read_write> series: array<vec4<f32>>;
-// Per lossy robot, (cell·n + i)·T + t: its step's (est_err sum, lost count as bits) ...
-@group(0) @binding(7) var<storage, read_write> robot_err: array<vec2<f32>>;
-// ... and its share of the metrics: (|p_i − p_i^ideal|, mean |dist − d_u| to its two nearest).
-@group(0) @binding(8) var<storage, read_write> robot_terms: array<vec2<f32>>;
+// Per lossy robot, (cell·n + i)·T + t: its step's est_err sum and lost count (as bits, the top
+// bit set when a belief was not finite), written by the step; then its share of the metrics,
+// |p_i − p_i^ideal| and the mean |dist − d_u| to its two nearest, written by `robot_metrics`.
+@group(0) @binding(7) var<storage, read_write> robot: array<vec4<f32>>;
 // Test probes: raw words in and out.
 @group(0) @binding(9) var<storage, read> probe_in: array<u32>;
 @group(0) @binding(10) var<storage, read_write> probe_out: array<u32>;

@@ -14,7 +14,7 @@ use crate::report::tables::fmt_num;
 use crate::run::output::write_atomic;
 use crate::run::runner::{run_experiment, with_threads, RunOptions, RunRequest};
 use crate::run::shard::Shard;
-use crate::spec::{check_alpha, check_trials, Experiment};
+use crate::spec::{check_alpha, check_seed, check_trials, Experiment};
 use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
 use std::path::{Path, PathBuf};
@@ -72,12 +72,33 @@ pub struct GpuArgs {
     gpu_memory: u64,
 }
 
+/// The most GPU memory a chunk may be given, MiB (1 TiB).
+const MAX_GPU_MEMORY_MIB: u64 = 1 << 20;
+
 impl GpuArgs {
     fn options(&self) -> Result<RunOptions, InputError> {
-        if self.gpu_memory == 0 {
-            return Err(InputError::new("--gpu-memory 0 is not allowed: give the MiB a chunk may use, at least 1"));
-        }
-        Ok(RunOptions { adapter: self.adapter.clone(), gpu_memory: self.gpu_memory << 20, ..RunOptions::default() })
+        let bytes =
+            self.gpu_memory.checked_mul(1 << 20).filter(|_| (1..=MAX_GPU_MEMORY_MIB).contains(&self.gpu_memory));
+        let Some(gpu_memory) = bytes else {
+            return Err(InputError::new(format!(
+                "--gpu-memory {} is out of range: allowed 1 ≤ MiB ≤ {MAX_GPU_MEMORY_MIB}",
+                self.gpu_memory
+            )));
+        };
+        Ok(RunOptions { adapter: self.adapter.clone(), gpu_memory, ..RunOptions::default() })
+    }
+}
+
+/// Worker threads: 1 to 4 × the cores this process may use (more only thrash; far more
+/// exhaust the system).
+fn check_threads(threads: Option<usize>) -> Result<Option<usize>, InputError> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    match threads {
+        Some(t) if t == 0 || t > 4 * cores => Err(InputError::new(format!(
+            "--threads {t} is out of range: allowed 1 ≤ threads ≤ {} (4 × the {cores} cores available)",
+            4 * cores
+        ))),
+        _ => Ok(threads),
     }
 }
 
@@ -91,7 +112,7 @@ pub struct RunArgs {
     #[arg(long)]
     trials: Option<i128>,
     #[arg(long)]
-    seed: Option<u64>,
+    seed: Option<i128>,
     /// Output folder (default results/<experiment name>).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -130,7 +151,7 @@ fn run(a: RunArgs) -> Result<()> {
         exp.trials = check_trials(t)?;
     }
     if let Some(s) = a.seed {
-        exp.seed = s;
+        exp.seed = check_seed("--seed", s)?;
     }
     exp.backend = a.backend.unwrap_or(exp.backend);
     exp.precision = a.precision.unwrap_or(exp.precision);
@@ -142,8 +163,13 @@ fn run(a: RunArgs) -> Result<()> {
         Some(s) => exp.out_dir().with_file_name(format!("{}.shard-{}-of-{}", exp.name, s.index, s.count)),
         None => exp.out_dir(),
     });
-    let opts =
-        RunOptions { chunk: a.chunk, threads: a.threads, quiet: a.quiet, bootstrap: a.bootstrap, ..a.gpu.options()? };
+    let opts = RunOptions {
+        chunk: a.chunk,
+        threads: check_threads(a.threads)?,
+        quiet: a.quiet,
+        bootstrap: a.bootstrap,
+        ..a.gpu.options()?
+    };
     let report =
         run_experiment(RunRequest { exp: &exp, target: &target, force: a.force, resume: a.resume, shard, opts })?;
     if !a.quiet {
@@ -223,9 +249,16 @@ pub struct TraceArgs {
     force: bool,
     #[arg(long, value_enum)]
     precision: Option<Precision>,
-    /// Also draw the formation at these steps (comma-separated) into FILE with .svg.
+    /// Also draw the formation at these steps (comma-separated) into FILE.snapshots.svg
+    /// (FILE without its extension).
     #[arg(long, value_delimiter = ',')]
     snapshot: Vec<usize>,
+}
+
+/// Where `trace --out FILE --snapshot …` draws: FILE's stem with `.snapshots.svg`.
+pub fn snapshot_path(out: &Path) -> PathBuf {
+    let stem = out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "trace".into());
+    out.with_file_name(format!("{stem}.snapshots.svg"))
 }
 
 fn trace(a: TraceArgs) -> Result<()> {
@@ -238,15 +271,15 @@ fn trace(a: TraceArgs) -> Result<()> {
         .into());
     }
     check_alpha("--alpha", a.alpha)?;
-    if a.out.is_dir() {
-        return Err(InputError::new(format!(
-            "--out {} is a folder: give a file path such as trace.csv",
-            a.out.display()
-        ))
-        .into());
-    }
-    if a.out.exists() && !a.force {
-        return Err(InputError::new(format!("--out {} exists: pass --force to replace it", a.out.display())).into());
+    let svg_path = (!a.snapshot.is_empty()).then(|| snapshot_path(&a.out));
+    for path in std::iter::once(&a.out).chain(&svg_path) {
+        if path.is_dir() {
+            let msg = format!("{} is a folder: give --out a file path such as trace.csv", path.display());
+            return Err(InputError::new(msg).into());
+        }
+        if path.exists() && !a.force {
+            return Err(InputError::new(format!("{} exists: pass --force to replace it", path.display())).into());
+        }
     }
     if let Some(&s) = a.snapshot.iter().find(|&&s| s > exp.swarm.steps) {
         return Err(InputError::new(format!(
@@ -261,9 +294,9 @@ fn trace(a: TraceArgs) -> Result<()> {
         svg = crate::trace::write_trace(w, &exp, a.trial, a.alpha, a.scheme, p, &a.snapshot)?;
         Ok(())
     })?;
-    match svg {
-        Some(svg) => write_atomic(&a.out.with_extension("svg"), |w| Ok(w.write_all(svg.as_bytes())?)),
-        None => Ok(()),
+    match (svg, svg_path) {
+        (Some(svg), Some(path)) => write_atomic(&path, |w| Ok(w.write_all(svg.as_bytes())?)),
+        _ => Ok(()),
     }
 }
 
@@ -304,7 +337,7 @@ pub struct BenchArgs {
 
 fn bench_command(a: BenchArgs) -> Result<()> {
     let sizes: Vec<u64> = a.trials.into_iter().map(check_trials).collect::<Result<_, _>>()?;
-    let opts = RunOptions { threads: a.threads, ..a.gpu.options()? };
+    let opts = RunOptions { threads: check_threads(a.threads)?, ..a.gpu.options()? };
     if a.schemes {
         return bench_schemes(sizes[0], a.precision, &opts, a.repeat, a.accuracy.as_deref());
     }
@@ -323,7 +356,7 @@ fn bench_command(a: BenchArgs) -> Result<()> {
         engines.push(Engine::open(&req)?);
     }
     for e in &engines {
-        println!("{}: {}", e.name(), with_threads(a.threads, || e.device())?);
+        println!("{}: {}", e.name(), with_threads(opts.threads, || e.device())?);
     }
     println!(
         "scheme {}, {}, alpha 0.2, 10 robots, 210 steps; a trial is 2 runs (ideal twin + lossy); best of {}",

@@ -1,6 +1,13 @@
 use clap::Parser;
 use std::process::ExitCode;
 use swarmplc::error::InputError;
+use swarmplc::run::runner::Interrupted;
+
+/// One line, whatever the message quotes: control characters (a newline or NUL in a name the
+/// user gave) are shown escaped.
+fn one_line(msg: &str) -> String {
+    msg.chars().flat_map(|c| if c.is_control() { c.escape_default().collect::<Vec<_>>() } else { vec![c] }).collect()
+}
 
 fn main() -> ExitCode {
     // Output piped into `head` and the like: end quietly when the reader goes, as Unix tools
@@ -21,7 +28,11 @@ fn main() -> ExitCode {
     match swarmplc::cli::main(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            if let Some(i) = e.downcast_ref::<Interrupted>() {
+                eprintln!("{}", one_line(&i.to_string()));
+                return ExitCode::from(128 + i.stopped.0 as u8);
+            }
+            eprintln!("error: {}", one_line(&format!("{e:#}")));
             if e.chain().any(|c| c.downcast_ref::<InputError>().is_some()) {
                 ExitCode::from(2)
             } else {

@@ -78,6 +78,7 @@ struct FileSwarm {
     frame: Option<Frame>,
     conceal_horizon: Option<i64>,
     range: Option<f64>,
+    diverge_limit: Option<f64>,
 }
 
 #[derive(Deserialize, Default)]
@@ -112,6 +113,21 @@ fn non_negative(field: &str, v: f64) -> Res<f64> {
     Ok(v)
 }
 
+/// The largest length a swarm may be given (spacing, sides, range, noise, the divergence
+/// limit in d_u): squared distances of such swarms stay far inside f32, so no metric of a
+/// valid experiment overflows before MODEL.md §6 can freeze it.
+pub const MAX_LENGTH: f64 = 1e9;
+
+/// A length: 0 < v ≤ MAX_LENGTH, or 0 ≤ v when `zero` is allowed.
+fn length(field: &str, v: f64, zero: bool) -> Res<f64> {
+    let low_ok = if zero { v >= 0.0 } else { v > 0.0 };
+    if !(v.is_finite() && low_ok && v <= MAX_LENGTH) {
+        let low = if zero { "0 ≤" } else { "0 <" };
+        return Err(InputError::new(format!("{field} = {v} is out of range: allowed {low} {field} ≤ 1e9")));
+    }
+    Ok(v)
+}
+
 /// A probability of loss: 0 ≤ α ≤ 1.
 pub fn check_alpha(field: &str, a: f64) -> Res<f64> {
     if !(0.0..=1.0).contains(&a) {
@@ -125,16 +141,27 @@ pub fn check_trials(v: i128) -> Res<u64> {
     Ok(int_in("trials", v, 1, 1 << 32)? as u64)
 }
 
+/// The longest experiment name: it names folders such as `.NAME.shard-K-of-N.partial`.
+pub const MAX_NAME: usize = 100;
+
 fn check_name(name: &str) -> Res<()> {
     let ok = !name.is_empty()
+        && name.chars().count() <= MAX_NAME
         && !name.starts_with('.')
         && name.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c));
     if !ok {
         return Err(InputError::new(format!(
-            "name = \"{name}\" is not allowed: use letters, digits, '-', '_' and '.' (it names the output folder)"
+            "name = \"{}\" is not allowed: use 1 to {MAX_NAME} letters, digits, '-', '_' and '.', not starting with '.' (it names the output folder)",
+            name.escape_debug()
         )));
     }
     Ok(())
+}
+
+/// A seed: 0 ≤ seed ≤ 2⁶³ − 1 (the largest integer a TOML file holds), from the file or the
+/// command line alike.
+pub fn check_seed(field: &str, v: i128) -> Res<u64> {
+    Ok(int_in(field, v, 0, i64::MAX.into())? as u64)
 }
 
 /// The TOML error as one line: where, and what (toml's own message names the key).
@@ -159,7 +186,7 @@ impl Experiment {
             int_in("swarm.robots", f.swarm.robots.unwrap_or(10).into(), MIN_ROBOTS as i128, MAX_ROBOTS as i128)?
                 as usize;
         let d = SwarmParams::defaults(robots);
-        let spacing = positive("swarm.spacing", f.swarm.spacing.unwrap_or(d.spacing))?;
+        let spacing = length("swarm.spacing", f.swarm.spacing.unwrap_or(d.spacing), false)?;
         let swarm = SwarmParams {
             robots,
             spacing,
@@ -168,10 +195,11 @@ impl Experiment {
             dt: positive("swarm.dt", f.swarm.dt.unwrap_or(d.dt))?,
             steps: int_in("swarm.steps", f.swarm.steps.unwrap_or(d.steps as i64).into(), 1, MAX_STEPS as i128)?
                 as usize,
-            init_side: positive("swarm.init_side", f.swarm.init_side.unwrap_or(d.init_side * spacing))?,
-            min_separation: non_negative(
+            init_side: length("swarm.init_side", f.swarm.init_side.unwrap_or(d.init_side * spacing), false)?,
+            min_separation: length(
                 "swarm.min_separation",
                 f.swarm.min_separation.unwrap_or(d.min_separation * spacing),
+                true,
             )?,
             frame: f.swarm.frame.unwrap_or_default(),
             conceal_horizon: f
@@ -179,7 +207,8 @@ impl Experiment {
                 .conceal_horizon
                 .map(|h| int_in("swarm.conceal_horizon", h.into(), 0, u32::MAX.into()).map(|h| h as u32))
                 .transpose()?,
-            range: f.swarm.range.map(|r| positive("swarm.range", r)).transpose()?,
+            range: f.swarm.range.map(|r| length("swarm.range", r, false)).transpose()?,
+            diverge_limit: length("swarm.diverge_limit", f.swarm.diverge_limit.unwrap_or(d.diverge_limit), false)?,
         };
 
         let alphas = f.channel.alpha.unwrap_or_else(|| vec![0.2, 0.5]);
@@ -248,9 +277,9 @@ impl Experiment {
                 Some(b)
             }
         };
-        let channel = Channel { model, burst, noise: non_negative("channel.noise", f.channel.noise.unwrap_or(0.0))? };
+        let channel = Channel { model, burst, noise: length("channel.noise", f.channel.noise.unwrap_or(0.0), true)? };
         let trials = check_trials(f.trials.unwrap_or(1000).into())?;
-        let seed = int_in("seed", f.seed.unwrap_or(2015).into(), 0, i64::MAX.into())? as u64;
+        let seed = check_seed("seed", f.seed.unwrap_or(2015).into())?;
         Ok(Experiment {
             name,
             description: f.description.unwrap_or_default(),

@@ -68,7 +68,7 @@ fn a_run_writes_its_files_with_the_documented_columns() {
     let mut lines = trials.lines();
     assert_eq!(
         lines.next().unwrap(),
-        "trial,alpha,scheme,l_mean,l_final,est_err_mean,form_err_final,converge_step,lost_fraction"
+        "trial,alpha,scheme,l_mean,l_final,est_err_mean,form_err_final,converge_step,lost_fraction,diverge_step"
     );
     assert_eq!(lines.count(), 6 * 4);
     assert!(trials.contains("\n0,0.2,zoh,") && trials.contains("\n5,0.5,eef,"));
@@ -107,16 +107,23 @@ fn same_seed_same_bytes_and_the_seed_matters() {
 fn an_existing_output_folder_is_refused_unless_forced_and_replaced_whole() {
     let dir = tempfile::tempdir().unwrap();
     fs::write(dir.path().join("small.toml"), SMALL).unwrap();
-    fs::create_dir(dir.path().join("out")).unwrap();
-    fs::write(dir.path().join("out/keep.txt"), "old").unwrap();
+    let run = |extra: &[&str]| {
+        let mut a = vec!["run", "small.toml", "--quiet", "--out", "out", "--seed", "7"];
+        a.extend(extra);
+        swarmplc(dir.path(), &a)
+    };
+    assert!(run(&[]).status.success());
+    let before = fs::read(dir.path().join("out/trials.csv")).unwrap();
     let o = swarmplc(dir.path(), &["run", "small.toml", "--quiet", "--out", "out"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--force"), "{}", stderr(&o));
-    assert_eq!(written(&dir.path().join("out")), ["keep.txt"], "untouched");
-    let o = swarmplc(dir.path(), &["run", "small.toml", "--quiet", "--out", "out", "--force"]);
+    assert_eq!(fs::read(dir.path().join("out/trials.csv")).unwrap(), before, "untouched");
+    // --force replaces the result whole, with the new run's rows.
+    let o = swarmplc(dir.path(), &["run", "small.toml", "--quiet", "--out", "out", "--force", "--seed", "8"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(written(&dir.path().join("out")), SMALL_FILES);
-    assert_eq!(written(dir.path()), ["out"], "no staging folder left behind");
+    assert_ne!(fs::read(dir.path().join("out/trials.csv")).unwrap(), before);
+    assert_eq!(written(dir.path()), ["out"], "no staging folder or lock left behind");
 }
 
 #[test]
@@ -286,7 +293,7 @@ fn trace_draws_formation_snapshots() {
     ];
     let o = swarmplc(dir.path(), &args);
     assert!(o.status.success(), "{}", stderr(&o));
-    let svg = fs::read_to_string(dir.path().join("t.svg")).unwrap();
+    let svg = fs::read_to_string(dir.path().join("t.snapshots.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("step 0") && svg.contains("step 10") && svg.contains("step 30"));
     // 10 robots: 10 rings (ideal) and 10 dots (lossy) per panel; 20 neighbor edges at steps 0 and 10.
     assert_eq!(svg.matches("r=\"5\"").count(), 30);

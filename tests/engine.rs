@@ -113,6 +113,54 @@ fn run_bytes(engine: &Engine, exp: &Experiment, opts: RunOptions) -> Vec<u8> {
     bytes
 }
 
+#[test]
+fn judge_applies_the_divergence_rule() {
+    use swarmplc::model::diverge::{judge, Transition};
+    assert_eq!(judge(true, 1.0f32, 5.0, 0.1, 100.0), Transition::Live);
+    assert_eq!(judge(true, 1.0f32, 100.0, 0.1, 100.0), Transition::Live, "at the limit is not beyond it");
+    assert_eq!(judge(true, 1.0f32, 100.5, 0.1, 100.0), Transition::Diverged);
+    for (finite, err, l, f) in [
+        (false, 1.0, 5.0, 0.1),
+        (true, f32::INFINITY, 5.0, 0.1),
+        (true, 1.0, f32::NAN, 0.1),
+        (true, 1.0, 5.0, f32::INFINITY),
+    ] {
+        assert_eq!(judge(finite, err, l, f, 100.0f32), Transition::Discarded, "{finite} {err} {l} {f}");
+    }
+}
+
+#[test]
+fn a_step_that_turns_non_finite_is_discarded_and_the_cell_frozen_before_it() {
+    // Global frame, two robots at ±3e38: robot 0's belief of robot 1 is p_1 − p_0 = inf at the
+    // very first step, so the step is discarded and the cell freezes at step 0, its values there.
+    use swarmplc::engine::cpu::{lossy_run_from, LossyState, Neighbors, Observer};
+    use swarmplc::model::conceal::History;
+    let swarm = SwarmParams { frame: Frame::Global, steps: 6, ..SwarmParams::defaults(3) };
+    let plan = Plan {
+        swarm,
+        cells: vec![Cell::new(0.5, Scheme::Linear)],
+        key: key_of(3),
+        trials: 0..1,
+        channel: Default::default(),
+    };
+    let k = plan.consts::<f32>();
+    let pos0: Vec<V2<f32>> = vec![[-3e38, 0.0], [3e38, 0.0], [0.0, 1.0]];
+    let ideal: Vec<V2<f32>> = pos0.iter().cycle().take(3 * 7).copied().collect();
+    struct Seen(Vec<Vec<V2<f32>>>);
+    impl Observer<f32> for Seen {
+        fn step(&mut self, _: usize, pos: &[V2<f32>], _: Option<&[Neighbors]>) {
+            self.0.push(pos.to_vec());
+        }
+    }
+    let mut seen = Seen(Vec::new());
+    let state = LossyState::<f32, History<f32, { Scheme::Linear as u8 }>>::new(&pos0, &k);
+    let r = lossy_run_from(&plan, &k, &plan.cells[0], 0, state, &ideal, &mut seen);
+    assert_eq!(r.diverge_step, Some(1));
+    assert!(r.l.iter().all(|&l| l == 0.0), "l_α frozen at its step-0 value: {:?}", r.l);
+    assert_eq!((r.lost_total(), r.packets), (0, 0), "the discarded step counts nothing");
+    assert!(seen.0.iter().all(|p| *p == pos0), "the positions never move");
+}
+
 engine_tests! {
     fn lossless_swarms_form_the_lattice(engine) {
         // Seed 1, trials 0..200. (Seed 2015 trial 94 is a one-in-4000 slow rearrangement still
@@ -205,6 +253,33 @@ engine_tests! {
         for (chunk, threads) in [(1, 2), (5, 2), (16, 1), (37, 3)] {
             let other = run_bytes(engine, &exp, RunOptions { chunk: Some(chunk), threads: Some(threads), ..RunOptions::default() });
             assert!(base == other, "chunk {chunk} threads {threads} changed the output");
+        }
+    }
+
+    fn divergent_cells_freeze_and_leave_the_others_alone(engine) {
+        // α = 0.9: chained extrapolation runs away; zero-order hold does not.
+        let exp = experiment("trials = 12\nschemes = [\"zoh\", \"linear\", \"eef\"]\n[channel]\nalpha = [0.9]\n");
+        let plan = exp.plan();
+        let all = run(engine, &plan, 0..12);
+        let (n, steps) = (10u64, 210usize);
+        let mut diverged = 0;
+        for t in &all {
+            for (cell, r) in plan.cells.iter().zip(&t.cells) {
+                assert!(r.l.iter().chain(&r.form_err).chain(&r.est_err_sum).all(|v| v.is_finite()), "{}", cell.scheme);
+                let Some(d) = r.diverge_step else { continue };
+                diverged += 1;
+                assert!(r.l[d] > 100.0 && r.l[d - 1] <= 100.0, "{}: froze at {d} with l {}", cell.scheme, r.l[d]);
+                assert!(r.l[d..].iter().all(|&l| l == r.l[d]) && r.form_err[d..].iter().all(|&f| f == r.form_err[d]), "frozen values");
+                assert!(r.lost[d..].iter().all(|&c| c == 0) && r.est_err_sum[d..].iter().all(|&e| e == 0.0), "no packets once frozen");
+                assert_eq!(r.packets, (d as u64 - 1) * n * (n - 1), "packets of steps 1 … d − 1");
+                assert!(d < steps);
+            }
+        }
+        assert!(diverged >= 20, "linear and eef at α = 0.9 run away: {diverged} of 24");
+        // The ideal twin and the zoh cell are the same as in a run without the runaway cells.
+        let alone = experiment("trials = 12\nschemes = [\"zoh\"]\n[channel]\nalpha = [0.9]\n").plan();
+        for (a, b) in run(engine, &alone, 0..12).iter().zip(&all) {
+            assert_eq!(a.cells[0], b.cells[0], "trial {}", a.trial);
         }
     }
 }

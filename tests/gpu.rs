@@ -95,9 +95,10 @@ fn gpu_chunks_do_not_change_a_result() {
     assert!(whole == parts, "trial results depend on the chunk");
     // The budget caps the chunk. One trial here (3 runs, 10 robots, 2 cells, 41 steps, 9-word
     // memories) needs positions 2·3·10·8 + beliefs 3·100·8 + links 2·100·2·9·4 + series
-    // 2·41·16 (twice, with its readback copy) + per-robot terms 2·2·10·8 = 20 224 bytes.
-    assert_eq!(g.max_chunk(&plan, 20_224 * 7).unwrap(), 7);
-    assert_eq!(g.max_chunk(&plan, 20_224 * 7 - 1).unwrap(), 6);
+    // 2·41·16 + per-robot terms 2·10·16 + states 2·16 (series and states twice, with their
+    // readback copies) = 20 288 bytes.
+    assert_eq!(g.max_chunk(&plan, 20_288 * 7).unwrap(), 7);
+    assert_eq!(g.max_chunk(&plan, 20_288 * 7 - 1).unwrap(), 6);
     assert!(g.max_chunk(&plan, 100).is_err(), "a budget below one trial is refused");
 }
 
@@ -222,4 +223,29 @@ fn without_any_adapter_gpu_is_an_error_and_auto_falls_back() {
         serde_json::from_str(&fs::read_to_string(dir.path().join("auto/manifest.json")).unwrap()).unwrap();
     assert_eq!(m["engine"]["backend"], "cpu");
     assert_eq!(m["backend_requested"], "auto");
+}
+
+#[test]
+fn a_divergent_run_is_the_same_bytes_on_both_engines() {
+    // lavapipe rounds as the CPU does, so freezing happens at the same step on both engines.
+    let Some(_) = gpu("a_divergent_run_is_the_same_bytes_on_both_engines") else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let exp =
+        "name = \"dv\"\ntrials = 16\nschemes = [\"zoh\", \"linear\", \"eef\", \"eeef\"]\n[channel]\nalpha = [0.9]\n";
+    fs::write(dir.path().join("dv.toml"), exp).unwrap();
+    for backend in ["cpu", "gpu"] {
+        let o = swarmplc(
+            dir.path(),
+            &["run", "dv.toml", "--quiet", "--bootstrap", "0", "--backend", backend, "--out", backend],
+        );
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let rows = trials_of(&dir.path().join("gpu"));
+    assert!(rows.iter().filter(|r| r.summary.diverge_step.is_some()).count() >= 24, "most runaway cells diverge");
+    for f in ["trials.csv", "curves.csv"] {
+        assert!(
+            fs::read(dir.path().join("cpu").join(f)).unwrap() == fs::read(dir.path().join("gpu").join(f)).unwrap(),
+            "{f}"
+        );
+    }
 }

@@ -186,3 +186,53 @@ fn the_report_page_is_self_contained_and_states_the_paper_claims() {
         assert!(fs::read_to_string(out.join(f)).unwrap().starts_with("<svg"), "{f}");
     }
 }
+
+mod any_input {
+    use proptest::prelude::*;
+    use swarmplc::report::stats::{bootstrap_ci, holm, iqm, mean, median, sd, wilcoxon_p};
+
+    /// Values that break naive statistics: NaN, ±inf, signed zeros and many ties.
+    fn hostile() -> impl Strategy<Value = f64> {
+        prop_oneof![
+            Just(f64::NAN),
+            Just(f64::INFINITY),
+            Just(f64::NEG_INFINITY),
+            Just(0.0),
+            Just(-0.0),
+            (-3i32..3).prop_map(f64::from),
+            -1e300f64..1e300,
+        ]
+    }
+
+    proptest! {
+        #[test]
+        fn every_statistic_terminates_and_is_none_or_finite(x in prop::collection::vec(hostile(), 0..40)) {
+            let has_nan = x.iter().any(|v| v.is_nan());
+            let key = swarmplc::model::rng::key_of(1);
+            for (name, v) in [("mean", mean(&x)), ("sd", sd(&x)), ("median", median(&x)), ("iqm", iqm(&x)), ("wilcoxon", wilcoxon_p(&x))] {
+                prop_assert!(v.is_none_or(f64::is_finite), "{name} of {x:?} = {v:?}");
+                prop_assert!(!has_nan || v.is_none(), "{name} of {x:?} with NaN = {v:?}");
+            }
+            if let Some(p) = wilcoxon_p(&x) {
+                prop_assert!((0.0..=1.0).contains(&p));
+            }
+            if let Some((lo, hi)) = bootstrap_ci(&x, 50, key, 0) {
+                prop_assert!(lo.is_finite() && hi.is_finite() && lo <= hi);
+            }
+            // Finite inputs: the order statistics lie within the data.
+            if !x.is_empty() && x.iter().all(|v| v.is_finite()) {
+                let (lo, hi) = x.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+                let m = median(&x).unwrap();
+                prop_assert!(lo <= m && m <= hi, "median {m} of {x:?}");
+            }
+            let adjusted = holm(&x);
+            prop_assert_eq!(adjusted.len(), x.len());
+            for (a, p) in adjusted.iter().zip(&x) {
+                prop_assert!((0.0..=1.0).contains(a), "holm {a} from {p}");
+                if (0.0..=1.0).contains(p) {
+                    prop_assert!(a >= p, "Holm never lowers a p-value: {a} < {p}");
+                }
+            }
+        }
+    }
+}

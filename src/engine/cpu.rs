@@ -1,7 +1,10 @@
 //! The reference engine (MODEL.md §2, §5): the ideal twin once per trial, then every cell's
 //! lossy run against it. Trials run in parallel; each is a pure function of its index.
 
+use crate::engine::check_stop;
+use crate::error::InputError;
 use crate::model::conceal::LinkMemory;
+use crate::model::diverge::{judge, Transition};
 use crate::model::outcome::{CellRun, TrialResult};
 use crate::model::params::{Consts, Frame};
 use crate::model::plan::{burst_thresholds, Cell, Plan};
@@ -27,11 +30,18 @@ impl<R> Observer<R> for () {
     fn step(&mut self, _: usize, _: &[V2<R>], _: Option<&[Neighbors]>) {}
 }
 
-/// Runs trials `range` of the plan, in parallel, results in trial order.
-pub fn run_chunk(plan: &Plan, precision: Precision, range: Range<u64>) -> Result<Vec<TrialResult>, TooDense> {
-    fn go<R: Real>(plan: &Plan, range: Range<u64>) -> Result<Vec<TrialResult>, TooDense> {
+/// Runs trials `range` of the plan, in parallel, results in trial order. Gives up (`Stopped`)
+/// when a stop is asked for; a swarm too dense to place is bad input.
+pub fn run_chunk(plan: &Plan, precision: Precision, range: Range<u64>) -> anyhow::Result<Vec<TrialResult>> {
+    fn go<R: Real>(plan: &Plan, range: Range<u64>) -> anyhow::Result<Vec<TrialResult>> {
         let k = plan.consts::<R>();
-        range.into_par_iter().map(|t| run_trial(plan, &k, t)).collect()
+        range
+            .into_par_iter()
+            .map(|t| {
+                check_stop()?;
+                run_trial(plan, &k, t).map_err(|e| InputError::new(e.to_string()).into())
+            })
+            .collect()
     }
     match precision {
         Precision::F32 => go::<f32>(plan, range),
@@ -91,6 +101,8 @@ pub struct StepCounts<R> {
     pub lost: u32,
     /// Packets that could have been lost (in range, on a link that has memory).
     pub drawn: u32,
+    /// Whether every belief of the step was finite.
+    pub finite: bool,
 }
 
 /// The lossy swarm of one cell between steps: positions and link memories. A run is a
@@ -141,6 +153,7 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
         let noise = plan.channel.noise;
         let mut err = R::zero();
         let (mut lost_count, mut drawn) = (0u32, 0u32);
+        let mut finite = true;
         for i in 0..n {
             if draws {
                 for (g, w) in self.words.chunks_exact_mut(4).enumerate() {
@@ -214,6 +227,7 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
                     Frame::Global => vsub(belief, me),
                 };
                 self.rel.set(j, r);
+                finite &= r[0].is_finite() && r[1].is_finite();
                 if lost {
                     robot_err = robot_err + vnorm(vsub(r, truth));
                     lost_count += 1;
@@ -226,12 +240,17 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
             self.margins[i] = sel.map_or(R::infinity(), |x| x.margin);
         }
         std::mem::swap(&mut self.pos, &mut self.next);
-        StepCounts { err, lost: lost_count, drawn }
+        StepCounts { err, lost: lost_count, drawn, finite }
     }
 
     /// Positions before the last step.
     pub fn previous(&self) -> &[V2<R>] {
         &self.next
+    }
+
+    /// Discards the last step's move: the positions are those before it again.
+    pub fn undo(&mut self) {
+        std::mem::swap(&mut self.pos, &mut self.next);
     }
 }
 
@@ -244,7 +263,21 @@ fn lossy_run_with<R: Real, M: LinkMemory<R>>(
     ideal: &[V2<R>],
     obs: &mut impl Observer<R>,
 ) -> CellRun {
-    let n = pos0.len();
+    lossy_run_from(plan, k, cell, t, LossyState::<R, M>::new(pos0, k), ideal, obs)
+}
+
+/// A lossy run of trial t from `state` at step 0 (its positions and memories), with the
+/// divergence rule of MODEL.md §6.
+pub fn lossy_run_from<R: Real, M: LinkMemory<R>>(
+    plan: &Plan,
+    k: &Consts<R>,
+    cell: &Cell,
+    t: u32,
+    mut state: LossyState<R, M>,
+    ideal: &[V2<R>],
+    obs: &mut impl Observer<R>,
+) -> CellRun {
+    let n = state.pos.len();
     let steps = plan.swarm.steps;
     let mut run = CellRun {
         l: Vec::with_capacity(steps + 1),
@@ -252,18 +285,38 @@ fn lossy_run_with<R: Real, M: LinkMemory<R>>(
         lost: vec![0; steps + 1],
         form_err: Vec::with_capacity(steps + 1),
         packets: 0,
+        diverge_step: None,
     };
-    let mut state = LossyState::<R, M>::new(pos0, k);
-    run.l.push(l_alpha(&state.pos, &ideal[..n]).f64());
-    run.form_err.push(form_err(&state.pos, k.spacing).f64());
+    let (mut l, mut f) = (l_alpha(&state.pos, &ideal[..n]), form_err(&state.pos, k.spacing));
+    run.l.push(l.f64());
+    run.form_err.push(f.f64());
     for s in 0..steps {
-        let c = state.step(plan, k, cell, t, s);
-        obs.step(s, state.previous(), Some(&state.neighbors));
-        run.est_err_sum[s] = c.err.f64();
-        run.lost[s] = c.lost;
-        run.packets += c.drawn as u64;
-        run.l.push(l_alpha(&state.pos, &ideal[(s + 1) * n..(s + 2) * n]).f64());
-        run.form_err.push(form_err(&state.pos, k.spacing).f64());
+        // MODEL.md §6: a frozen cell keeps its positions and metrics and sends no packets.
+        if run.diverge_step.is_none() {
+            let c = state.step(plan, k, cell, t, s);
+            let (l1, f1) = (l_alpha(&state.pos, &ideal[(s + 1) * n..(s + 2) * n]), form_err(&state.pos, k.spacing));
+            match judge(c.finite, c.err, l1, f1, k.diverge_limit) {
+                Transition::Discarded => {
+                    state.undo();
+                    obs.step(s, &state.pos, None);
+                    run.diverge_step = Some(s + 1);
+                }
+                verdict => {
+                    obs.step(s, state.previous(), Some(&state.neighbors));
+                    run.est_err_sum[s] = c.err.f64();
+                    run.lost[s] = c.lost;
+                    run.packets += c.drawn as u64;
+                    (l, f) = (l1, f1);
+                    if verdict == Transition::Diverged {
+                        run.diverge_step = Some(s + 1);
+                    }
+                }
+            }
+        } else {
+            obs.step(s, &state.pos, None);
+        }
+        run.l.push(l.f64());
+        run.form_err.push(f.f64());
     }
     obs.step(steps, &state.pos, None);
     run

@@ -11,6 +11,32 @@ use anyhow::Result;
 use gpu::{Gpu, GpuTiming};
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// The signal that asked the run to stop (0: none), set by `run::interrupt`: the engines give
+/// up the chunk they compute at its next trial (CPU) or submission (GPU).
+pub static STOP: AtomicUsize = AtomicUsize::new(0);
+
+/// Why an engine gave up a chunk: the run was asked to stop by signal `.0`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("interrupted by {}", signal_name(*.0))]
+pub struct Stopped(pub i32);
+
+fn signal_name(sig: i32) -> String {
+    match sig {
+        2 => "SIGINT".into(),
+        15 => "SIGTERM".into(),
+        _ => format!("signal {sig}"),
+    }
+}
+
+/// Err when a stop was asked for.
+pub fn check_stop() -> Result<(), Stopped> {
+    match STOP.load(Ordering::SeqCst) {
+        0 => Ok(()),
+        sig => Err(Stopped(sig as i32)),
+    }
+}
 
 /// Which engine a run asks for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
@@ -131,10 +157,7 @@ impl Engine {
         range: Range<u64>,
     ) -> Result<(Vec<TrialResult>, GpuTiming)> {
         match self {
-            Engine::Cpu => {
-                let trials = cpu::run_chunk(plan, precision, range).map_err(|e| InputError::new(e.to_string()))?;
-                Ok((trials, GpuTiming::default()))
-            }
+            Engine::Cpu => Ok((cpu::run_chunk(plan, precision, range)?, GpuTiming::default())),
             Engine::Gpu(g) => g.run_chunk(plan, range),
         }
     }

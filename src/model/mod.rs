@@ -8,8 +8,10 @@
 //! | §3 schemes | `scheme` (the registry), `conceal` (functions, memories), mirrored by `shaders/conceal.wgsl` |
 //! | §4 randomness | `rng` (mirrored by `shaders/rng.wgsl`), `start` (initial positions) |
 //! | §5 what a trial reports | `outcome` |
+//! | §6 divergence | `diverge` (mirrored by `judge` in `shaders/kernels.wgsl`) |
 
 pub mod conceal;
+pub mod diverge;
 pub mod outcome;
 pub mod params;
 pub mod plan;

@@ -11,13 +11,11 @@ pub struct CellRun {
     /// form_err of the lossy swarm.
     pub form_err: Vec<f64>,
     /// Packets that could have been lost (steps 1..S−1 carry draws; step 0 always arrives and
-    /// the packets of step S would steer no move, so they are not sent).
+    /// the packets of step S would steer no move, so they are not sent), while the cell was
+    /// live: a frozen cell sends none.
     pub packets: u64,
-}
-
-/// Packets of a run that could be lost: n·(n − 1) at each of steps 1 … S − 1.
-pub fn packets(steps: usize, robots: usize) -> u64 {
-    (steps.saturating_sub(1) * robots * (robots - 1)) as u64
+    /// The step at which the cell diverged and froze (MODEL.md §6), if it did.
+    pub diverge_step: Option<usize>,
 }
 
 /// A trial: its index in the experiment and one run per cell, in plan order.
@@ -37,6 +35,7 @@ pub struct TrialSummary {
     pub form_err_final: f64,
     pub converge_step: Option<usize>,
     pub lost_fraction: Option<f64>,
+    pub diverge_step: Option<usize>,
 }
 
 impl CellRun {
@@ -70,6 +69,7 @@ impl CellRun {
             form_err_final: self.form_err[s],
             converge_step: self.converge_step(converge_threshold),
             lost_fraction: (self.packets > 0).then(|| lost as f64 / self.packets as f64),
+            diverge_step: self.diverge_step,
         }
     }
 }

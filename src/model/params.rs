@@ -33,6 +33,16 @@ pub struct SwarmParams {
     /// Communication range: a robot further away is not in C_i (None: unlimited).
     #[serde(default)]
     pub range: Option<f64>,
+    /// L_div: a cell whose l_α exceeds this many d_u has diverged (MODEL.md §6).
+    #[serde(default = "default_diverge_limit")]
+    pub diverge_limit: f64,
+}
+
+/// MODEL.md §6: 100 d_u, unmistakably gone for a swarm a few d_u wide.
+pub const DIVERGE_LIMIT: f64 = 100.0;
+
+fn default_diverge_limit() -> f64 {
+    DIVERGE_LIMIT
 }
 
 impl SwarmParams {
@@ -50,6 +60,7 @@ impl SwarmParams {
             frame: Frame::Relative,
             conceal_horizon: None,
             range: None,
+            diverge_limit: DIVERGE_LIMIT,
         }
     }
 }
@@ -106,6 +117,8 @@ pub struct Consts<R> {
     pub init_side: R,
     /// Communication range (None: unlimited).
     pub range: Option<R>,
+    /// L_div·d_u: l_α beyond this is divergence.
+    pub diverge_limit: R,
     /// e^(−aT): the EKF's first β.
     pub ekf_beta0: R,
     pub ekf_q: [R; 3],
@@ -128,6 +141,7 @@ impl<R: Real> Consts<R> {
             min_sep_sq: R::c(p.min_separation * p.min_separation),
             init_side: R::c(p.init_side),
             range: p.range.map(R::c),
+            diverge_limit: R::c(p.diverge_limit * p.spacing),
             ekf_beta0: R::c((-p.gain_distance * p.dt).exp()),
             // x and c are lengths (d_u²); β is a pure number.
             ekf_q: [R::c(EKF_Q[0] * s2), R::c(EKF_Q[1] * s2), R::c(EKF_Q[2])],

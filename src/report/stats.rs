@@ -2,6 +2,9 @@
 //! percentile bootstrap, the Wilcoxon signed-rank test (normal approximation with tie
 //! correction, no continuity correction: scipy's `wilcoxon(d, method="approx")`) and Holm's
 //! adjustment. Checked against scipy and statsmodels fixtures (tests/data/stats_fixtures.json).
+//!
+//! Every function terminates on any input. A statistic is None when its input is empty,
+//! holds a NaN, or when the result is not a finite number, so a table never receives one.
 
 use crate::model::rng;
 use rayon::prelude::*;
@@ -9,14 +12,28 @@ use rayon::prelude::*;
 /// Counter word c3 of the bootstrap's random stream (the engines use 0x01… for placement).
 pub const BOOTSTRAP_STREAM: u32 = 0x0400_0000;
 
+/// `x` when it is a finite number.
+fn finite(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
+}
+
+/// The input, when it is not empty and holds no NaN.
+fn usable(x: &[f64]) -> Option<&[f64]> {
+    (!x.is_empty() && !x.iter().any(|v| v.is_nan())).then_some(x)
+}
+
 pub fn mean(x: &[f64]) -> Option<f64> {
-    (!x.is_empty()).then(|| x.iter().sum::<f64>() / x.len() as f64)
+    let x = usable(x)?;
+    finite(x.iter().sum::<f64>() / x.len() as f64)
 }
 
 /// Sample standard deviation (n − 1).
 pub fn sd(x: &[f64]) -> Option<f64> {
     let m = mean(x)?;
-    (x.len() > 1).then(|| (x.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (x.len() - 1) as f64).sqrt())
+    if x.len() < 2 {
+        return None;
+    }
+    finite((x.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (x.len() - 1) as f64).sqrt())
 }
 
 fn sorted(x: &[f64]) -> Vec<f64> {
@@ -25,11 +42,11 @@ fn sorted(x: &[f64]) -> Vec<f64> {
     v
 }
 
-/// The q-quantile of sorted values by linear interpolation (numpy's default).
-pub fn quantile_sorted(v: &[f64], q: f64) -> f64 {
+/// The q-quantile of sorted values by linear interpolation (numpy's default); `v` not empty.
+fn quantile_sorted(v: &[f64], q: f64) -> f64 {
     let h = (v.len() - 1) as f64 * q;
     let (lo, frac) = (h.floor() as usize, h - h.floor());
-    if lo + 1 < v.len() {
+    if lo + 1 < v.len() && frac > 0.0 {
         v[lo] + frac * (v[lo + 1] - v[lo])
     } else {
         v[lo]
@@ -37,20 +54,21 @@ pub fn quantile_sorted(v: &[f64], q: f64) -> f64 {
 }
 
 pub fn median(x: &[f64]) -> Option<f64> {
-    (!x.is_empty()).then(|| quantile_sorted(&sorted(x), 0.5))
+    finite(quantile_sorted(&sorted(usable(x)?), 0.5))
 }
 
 /// Interquartile mean: the mean after cutting ⌊n/4⌋ values from each end (scipy's
 /// `trim_mean(x, 0.25)`).
 pub fn iqm(x: &[f64]) -> Option<f64> {
-    let v = sorted(x);
+    let v = sorted(usable(x)?);
     let cut = v.len() / 4;
     mean(&v[cut..v.len() - cut])
 }
 
 /// Two-sided p of the Wilcoxon signed-rank test on paired differences `d`; exact zeros are
-/// dropped. None when every difference is zero.
+/// dropped. None when every difference is zero or one is NaN.
 pub fn wilcoxon_p(d: &[f64]) -> Option<f64> {
+    let d = usable(d)?;
     let mut a: Vec<(f64, bool)> = d.iter().filter(|&&x| x != 0.0).map(|&x| (x.abs(), x > 0.0)).collect();
     let n = a.len();
     if n == 0 {
@@ -60,7 +78,8 @@ pub fn wilcoxon_p(d: &[f64]) -> Option<f64> {
     let (mut r_plus, mut ties) = (0.0, 0.0);
     let mut i = 0;
     while i < n {
-        let j = (i..n).find(|&j| a[j].0 != a[i].0).unwrap_or(n);
+        // The run of values equal to a[i] (≥ 1 long, so the scan always advances).
+        let j = (i + 1..n).find(|&j| a[j].0 != a[i].0).unwrap_or(n);
         let rank = (i + j + 1) as f64 / 2.0; // average of ranks i+1 ..= j
         r_plus += rank * a[i..j].iter().filter(|x| x.1).count() as f64;
         let t = (j - i) as f64;
@@ -73,12 +92,13 @@ pub fn wilcoxon_p(d: &[f64]) -> Option<f64> {
         return Some(1.0);
     }
     let z = (r_plus - nf * (nf + 1.0) / 4.0) / var.sqrt();
-    Some(libm::erfc(z.abs() / std::f64::consts::SQRT_2).min(1.0))
+    finite(libm::erfc(z.abs() / std::f64::consts::SQRT_2).min(1.0))
 }
 
 /// Holm's step-down adjustment of a family of p-values (statsmodels' `multipletests(p,
-/// method="holm")`), in the input's order.
+/// method="holm")`), in the input's order. A value outside [0, 1] (NaN included) counts as 1.
 pub fn holm(p: &[f64]) -> Vec<f64> {
+    let p: Vec<f64> = p.iter().map(|&v| if (0.0..=1.0).contains(&v) { v } else { 1.0 }).collect();
     let m = p.len();
     let mut order: Vec<usize> = (0..m).collect();
     order.sort_by(|&a, &b| p[a].total_cmp(&p[b]));
@@ -94,8 +114,9 @@ pub fn holm(p: &[f64]) -> Vec<f64> {
 /// 95 % percentile-bootstrap interval of the mean of `x`: `resamples` resamples drawn from the
 /// Philox stream (key, `stream`), so the same inputs give the same interval.
 pub fn bootstrap_ci(x: &[f64], resamples: usize, key: [u32; 2], stream: u32) -> Option<(f64, f64)> {
+    let x = usable(x)?;
     let n = x.len();
-    if n == 0 || resamples == 0 {
+    if resamples == 0 {
         return None;
     }
     // Resamples in parallel, collected in order: the interval does not depend on threads.
@@ -114,5 +135,5 @@ pub fn bootstrap_ci(x: &[f64], resamples: usize, key: [u32; 2], stream: u32) -> 
         })
         .collect();
     let s = sorted(&means);
-    Some((quantile_sorted(&s, 0.025), quantile_sorted(&s, 0.975)))
+    Some((finite(quantile_sorted(&s, 0.025))?, finite(quantile_sorted(&s, 0.975))?))
 }

@@ -19,6 +19,7 @@ struct Column {
     l_final: Vec<f64>,
     est_err: Vec<f64>,
     converge: Vec<Option<f64>>,
+    diverged: usize,
 }
 
 /// The statistics of an experiment's trials.
@@ -42,6 +43,7 @@ fn columns(trials_csv: &Path, exp: &Experiment, trials: Range<u64>) -> Result<Ve
         c.l_final.push(s.l_final);
         c.est_err.extend(s.est_err_mean);
         c.converge.push(s.converge_step.map(|s| s as f64));
+        c.diverged += usize::from(s.diverge_step.is_some());
         k += 1;
         Ok(())
     })?;
@@ -82,6 +84,7 @@ pub fn stats(trials_csv: &Path, exp: &Experiment, trials: Range<u64>, bootstrap:
                 est_err_mean: mean(&c.est_err),
                 converge_step_median: median(&converged),
                 converged_fraction: (!c.converge.is_empty()).then(|| converged.len() as f64 / c.converge.len() as f64),
+                diverged_fraction: (!c.converge.is_empty()).then(|| c.diverged as f64 / c.converge.len() as f64),
                 rank: 1 + means.iter().filter(|&&m| m < means[k]).count(),
             });
         }

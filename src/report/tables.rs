@@ -53,19 +53,19 @@ impl Row<'_> {
         InputError::new(format!("{}, line {}, column {column}: \"{value}\" is not {what}", self.file, self.line)).into()
     }
 
-    /// A number.
+    /// A finite number.
     pub fn num(&self, column: &'static str) -> Result<f64> {
         let v = self.field(column);
-        v.parse::<f64>().map_err(|_| self.bad(column, v, "a number"))
+        v.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| self.bad(column, v, "a finite number"))
     }
 
-    /// A number in the precision `R`.
+    /// A finite number in the precision `R`.
     pub fn real<R: Real>(&self, column: &'static str) -> Result<R> {
         let v = self.field(column);
-        v.parse::<R>().map_err(|_| self.bad(column, v, "a number"))
+        v.parse::<R>().ok().filter(|x| x.is_finite()).ok_or_else(|| self.bad(column, v, "a finite number"))
     }
 
-    /// A number, or an empty field.
+    /// A finite number, or an empty field.
     pub fn opt_num(&self, column: &'static str) -> Result<Option<f64>> {
         if self.field(column).is_empty() {
             Ok(None)
@@ -115,14 +115,19 @@ pub fn write_header<T: Record, W: Write + ?Sized>(out: &mut W) -> Result<()> {
     Ok(())
 }
 
-/// Writes rows (no header), formatted whole and handed to `out` in one piece.
+/// Writes rows (no header), formatted whole and handed to `out` in one piece; refuses a row
+/// with a number that is not finite.
 pub fn write_rows<'a, T: Record + 'a, W: Write + ?Sized>(
     out: &mut W,
     rows: impl IntoIterator<Item = &'a T>,
 ) -> Result<()> {
     let mut csv = csv::Writer::from_writer(Vec::new());
     for r in rows {
-        csv.write_record(r.fields())?;
+        let fields = r.fields();
+        if let Some(k) = fields.iter().position(|f| matches!(f.as_str(), "inf" | "-inf" | "NaN")) {
+            anyhow::bail!("refusing to write {} to {}: {}, column {}", fields[k], T::FILE, r.key(), T::COLUMNS[k]);
+        }
+        csv.write_record(fields)?;
     }
     let bytes = csv.into_inner().map_err(|e| anyhow::anyhow!("cannot format {} rows: {}", T::FILE, e.error()))?;
     out.write_all(&bytes)?;
@@ -278,6 +283,7 @@ impl Record for TrialRow {
         "form_err_final",
         "converge_step",
         "lost_fraction",
+        "diverge_step",
     ];
     type Key = TrialKey;
     fn key(&self) -> TrialKey {
@@ -294,6 +300,7 @@ impl Record for TrialRow {
                 form_err_final: r.num("form_err_final")?,
                 converge_step: r.opt_int("converge_step")?,
                 lost_fraction: r.opt_num("lost_fraction")?,
+                diverge_step: r.opt_int("diverge_step")?,
             },
         })
     }
@@ -309,6 +316,7 @@ impl Record for TrialRow {
             fmt_num(s.form_err_final),
             fmt_opt_int(s.converge_step),
             fmt_opt(s.lost_fraction),
+            fmt_opt_int(s.diverge_step),
         ]
     }
 }
@@ -416,6 +424,8 @@ pub struct SummaryRow {
     pub est_err_mean: Option<f64>,
     pub converge_step_median: Option<f64>,
     pub converged_fraction: Option<f64>,
+    /// Trials whose cell diverged (MODEL.md §6); the statistics above include them, frozen.
+    pub diverged_fraction: Option<f64>,
     pub rank: usize,
 }
 
@@ -445,6 +455,7 @@ impl Record for SummaryRow {
         "est_err_mean",
         "converge_step_median",
         "converged_fraction",
+        "diverged_fraction",
         "rank",
     ];
     type Key = CellKey;
@@ -460,6 +471,7 @@ impl Record for SummaryRow {
             est_err_mean: r.opt_num("est_err_mean")?,
             converge_step_median: r.opt_num("converge_step_median")?,
             converged_fraction: r.opt_num("converged_fraction")?,
+            diverged_fraction: r.opt_num("diverged_fraction")?,
             rank: r.int("rank")?,
         })
     }
@@ -471,6 +483,7 @@ impl Record for SummaryRow {
             fmt_opt(self.est_err_mean),
             fmt_opt(self.converge_step_median),
             fmt_opt(self.converged_fraction),
+            fmt_opt(self.diverged_fraction),
             self.rank.to_string(),
         ]);
         f

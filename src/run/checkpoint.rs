@@ -4,18 +4,16 @@
 use crate::error::InputError;
 use crate::report::curves::Curves;
 use crate::run::shard::Shard;
-use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use std::borrow::Cow;
-use std::path::Path;
 
 pub const CHECKPOINT: &str = "checkpoint.json";
 pub const ACCUMULATORS: &str = "accumulators.json";
 
 /// Where an interrupted run stood after its last finished chunk: `trials.csv` holds exactly
-/// `trials_csv_bytes` bytes of rows for the trials before `next_trial`, and `curves` their
-/// aggregates.
+/// `trials_csv_bytes` bytes (`trials_csv_rows` rows, hashing to `trials_csv_sha256`) for the
+/// trials before `next_trial`, and `curves` their aggregates.
 /// Written from borrowed state after every chunk (no copy of the aggregates), read back owned.
 #[derive(Serialize, Deserialize)]
 pub struct Checkpoint<'a> {
@@ -23,6 +21,8 @@ pub struct Checkpoint<'a> {
     pub shard: Option<Shard>,
     pub next_trial: u64,
     pub trials_csv_bytes: u64,
+    pub trials_csv_rows: u64,
+    pub trials_csv_sha256: String,
     pub curves: Cow<'a, Curves>,
 }
 
@@ -35,13 +35,6 @@ pub struct Accumulators {
     pub first_trial: u64,
     pub end_trial: u64,
     pub curves: Curves,
-}
-
-pub fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    serde_json::from_str(&text).with_context(|| {
-        format!("{} is not a valid {}", path.display(), path.file_name().unwrap_or_default().to_string_lossy())
-    })
 }
 
 /// The first field (as a dotted path) where two JSON values differ, with both values.

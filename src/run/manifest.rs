@@ -1,16 +1,12 @@
 //! `manifest.json`: what a result folder holds and how it was made, for a run and for a merge.
 
 use crate::engine::Backend;
-use crate::run::checkpoint::ACCUMULATORS;
+use crate::run::integrity::FileRecord;
 use crate::run::shard::Shard;
 use crate::spec::Experiment;
 use serde::{Deserialize, Serialize};
 
 pub const MANIFEST: &str = "manifest.json";
-
-/// The files of a finished result folder besides its figures.
-pub const FILES: [&str; 7] =
-    ["trials.csv", "curves.csv", "summary.csv", "pairs.csv", "report.html", ACCUMULATORS, MANIFEST];
 
 /// The engine a run used.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -61,11 +57,19 @@ pub struct Manifest {
     pub trial_range: [u64; 2],
     #[serde(flatten)]
     pub origin: Origin,
-    pub files: Vec<String>,
+    /// Every other file of the folder as it was written (`report`, `merge` and `--resume`
+    /// check them before they read).
+    pub files: Vec<FileRecord>,
 }
 
 impl Manifest {
-    pub fn new(experiment: &Experiment, shard: Option<Shard>, trial_range: [u64; 2], origin: Origin) -> Manifest {
+    pub fn new(
+        experiment: &Experiment,
+        shard: Option<Shard>,
+        trial_range: [u64; 2],
+        origin: Origin,
+        files: Vec<FileRecord>,
+    ) -> Manifest {
         Manifest {
             swarmplc_version: env!("CARGO_PKG_VERSION").into(),
             experiment: experiment.clone(),
@@ -74,7 +78,7 @@ impl Manifest {
             shard,
             trial_range,
             origin,
-            files: FILES.iter().map(|f| f.to_string()).collect(),
+            files,
         }
     }
 

@@ -5,7 +5,9 @@
 use crate::error::InputError;
 use crate::report::summary::cell_keys;
 use crate::report::tables::{read_each, trial_keys, write_header, write_rows, write_table, CurveRow, Record, TrialRow};
-use crate::run::checkpoint::{read_json, same_experiment, Accumulators, ACCUMULATORS};
+use crate::run::checkpoint::{same_experiment, Accumulators, ACCUMULATORS};
+use crate::run::integrity::{verify, FileRecord};
+use crate::run::json::{read_json, write_json};
 use crate::run::manifest::{Manifest, MergedShard, Origin, MANIFEST};
 use crate::run::output::{write_atomic, write_files, Staged};
 use crate::run::rebuild::read_manifest;
@@ -27,11 +29,13 @@ fn read_part(dir: &Path) -> Result<Part> {
             return Err(InputError::new(format!("{} is not a finished shard: it has no {f}", dir.display())).into());
         }
     }
+    let manifest = read_manifest(dir)?;
+    verify(dir, &manifest.files, &[TrialRow::FILE, ACCUMULATORS], "its manifest.json")?;
     let acc: Accumulators = read_json(&dir.join(ACCUMULATORS))?;
     let shard = acc
         .shard
         .ok_or_else(|| InputError::new(format!("{} is not a shard: it was run without --shard", dir.display())))?;
-    Ok(Part { dir: dir.to_path_buf(), shard, manifest: read_manifest(dir)?, acc })
+    Ok(Part { dir: dir.to_path_buf(), shard, manifest, acc })
 }
 
 /// Checks that `parts` are the shards 0..N of one experiment, each once, and sorts them.
@@ -117,12 +121,13 @@ pub fn merge(dirs: &[PathBuf], target: &Path, force: bool, bootstrap: usize) -> 
         end_trial: exp.trials,
         curves,
     };
-    write_atomic(&out.path(ACCUMULATORS), |w| Ok(serde_json::to_writer(w, &acc)?))?;
+    write_json(&out.path(ACCUMULATORS), &acc, false)?;
     let merged_from = parts
         .iter()
         .map(|p| MergedShard { dir: p.dir.display().to_string(), shard: p.shard, engine: p.manifest.engine().cloned() })
         .collect();
-    let manifest = Manifest::new(&exp, None, [0, exp.trials], Origin::Merge { merged_from });
-    write_atomic(&out.path(MANIFEST), |w| Ok(serde_json::to_writer_pretty(w, &manifest)?))?;
+    let records = FileRecord::all(out.stage(), &[MANIFEST])?;
+    let manifest = Manifest::new(&exp, None, [0, exp.trials], Origin::Merge { merged_from }, records);
+    write_json(&out.path(MANIFEST), &manifest, true)?;
     out.commit()
 }

@@ -3,6 +3,10 @@
 //! a finished folder's report.
 
 pub mod checkpoint;
+pub mod integrity;
+pub mod interrupt;
+pub mod json;
+pub mod lock;
 pub mod manifest;
 pub mod merge;
 pub mod output;

@@ -1,10 +1,13 @@
 //! Output folders that appear whole or not at all: every file is written into a hidden
 //! staging folder beside the target (`.NAME.partial`), which is renamed into place when the run
 //! succeeds. An interrupted or failed run leaves the previous results untouched; once it has
-//! checkpointed a chunk, its staging folder stays for `--resume`.
+//! checkpointed a chunk, its staging folder stays for `--resume`. One process at a time writes
+//! a folder (`run::lock`), and `--force` replaces only a swarmplc result.
 
 use crate::error::InputError;
 use crate::report::OutFile;
+use crate::run::lock::{sibling, FolderLock};
+use crate::run::manifest::MANIFEST;
 use anyhow::{Context, Result};
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -18,17 +21,66 @@ pub struct Staged {
     resuming: bool,
     /// Set once the stage holds a checkpoint: a failure then keeps it.
     keep: bool,
+    /// Whether the stage is this run's (created or taken over for --resume): only then may a
+    /// failure remove it.
+    owned: bool,
+    lock: Option<FolderLock>,
 }
 
-/// `.NAME.TAG` beside `target` (with this process's id when `unique`).
-fn sibling(target: &Path, tag: &str, unique: bool) -> PathBuf {
-    let name = target.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
-    let pid = if unique { format!("-{}", std::process::id()) } else { String::new() };
-    target.with_file_name(format!(".{name}.{tag}{pid}"))
+/// Names a swarmplc folder holds: its tables and files, figures, and the temporary names
+/// `write_atomic` uses (dot files).
+fn ours(name: &str) -> bool {
+    const FILES: [&str; 9] = [
+        "trials.csv",
+        "curves.csv",
+        "summary.csv",
+        "pairs.csv",
+        "report.html",
+        "accumulators.json",
+        "checkpoint.json",
+        "manifest.json",
+        "fig_cost_vs_accuracy.svg",
+    ];
+    FILES.contains(&name) || name.starts_with("fig_") || name.starts_with('.')
 }
 
-/// Refuses an output path that exists (unless `force`) or is not a folder.
+/// A few of the names in `dir` that are not ours, for messages.
+fn foreign(dir: &Path) -> Vec<String> {
+    let names =
+        fs::read_dir(dir).map(|r| r.filter_map(|e| e.ok()).map(|e| e.file_name().to_string_lossy().into_owned()));
+    names.map(|n| n.filter(|n| !ours(n)).take(3).collect()).unwrap_or_default()
+}
+
+fn is_empty(dir: &Path) -> bool {
+    fs::read_dir(dir).is_ok_and(|mut r| r.next().is_none())
+}
+
+/// Refuses targets no run may replace: `.`, `..`, `/`, the working folder, the home folder,
+/// or a folder that holds one of them.
+fn check_place(target: &Path, flag: &str) -> Result<(), InputError> {
+    let refuse = || {
+        InputError::new(format!(
+            "{flag} {} is not allowed: a result needs a folder of its own, not the working or home folder or one that holds them",
+            target.display()
+        ))
+    };
+    if target.as_os_str().is_empty() || target.file_name().is_none() {
+        return Err(refuse());
+    }
+    let canon = |p: &Path| p.canonicalize().ok();
+    if let Some(t) = canon(target) {
+        let protected = [std::env::current_dir().ok(), std::env::var_os("HOME").map(PathBuf::from)];
+        if t.parent().is_none() || protected.iter().flatten().filter_map(|p| canon(p)).any(|p| p.starts_with(&t)) {
+            return Err(refuse());
+        }
+    }
+    Ok(())
+}
+
+/// Refuses an output path that exists (unless `force`), is not a folder, or, with `force`,
+/// is a folder that is neither empty nor a swarmplc result.
 pub fn check_target(target: &Path, force: bool, flag: &str) -> Result<(), InputError> {
+    check_place(target, flag)?;
     if target.exists() {
         if !target.is_dir() {
             return Err(InputError::new(format!(
@@ -42,16 +94,46 @@ pub fn check_target(target: &Path, force: bool, flag: &str) -> Result<(), InputE
                 target.display()
             )));
         }
+        let other = foreign(target);
+        if !is_empty(target) && (!target.join(MANIFEST).is_file() || !other.is_empty()) {
+            return Err(InputError::new(format!(
+                "{flag} {} is not a swarmplc result (it holds {}): --force replaces only a result folder (one with its manifest.json) or an empty folder; give another --out",
+                target.display(),
+                if other.is_empty() { "no manifest.json".to_string() } else { other.join(", ") }
+            )));
+        }
     }
     Ok(())
 }
 
 impl Staged {
-    /// Checks the target and prepares the staging folder (so an unwritable place fails now,
-    /// before any trial runs). With `resume`, an interrupted run's staging folder is reused.
+    /// Takes the folder's lock, checks the target and prepares the staging folder (so an
+    /// unwritable place fails now, before any trial runs). With `resume`, an interrupted run's
+    /// staging folder is reused.
     pub fn begin(target: &Path, force: bool, resume: bool) -> Result<Staged> {
+        check_place(target, "--out")?;
+        let created: Vec<PathBuf> = target
+            .ancestors()
+            .skip(1)
+            .filter(|p| !p.as_os_str().is_empty() && !p.exists())
+            .map(Path::to_path_buf)
+            .collect();
+        let mut staged = Staged {
+            target: target.to_path_buf(),
+            stage: sibling(target, "partial"),
+            created,
+            committed: false,
+            resuming: resume,
+            keep: resume,
+            owned: false,
+            lock: None,
+        };
+        if let Some(parent) = staged.created.first() {
+            fs::create_dir_all(parent).with_context(|| format!("cannot create {}", parent.display()))?;
+        }
+        staged.lock = Some(FolderLock::acquire(target)?);
         check_target(target, force, "--out")?;
-        let stage = sibling(target, "partial", false);
+        let stage = &staged.stage;
         if stage.exists() && !resume {
             if !force {
                 return Err(InputError::new(format!(
@@ -60,7 +142,14 @@ impl Staged {
                 ))
                 .into());
             }
-            fs::remove_dir_all(&stage).with_context(|| format!("cannot clear {}", stage.display()))?;
+            if !stage.is_dir() || !foreign(stage).is_empty() {
+                return Err(InputError::new(format!(
+                    "{} is not an interrupted swarmplc run: --force removes only those; move it away",
+                    stage.display()
+                ))
+                .into());
+            }
+            fs::remove_dir_all(stage).with_context(|| format!("cannot clear {}", stage.display()))?;
         }
         if resume && !stage.is_dir() {
             return Err(InputError::new(format!(
@@ -69,20 +158,10 @@ impl Staged {
             ))
             .into());
         }
-        let created: Vec<PathBuf> = target
-            .ancestors()
-            .skip(1)
-            .filter(|p| !p.as_os_str().is_empty() && !p.exists())
-            .map(Path::to_path_buf)
-            .collect();
-        if let Some(parent) = created.first() {
-            fs::create_dir_all(parent).with_context(|| format!("cannot create {}", parent.display()))?;
-        }
-        let staged =
-            Staged { target: target.to_path_buf(), stage, created, committed: false, resuming: resume, keep: resume };
         if !resume {
-            fs::create_dir(&staged.stage).with_context(|| format!("cannot write to {}", staged.stage.display()))?;
+            fs::create_dir(stage).with_context(|| format!("cannot write to {}", stage.display()))?;
         }
+        staged.owned = true;
         Ok(staged)
     }
 
@@ -110,7 +189,7 @@ impl Staged {
 
     /// Moves the finished folder into place, replacing an old one.
     pub fn commit(mut self) -> Result<PathBuf> {
-        let old = sibling(&self.target, "old", true);
+        let old = sibling(&self.target, &format!("old-{}", std::process::id()));
         let had_old = self.target.exists();
         if had_old {
             fs::rename(&self.target, &old).with_context(|| format!("cannot move aside {}", self.target.display()))?;
@@ -126,8 +205,12 @@ impl Staged {
 
 impl Drop for Staged {
     fn drop(&mut self) {
-        if !self.committed && !self.keep {
+        if self.owned && !self.committed && !self.keep {
             let _ = fs::remove_dir_all(&self.stage);
+        }
+        // The lock file goes before the folders it sits in.
+        self.lock.take();
+        if !self.committed && !self.keep {
             for dir in &self.created {
                 let _ = fs::remove_dir(dir); // only succeeds while empty
             }
@@ -137,7 +220,7 @@ impl Drop for Staged {
 
 /// Writes one file through a temporary name beside it, so the file is whole or absent.
 pub fn write_atomic(path: &Path, write: impl FnOnce(&mut dyn std::io::Write) -> Result<()>) -> Result<()> {
-    let tmp = sibling(path, "partial", true);
+    let tmp = sibling(path, &format!("partial-{}", std::process::id()));
     let result = (|| {
         let mut f =
             std::io::BufWriter::new(fs::File::create(&tmp).with_context(|| format!("cannot write {}", tmp.display()))?);

@@ -1,10 +1,10 @@
 //! Runs an experiment chunk by chunk: the engine fills trials, the aggregates fold them in
 //! trial order, `trials.csv` streams to disk, so memory is bounded by the chunk. After every
-//! chunk a checkpoint records where the run stands, so an interrupted run resumes to the same
-//! bytes.
+//! chunk a checkpoint records where the run stands (and what `trials.csv` holds, with its
+//! hash), so an interrupted run resumes to the same bytes, and a tampered one is refused.
 
 use crate::engine::gpu::GpuTiming;
-use crate::engine::{Engine, EngineRequest, DEFAULT_GPU_MEMORY_MIB};
+use crate::engine::{Engine, EngineRequest, Stopped, DEFAULT_GPU_MEMORY_MIB};
 use crate::error::InputError;
 use crate::model::outcome::TrialResult;
 use crate::model::params::CONVERGED_PER_SPACING;
@@ -13,13 +13,16 @@ use crate::model::real::Precision;
 use crate::report::curves::Curves;
 use crate::report::summary::DEFAULT_BOOTSTRAP;
 use crate::report::tables::{write_header, write_rows, write_table, CurveRow, Record, TrialRow};
-use crate::run::checkpoint::{read_json, same_experiment, Accumulators, Checkpoint, ACCUMULATORS, CHECKPOINT};
+use crate::run::checkpoint::{same_experiment, Accumulators, Checkpoint, ACCUMULATORS, CHECKPOINT};
+use crate::run::integrity::{digest, hex, FileRecord};
+use crate::run::json::{read_json, write_json};
 use crate::run::manifest::{EngineInfo, Manifest, Origin, MANIFEST};
 use crate::run::output::{write_atomic, write_files, Staged};
-use crate::run::shard::{chunks_from, shard_plan, Shard};
+use crate::run::shard::{chunks_from, describe, shard_plan, Shard};
 use crate::spec::Experiment;
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use sha2::{Digest, Sha256};
 use std::borrow::Cow;
 use std::fs::{File, OpenOptions};
 use std::io::{BufWriter, Seek, Write};
@@ -108,50 +111,118 @@ pub struct RunRequest<'a> {
     pub opts: RunOptions,
 }
 
+/// A run that a signal stopped: what it kept and how to go on. Printed as it is; the
+/// process exits with 128 + the signal.
+#[derive(Debug, thiserror::Error)]
+#[error("{stopped}: {kept}")]
+pub struct Interrupted {
+    pub stopped: Stopped,
+    kept: String,
+}
+
+/// `trials.csv` as it grows: the open file, and the bytes, rows and hash written so far.
+struct TrialsFile {
+    file: BufWriter<File>,
+    hasher: Sha256,
+    bytes: u64,
+    rows: u64,
+}
+
+impl TrialsFile {
+    fn append(&mut self, bytes: &[u8], rows: u64) -> Result<()> {
+        self.file.write_all(bytes)?;
+        self.hasher.update(bytes);
+        self.bytes += bytes.len() as u64;
+        self.rows += rows;
+        Ok(())
+    }
+
+    /// Everything written so far, on disk.
+    fn sync(&mut self) -> Result<()> {
+        self.file.flush()?;
+        self.file.get_mut().sync_data()?;
+        Ok(())
+    }
+}
+
 /// Where a run starts: from scratch, or from a checkpoint.
 struct Start {
     next_trial: u64,
-    trials: File,
+    trials: TrialsFile,
     curves: Curves,
     resumed: bool,
 }
 
+/// Refuses a checkpoint that does not describe `trials.csv`, or the plan, exactly: a file cut,
+/// padded or edited, a count or a next trial changed.
+fn check_checkpoint(c: &Checkpoint, path: &Path, plan: &Plan) -> Result<Sha256> {
+    let bad = |what: String| -> anyhow::Error {
+        InputError::new(format!("{} does not match its checkpoint ({what}); start over with --force", path.display()))
+            .into()
+    };
+    let len = std::fs::metadata(path).with_context(|| format!("cannot read {}", path.display()))?.len();
+    if len < c.trials_csv_bytes {
+        return Err(bad(format!("{len} bytes on disk, the checkpoint counts {}", c.trials_csv_bytes)));
+    }
+    let (_, lines, hasher) = digest(path, Some(c.trials_csv_bytes))?;
+    let rows = lines.saturating_sub(1);
+    if hex(hasher.clone().finalize()) != c.trials_csv_sha256 || rows != c.trials_csv_rows {
+        return Err(bad(format!("its first {} bytes hold {rows} rows with another SHA-256", c.trials_csv_bytes)));
+    }
+    let cells = plan.cells.len() as u64;
+    let done = c.next_trial.checked_sub(plan.trials.start).filter(|_| c.next_trial <= plan.trials.end);
+    if done.is_none_or(|d| d * cells != rows) {
+        return Err(bad(format!(
+            "next trial {} does not follow {rows} rows of {cells} cells from trial {}",
+            c.next_trial, plan.trials.start
+        )));
+    }
+    if c.curves.cells.iter().any(|cc| cc.l.first().is_some_and(|w| w.n != rows / cells)) {
+        return Err(bad("its aggregates count other trials".into()));
+    }
+    Ok(hasher)
+}
+
 fn start(out: &Staged, plan: &Plan, experiment: &serde_json::Value, shard: Option<Shard>) -> Result<Start> {
-    let path = out.path("trials.csv");
+    let path = out.path(TrialRow::FILE);
     let checkpoint = out.path(CHECKPOINT);
     if out.resuming() && checkpoint.exists() {
         let c: Checkpoint = read_json(&checkpoint)?;
         same_experiment("the interrupted run", &c.experiment, experiment)?;
         if c.shard != shard {
             return Err(InputError::new(format!(
-                "the interrupted run is shard {:?}, this request {:?}",
-                c.shard, shard
+                "the interrupted run is {}, this request {}: give the same --shard",
+                describe(c.shard),
+                describe(shard)
             ))
             .into());
         }
+        let hasher = check_checkpoint(&c, &path, plan)?;
         // Rows past the checkpoint belong to a chunk that did not finish: cut them.
-        let mut trials =
+        let mut file =
             OpenOptions::new().write(true).open(&path).with_context(|| format!("cannot reopen {}", path.display()))?;
-        trials.set_len(c.trials_csv_bytes)?;
-        trials.seek(std::io::SeekFrom::End(0))?;
+        file.set_len(c.trials_csv_bytes)?;
+        file.seek(std::io::SeekFrom::End(0))?;
+        let trials =
+            TrialsFile { file: BufWriter::new(file), hasher, bytes: c.trials_csv_bytes, rows: c.trials_csv_rows };
         return Ok(Start { next_trial: c.next_trial, trials, curves: c.curves.into_owned(), resumed: true });
     }
-    let mut trials = File::create(&path).with_context(|| format!("cannot write {}", path.display()))?;
-    write_header::<TrialRow, _>(&mut trials)?;
-    Ok(Start {
-        next_trial: plan.trials.start,
-        trials,
-        curves: Curves::new(plan.cells.len(), plan.swarm.steps),
-        resumed: false,
-    })
+    let file = File::create(&path).with_context(|| format!("cannot write {}", path.display()))?;
+    let mut trials = TrialsFile { file: BufWriter::new(file), hasher: Sha256::new(), bytes: 0, rows: 0 };
+    let mut header = Vec::new();
+    write_header::<TrialRow, _>(&mut header)?;
+    trials.append(&header, 0)?;
+    let curves = Curves::new(plan.cells.len(), plan.swarm.steps);
+    Ok(Start { next_trial: plan.trials.start, trials, curves, resumed: false })
 }
 
 /// Runs the experiment (or one shard of it) and writes `trials.csv`, `curves.csv`, the
 /// statistics, figures and `report.html`, `accumulators.json` and `manifest.json` into the
-/// folder `target`, which appears only when the run has succeeded. A run that fails after its first chunk keeps its finished chunks
-/// for `--resume`.
+/// folder `target`, which appears only when the run has succeeded. A run that fails or is
+/// interrupted after its first chunk keeps its finished chunks for `--resume`.
 pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
     let RunRequest { exp, target, force, resume, shard, opts } = req;
+    crate::run::interrupt::install();
     let mut out = Staged::begin(target, force, resume)?;
     let engine = Engine::open(&EngineRequest {
         backend: exp.backend,
@@ -162,7 +233,7 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
     })?;
     let plan = shard_plan(exp, shard);
     let experiment = serde_json::to_value(exp)?;
-    let Start { next_trial, trials, mut curves, resumed } = start(&out, &plan, &experiment, shard)?;
+    let Start { next_trial, mut trials, mut curves, resumed } = start(&out, &plan, &experiment, shard)?;
     if resumed {
         out.keep_on_failure();
     }
@@ -178,64 +249,76 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
             .progress_chars("=> "),
     );
     bar.set_position(next_trial - plan.trials.start);
-    let mut writer = BufWriter::new(trials);
     let converged_below = CONVERGED_PER_SPACING * plan.swarm.spacing;
     let fault: Option<usize> = std::env::var(FAULT_AFTER_CHUNK).ok().and_then(|v| v.parse().ok());
     let (mut chunks_done, mut done) = (0usize, next_trial);
     let begun = Instant::now();
-    let result = run_chunks(&engine, &plan, next_trial, exp.precision, &opts, |trials| {
-        let rows: Vec<TrialRow> = trials
+    let result = run_chunks(&engine, &plan, next_trial, exp.precision, &opts, |chunk| {
+        let rows: Vec<TrialRow> = chunk
             .iter()
             .flat_map(|t| {
                 plan.cells.iter().zip(&t.cells).map(|(cell, run)| TrialRow::new(t.trial, cell, run, converged_below))
             })
             .collect();
-        write_rows(&mut writer, &rows)?;
-        trials.iter().for_each(|t| curves.add(t));
-        done = trials.last().map_or(done, |t| t.trial + 1);
+        let mut bytes = Vec::new();
+        write_rows(&mut bytes, &rows)?;
+        trials.append(&bytes, rows.len() as u64)?;
+        chunk.iter().for_each(|t| curves.add(t));
+        done = chunk.last().map_or(done, |t| t.trial + 1);
         // The rows reach the disk before the checkpoint that counts them.
-        writer.flush()?;
-        let file = writer.get_mut();
-        file.sync_data()?;
-        let bytes = file.stream_position()?;
+        trials.sync()?;
         let c = Checkpoint {
             experiment: Cow::Borrowed(&experiment),
             shard,
             next_trial: done,
-            trials_csv_bytes: bytes,
+            trials_csv_bytes: trials.bytes,
+            trials_csv_rows: trials.rows,
+            trials_csv_sha256: hex(trials.hasher.clone().finalize()),
             curves: Cow::Borrowed(&curves),
         };
-        write_atomic(&out.path(CHECKPOINT), |w| Ok(serde_json::to_writer(w, &c)?))?;
+        write_json(&out.path(CHECKPOINT), &c, false)?;
         out.keep_on_failure();
-        bar.inc(trials.len() as u64);
+        bar.inc(chunk.len() as u64);
         chunks_done += 1;
         if fault == Some(chunks_done) {
             anyhow::bail!("injected fault after chunk {chunks_done} ({FAULT_AFTER_CHUNK})");
         }
         Ok(())
     });
+    bar.finish_and_clear();
     let engine_info = result.map_err(|e| {
-        if out.kept() {
-            e.context(format!(
+        let kept = (done - plan.trials.start, total, out.stage().display());
+        let stopped = e.chain().find_map(|c| c.downcast_ref::<Stopped>()).copied();
+        match (stopped, out.kept()) {
+            (Some(stopped), true) => Interrupted {
+                stopped,
+                kept: format!(
+                    "{} of {} trials are kept in {}; rerun the same command with --resume to finish",
+                    kept.0, kept.1, kept.2
+                ),
+            }
+            .into(),
+            (Some(stopped), false) => Interrupted { stopped, kept: "no chunk had finished, so nothing is kept".into() }.into(),
+            (None, true) => e.context(format!(
                 "the run stopped after trial {} of {}..{}; the finished chunks are kept in {}: rerun the same command with --resume to finish it",
                 done,
                 plan.trials.start,
                 plan.trials.end,
-                out.stage().display()
-            ))
-        } else {
-            e
+                kept.2
+            )),
+            (None, false) => e,
         }
     })?;
     let wall_s = begun.elapsed().as_secs_f64();
-    bar.finish_and_clear();
-    writer.flush()?;
+    trials.sync()?;
+    drop(trials);
     write_atomic(&out.path(CurveRow::FILE), |w| write_table(w, &curves.rows(&plan)))?;
     let files =
         with_threads(opts.threads, || crate::report::build(out.stage(), exp, plan.trials.clone(), opts.bootstrap))??;
     write_files(out.stage(), &files)?;
     let acc = Accumulators { experiment, shard, first_trial: plan.trials.start, end_trial: plan.trials.end, curves };
-    write_atomic(&out.path(ACCUMULATORS), |w| Ok(serde_json::to_writer(w, &acc)?))?;
+    write_json(&out.path(ACCUMULATORS), &acc, false)?;
+    std::fs::remove_file(out.path(CHECKPOINT)).ok();
     let robot_steps = Plan { trials: next_trial..plan.trials.end, ..plan.clone() }.robot_steps();
     let origin = Origin::Run {
         precision: exp.precision.name().into(),
@@ -244,11 +327,11 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
         resumed_at_trial: resumed.then_some(next_trial),
         wall_time_s: wall_s,
         robot_steps,
-        robot_steps_per_s: robot_steps as f64 / wall_s,
+        robot_steps_per_s: if wall_s > 0.0 { robot_steps as f64 / wall_s } else { 0.0 },
     };
-    let manifest = Manifest::new(exp, shard, [plan.trials.start, plan.trials.end], origin);
-    write_atomic(&out.path(MANIFEST), |w| Ok(serde_json::to_writer_pretty(w, &manifest)?))?;
-    std::fs::remove_file(out.path(CHECKPOINT)).ok();
+    let records = FileRecord::all(out.stage(), &[MANIFEST])?;
+    let manifest = Manifest::new(exp, shard, [plan.trials.start, plan.trials.end], origin, records);
+    write_json(&out.path(MANIFEST), &manifest, true)?;
     let out = out.commit()?;
     Ok(RunReport { out, wall_s, robot_steps })
 }

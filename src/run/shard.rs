@@ -19,6 +19,17 @@ impl Shard {
     }
 }
 
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "shard {}/{}", self.index, self.count)
+    }
+}
+
+/// A run's shard in words: "shard K/N" or "the whole experiment".
+pub fn describe(shard: Option<Shard>) -> String {
+    shard.map_or_else(|| "the whole experiment".into(), |s| s.to_string())
+}
+
 impl std::str::FromStr for Shard {
     type Err = String;
     fn from_str(s: &str) -> Result<Shard, String> {

@@ -3,13 +3,14 @@
 
 use super::device::{Gpu, GpuTiming};
 use super::shader::{link_words, Params, PHASE_METRICS, PHASE_REDUCE, PHASE_STEP};
+use crate::engine::check_stop;
 use crate::error::InputError;
-use crate::model::outcome::{packets, CellRun, TrialResult};
+use crate::model::outcome::{CellRun, TrialResult};
 use crate::model::params::Consts;
 use crate::model::plan::Plan;
 use crate::model::start::{initial_positions, TooDense};
 use crate::model::step::V2;
-use anyhow::{bail, Result};
+use anyhow::Result;
 use rayon::prelude::*;
 use std::ops::Range;
 use std::time::Instant;
@@ -21,32 +22,34 @@ pub const MAX_CHUNK: u64 = 65_536;
 const STEPS_PER_SUBMIT: usize = 64;
 
 impl Gpu {
-    /// Bytes of each chunk buffer per trial of the plan (pos, rel, links, series, robot_err,
-    /// robot_terms); a chunk of T trials needs T times each.
+    /// Bytes of each chunk buffer per trial of the plan (pos, rel, links, series, robot,
+    /// state); a chunk of T trials needs T times each.
     fn per_trial_bytes(plan: &Plan) -> [u64; 6] {
         let (n, s1, c, lw) =
             (plan.swarm.robots as u64, plan.swarm.steps as u64 + 1, plan.cells.len() as u64, link_words(plan) as u64);
-        [2 * (c + 1) * n * 8, (c + 1) * n * n * 8, c * n * n * 2 * lw * 4, c * s1 * 16, c * n * 8, c * n * 8]
+        [2 * (c + 1) * n * 8, (c + 1) * n * n * 8, c * n * n * 2 * lw * 4, c * s1 * 16, c * n * 16, c * 16]
     }
 
     /// The most trials one chunk of the plan may hold within the adapter's limits and
-    /// `budget` bytes of GPU memory (the series are counted twice: buffer and readback copy).
+    /// `budget` bytes of GPU memory (the series and states are counted twice: buffer and
+    /// readback copy).
     pub fn max_chunk(&self, plan: &Plan, budget: u64) -> Result<u64> {
         let per = Gpu::per_trial_bytes(plan);
         let binding = self.limits.max_storage_buffer_binding_size.min(self.limits.max_buffer_size);
-        let total: u64 = per.iter().sum::<u64>() + per[3];
+        let total: u64 = per.iter().sum::<u64>() + per[3] + per[5];
         let mut t = (budget / total).min(binding / per.iter().max().unwrap()).min(MAX_CHUNK);
         // Invocation indices are u32.
         let invocations_per_trial = (plan.cells.len() as u64 + 1) * plan.swarm.robots as u64;
         t = t.min(u32::MAX as u64 / invocations_per_trial);
         if t == 0 {
-            bail!(
+            return Err(InputError::new(format!(
                 "one trial needs {:.1} MiB of GPU memory ({} robots, {} steps, {} cells), more than the budget or the adapter's buffer limit: raise --gpu-memory or run fewer cells at once",
                 total as f64 / (1 << 20) as f64,
                 plan.swarm.robots,
                 plan.swarm.steps,
                 plan.cells.len()
-            );
+            ))
+            .into());
         }
         Ok(t)
     }
@@ -58,13 +61,13 @@ impl Gpu {
             plan.cells.iter().map(|c| [c.threshold, c.scheme.code() as u32, 0, 0]).collect();
         let cells = self.storage("cells", 16 * cell_words.len() as u64);
         self.queue.write_buffer(&cells, 0, bytemuck::cast_slice(&cell_words));
-        let b: Vec<wgpu::Buffer> = ["pos", "rel", "links", "series", "robot_err", "robot_terms"]
+        let b: Vec<wgpu::Buffer> = ["pos", "rel", "links", "series", "robot", "state"]
             .iter()
             .zip(per)
             .map(|(name, bytes)| self.storage(name, bytes * trials))
             .collect();
-        let [pos, rel, links, series, robot_err, robot_terms]: [wgpu::Buffer; 6] = b.try_into().expect("six buffers");
-        Chunk { cells, pos, rel, links, series, robot_err, robot_terms, per }
+        let [pos, rel, links, series, robot, state]: [wgpu::Buffer; 6] = b.try_into().expect("six buffers");
+        Chunk { cells, pos, rel, links, series, robot, state, per }
     }
 
     /// Encodes the dispatches `phases` (each a Params copy at its own dynamic offset).
@@ -91,12 +94,12 @@ impl Gpu {
                     }),
                 },
                 entry(1, &ch.cells),
+                entry(2, &ch.state),
                 entry(3, &ch.pos),
                 entry(4, &ch.rel),
                 entry(5, &ch.links),
                 entry(6, &ch.series),
-                entry(7, &ch.robot_err),
-                entry(8, &ch.robot_terms),
+                entry(7, &ch.robot),
             ],
         });
         let mut enc = self.device.create_command_encoder(&Default::default());
@@ -151,6 +154,7 @@ impl Gpu {
             phases.push(phase(PHASE_STEP, s, trials * (runs * n) as u64));
             phases.extend(measure(s + 1));
             if phases.len() >= 3 * STEPS_PER_SUBMIT || s + 1 == steps {
+                check_stop()?;
                 self.queue.submit([self.encode(&ch, &phases)]);
                 phases.clear();
             }
@@ -160,7 +164,8 @@ impl Gpu {
 
         let start = Instant::now();
         let series = self.read(&ch.series, ch.per[3] * trials)?;
-        let results = unpack(plan, range, bytemuck::cast_slice(&series));
+        let state = self.read(&ch.state, ch.per[5] * trials)?;
+        let results = unpack(plan, range, bytemuck::cast_slice(&series), bytemuck::cast_slice(&state));
         timing.readback_s = start.elapsed().as_secs_f64();
         Ok((results, timing))
     }
@@ -238,7 +243,7 @@ pub(super) fn advance_layout(device: &wgpu::Device) -> wgpu::PipelineLayout {
         },
         storage(1, true),
     ];
-    entries.extend((3..=8).map(|b| storage(b, false)));
+    entries.extend((2..=7).map(|b| storage(b, false)));
     let bgl =
         device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("advance"), entries: &entries });
     device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -255,8 +260,10 @@ struct Chunk {
     rel: wgpu::Buffer,
     links: wgpu::Buffer,
     series: wgpu::Buffer,
-    robot_err: wgpu::Buffer,
-    robot_terms: wgpu::Buffer,
+    robot: wgpu::Buffer,
+    /// Per cell and trial: (diverge step + 1 or 0 while live, frozen l_α bits, frozen form_err
+    /// bits, packets drawn).
+    state: wgpu::Buffer,
     per: [u64; 6],
 }
 
@@ -269,7 +276,7 @@ pub struct StepState {
 }
 
 /// The readback as `TrialResult`s, in the CPU engine's shape.
-fn unpack(plan: &Plan, range: Range<u64>, series: &[[f32; 4]]) -> Vec<TrialResult> {
+fn unpack(plan: &Plan, range: Range<u64>, series: &[[f32; 4]], state: &[[u32; 4]]) -> Vec<TrialResult> {
     let t_count = (range.end - range.start) as usize;
     let s1 = plan.swarm.steps + 1;
     range
@@ -278,12 +285,14 @@ fn unpack(plan: &Plan, range: Range<u64>, series: &[[f32; 4]]) -> Vec<TrialResul
             let cells = (0..plan.cells.len())
                 .map(|c| {
                     let at = |s: usize| series[(c * s1 + s) * t_count + ti];
+                    let st = state[c * t_count + ti];
                     CellRun {
                         l: (0..s1).map(|s| at(s)[0] as f64).collect(),
                         est_err_sum: (0..s1).map(|s| at(s)[1] as f64).collect(),
                         lost: (0..s1).map(|s| at(s)[2].to_bits()).collect(),
                         form_err: (0..s1).map(|s| at(s)[3] as f64).collect(),
-                        packets: packets(plan.swarm.steps, plan.swarm.robots),
+                        packets: st[3] as u64,
+                        diverge_step: st[0].checked_sub(1).map(|d| d as usize),
                     }
                 })
                 .collect();
