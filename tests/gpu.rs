@@ -156,6 +156,15 @@ fn bad_gpu_requests_are_refused() {
         assert!(err.lines().any(|l| l.starts_with("error") && l.contains(words)), "{a:?}: {err}");
         assert!(!dir.path().join("results").exists());
     }
+    // A budget below one trial is a fixable request: exit 2, naming what one trial needs.
+    fs::write(dir.path().join("big.toml"), "name = \"big\"\ntrials = 2\n[swarm]\nrobots = 300\nsteps = 5\n").unwrap();
+    let o = swarmplc(dir.path(), &["run", "big.toml", "--quiet", "--backend", "gpu", "--gpu-memory", "1"]);
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        common::first_error_line(&o).contains("one trial needs")
+            && common::first_error_line(&o).contains("--gpu-memory")
+    );
+    assert!(!dir.path().join("results").exists());
 }
 
 #[test]

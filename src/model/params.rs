@@ -1,5 +1,5 @@
 //! The parameters of one swarm and its channel (MODEL.md §1, §4 and the extensions of
-//! docs/model.md §9), and the constants a step needs, computed once on the host.
+//! docs/model.md §10), and the constants a step needs, computed once on the host.
 
 use crate::model::real::Real;
 use serde::{Deserialize, Serialize};
@@ -13,6 +13,16 @@ pub enum Frame {
     Relative,
     /// p_j.
     Global,
+}
+
+impl Frame {
+    /// The name experiment files use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Frame::Relative => "relative",
+            Frame::Global => "global",
+        }
+    }
 }
 
 /// The swarm parameters of MODEL.md §1, resolved (every default filled in).

@@ -126,7 +126,7 @@ pub fn page(exp: &Experiment, curves: &[CurveRow], stats: &Stats) -> Vec<OutFile
                 p { (exp.description) }
                 p {
                     (exp.trials) " paired trials, seed " (exp.seed) ", " (s.robots) " robots, " (s.steps) " steps of T = " (s.dt)
-                    " s, gains a = " (s.gain_distance) ", k = " (s.gain_angle) ", frame " (format!("{:?}", s.frame))
+                    " s, gains a = " (s.gain_distance) ", k = " (s.gain_angle) ", frame " (s.frame.name())
                     "; packets lost with probability α ∈ {" (list(exp.alphas.iter().map(|a| a.to_string()).collect())) "}; schemes "
                     (list(exp.schemes.iter().map(|s| s.to_string()).collect()))
                     ". l_α is the mean distance between the lossy swarm and its lossless twin, in units of the spacing d_u. \
