@@ -132,6 +132,20 @@ fn a_killed_divergent_run_resumes_and_its_shards_merge() {
     assert_eq!(fs::read(d.join("merged/trials.csv")).unwrap(), fs::read(d.join("whole/trials.csv")).unwrap());
 }
 
+/// Records the file `name` of the result folder `dir` in its manifest as it is now, as someone
+/// covering an edit would.
+fn rerecord(dir: &Path, name: &str) {
+    let mut m: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+    let record = swarmplc::run::integrity::FileRecord::of(dir, name).unwrap();
+    for f in m["files"].as_array_mut().unwrap() {
+        if f["name"] == name {
+            *f = serde_json::to_value(&record).unwrap();
+        }
+    }
+    fs::write(dir.join("manifest.json"), serde_json::to_string(&m).unwrap()).unwrap();
+}
+
 #[test]
 fn report_refuses_tables_that_were_changed() {
     let dir = setup();
@@ -167,26 +181,10 @@ fn report_refuses_tables_that_were_changed() {
     }
     // Even with its manifest entry edited to match, a duplicated row is refused by the tables.
     fs::write(&path, [&lines[..6], &lines[5..]].concat().join("\n") + "\n").unwrap();
-    let mut m: serde_json::Value =
-        serde_json::from_str(&fs::read_to_string(d.join("r/manifest.json")).unwrap()).unwrap();
-    let record = swarmplc::run::integrity::FileRecord::of(&d.join("r"), "trials.csv").unwrap();
-    for f in m["files"].as_array_mut().unwrap() {
-        if f["name"] == "trials.csv" {
-            *f = serde_json::to_value(&record).unwrap();
-        }
-    }
-    fs::write(d.join("r/manifest.json"), serde_json::to_string(&m).unwrap()).unwrap();
+    rerecord(&d.join("r"), "trials.csv");
     refused(d, &["report", "r"], &["trials.csv, line 7", "repeated row"]);
     fs::write(&path, &good).unwrap();
-    let mut m: serde_json::Value =
-        serde_json::from_str(&fs::read_to_string(d.join("r/manifest.json")).unwrap()).unwrap();
-    let record = swarmplc::run::integrity::FileRecord::of(&d.join("r"), "trials.csv").unwrap();
-    for f in m["files"].as_array_mut().unwrap() {
-        if f["name"] == "trials.csv" {
-            *f = serde_json::to_value(&record).unwrap();
-        }
-    }
-    fs::write(d.join("r/manifest.json"), serde_json::to_string(&m).unwrap()).unwrap();
+    rerecord(&d.join("r"), "trials.csv");
     ok(&swarmplc(d, &["report", "r", "--bootstrap", "50"]));
     assert_eq!(fs::read(d.join("r/summary.csv")).unwrap(), summary, "the restored table rebuilds the same statistics");
 }

@@ -59,7 +59,11 @@ struct Check<'a> {
     path: &'a mut Vec<String>,
 }
 
-impl Check<'_> {
+impl<'a> Check<'a> {
+    fn part(self) -> Part<'a> {
+        Part { path: self.path, index: 0 }
+    }
+
     fn float(self, v: f64) -> Result<(), NotFinite> {
         if v.is_finite() {
             Ok(())
@@ -143,13 +147,13 @@ impl<'a> ser::Serializer for Check<'a> {
         v.serialize(self)
     }
     fn serialize_seq(self, _: Option<usize>) -> Result<Part<'a>, NotFinite> {
-        Ok(Part { path: self.path, index: 0 })
+        Ok(self.part())
     }
     fn serialize_tuple(self, _: usize) -> Result<Part<'a>, NotFinite> {
-        Ok(Part { path: self.path, index: 0 })
+        Ok(self.part())
     }
     fn serialize_tuple_struct(self, _: &'static str, _: usize) -> Result<Part<'a>, NotFinite> {
-        Ok(Part { path: self.path, index: 0 })
+        Ok(self.part())
     }
     fn serialize_tuple_variant(
         self,
@@ -158,13 +162,13 @@ impl<'a> ser::Serializer for Check<'a> {
         _: &'static str,
         _: usize,
     ) -> Result<Part<'a>, NotFinite> {
-        Ok(Part { path: self.path, index: 0 })
+        Ok(self.part())
     }
     fn serialize_map(self, _: Option<usize>) -> Result<Part<'a>, NotFinite> {
-        Ok(Part { path: self.path, index: 0 })
+        Ok(self.part())
     }
     fn serialize_struct(self, _: &'static str, _: usize) -> Result<Part<'a>, NotFinite> {
-        Ok(Part { path: self.path, index: 0 })
+        Ok(self.part())
     }
     fn serialize_struct_variant(
         self,
@@ -173,7 +177,7 @@ impl<'a> ser::Serializer for Check<'a> {
         _: &'static str,
         _: usize,
     ) -> Result<Part<'a>, NotFinite> {
-        Ok(Part { path: self.path, index: 0 })
+        Ok(self.part())
     }
 }
 
