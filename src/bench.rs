@@ -8,8 +8,7 @@ use crate::model::params::{Consts, SwarmParams};
 use crate::model::real::{Precision, Real};
 use crate::model::scheme::{with_memory, Scheme};
 use crate::report::plot::{LinePlot, Series};
-use crate::report::summary::cell_keys;
-use crate::report::tables::{read_all, Record, SummaryRow};
+use crate::report::tables::{read_all, Layout, Record, SummaryRow};
 use crate::run::output::write_atomic;
 use crate::run::rebuild::read_manifest;
 use crate::run::runner::{run_chunks, RunOptions};
@@ -57,7 +56,7 @@ pub fn bench(
         let mut checksum = 0.0;
         let info = run_chunks(engine, &plan, plan.trials.start, precision, opts, |trials| {
             // Touch the results so the work cannot be skipped.
-            checksum += trials.iter().map(|t| t.cells[0].l[plan.swarm.steps]).sum::<f64>();
+            checksum += trials.iter().map(|t| t.cells[0].l.last().copied().unwrap_or(0.0)).sum::<f64>();
             Ok(())
         })?;
         std::hint::black_box(checksum);
@@ -130,14 +129,15 @@ pub fn scheme_costs(calls: usize) -> Vec<SchemeCost> {
 /// `fig_cost_vs_accuracy.svg` into `dir` and returns its path.
 pub fn write_cost_plot(dir: &Path, costs: &[SchemeCost]) -> Result<PathBuf> {
     let exp = read_manifest(dir)?.experiment;
-    let summary: Vec<SummaryRow> = read_all(&dir.join(SummaryRow::FILE), cell_keys(&exp))?;
+    let layout = Layout::of(&exp);
+    let summary: Vec<SummaryRow> = read_all(&dir.join(SummaryRow::FILE), &layout.sweep, layout.cells.iter().cloned())?;
     let series = costs
         .iter()
         .filter_map(|c| {
             let rows: Vec<&SummaryRow> = summary.iter().filter(|r| r.cell.scheme == c.scheme).collect();
             let points: Vec<(f64, f64)> =
                 rows.iter().map(|r| (c.ns_conceal, r.l_mean.mean.unwrap_or(f64::NAN))).collect();
-            let alphas: Vec<String> = rows.iter().map(|r| crate::report::tables::fmt_num(r.cell.alpha)).collect();
+            let alphas: Vec<String> = rows.iter().map(|r| crate::model::real::fmt_num(r.cell.alpha)).collect();
             (!points.is_empty()).then(|| Series {
                 name: format!("{} (α {})", c.scheme.name(), alphas.join(", ")),
                 points,

@@ -7,20 +7,27 @@ use crate::engine::{Backend, Engine, EngineRequest, DEFAULT_GPU_MEMORY_MIB};
 use crate::error::InputError;
 use crate::model::conceal::predict_after;
 use crate::model::params::{Consts, SwarmParams};
-use crate::model::real::{Precision, Real};
+use crate::model::real::{fmt_num, Precision, Real};
 use crate::model::scheme::Scheme;
 use crate::report::summary::DEFAULT_BOOTSTRAP;
-use crate::report::tables::fmt_num;
 use crate::run::output::write_atomic;
 use crate::run::runner::{run_experiment, with_threads, RunOptions, RunRequest};
 use crate::run::shard::Shard;
-use crate::spec::{check_alpha, check_seed, check_trials, Experiment};
+use crate::spec::check::{check_alpha, check_seed, check_trials};
+use crate::spec::document::{to_toml, Set};
+use crate::spec::Experiment;
 use anyhow::Result;
 use clap::{Args, Parser, Subcommand};
 use std::path::{Path, PathBuf};
 
 #[derive(Parser)]
-#[command(name = "swarmplc", version, about = "Packet loss concealment experiments for robot swarm pattern formation")]
+#[command(
+    name = "swarmplc",
+    version,
+    about = "Packet loss concealment experiments for robot swarm pattern formation",
+    after_help = "Schemes: zoh, linear, ee, eee, eef, eeef, ekf, kf-cv. Experiment files: experiments/; \
+                  every key and default: swarmplc show."
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -30,6 +37,8 @@ pub struct Cli {
 pub enum Command {
     /// Run an experiment (the embedded default without FILE) into results/<name>/.
     Run(RunArgs),
+    /// Print the resolved experiment (the embedded default without FILE) as an experiment file.
+    Show(ShowArgs),
     /// A scheme's next value after the samples X (oldest first).
     Predict(PredictArgs),
     /// Every robot at every step of one trial and one (alpha, scheme) cell, as CSV.
@@ -39,7 +48,8 @@ pub enum Command {
     Bench(BenchArgs),
     /// Combines the shard folders of one experiment into the output of one unsharded run.
     Merge(MergeArgs),
-    /// Rebuilds summary.csv and pairs.csv of a finished run from its trials.csv.
+    /// Rebuilds the statistics (summary.csv, pairs.csv), the figures and report.html of a
+    /// finished run from its trials.csv and curves.csv.
     Report(ReportArgs),
     /// Every GPU adapter wgpu can see, with the limits that matter here.
     Adapters,
@@ -51,6 +61,7 @@ pub enum Command {
 pub fn main(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Run(a) => run(a),
+        Command::Show(a) => show(a),
         Command::Predict(a) => predict(a),
         Command::Trace(a) => trace(a),
         Command::Bench(a) => bench_command(a),
@@ -61,13 +72,31 @@ pub fn main(cli: Cli) -> Result<()> {
     }
 }
 
+/// The experiment file and the keys the command line sets in it.
+#[derive(Args, Clone, Debug)]
+pub struct ExperimentArgs {
+    /// Experiment file (TOML; see experiments/). Without one, the embedded default: α = 0.2 and
+    /// 0.5, every scheme, 1000 trials.
+    file: Option<PathBuf>,
+    /// Set a key of the experiment file, as TOML (repeatable): --set swarm.robots=20,
+    /// --set channel.alpha=[0.1,0.3], --set sweep.swarm.dt=[0.05,0.1], --set name=x.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<Set>,
+}
+
+impl ExperimentArgs {
+    fn load(&self) -> Result<Experiment, InputError> {
+        Experiment::load_or_default(self.file.as_deref(), &self.set)
+    }
+}
+
 #[derive(Args, Clone, Debug)]
 pub struct GpuArgs {
     /// GPU adapter to use: a case-insensitive part of its name (see `swarmplc adapters`;
-    /// WGPU_ADAPTER_NAME does the same, WGPU_BACKEND picks the API).
+    /// WGPU_ADAPTER_NAME does the same, WGPU_BACKEND picks the API). Default: the best one.
     #[arg(long)]
     adapter: Option<String>,
-    /// GPU memory a chunk of trials may use, MiB.
+    /// GPU memory a chunk of trials may use, MiB (1 to 1048576).
     #[arg(long, default_value_t = DEFAULT_GPU_MEMORY_MIB)]
     gpu_memory: u64,
 }
@@ -104,24 +133,29 @@ fn check_threads(threads: Option<usize>) -> Result<Option<usize>, InputError> {
 
 #[derive(Args)]
 pub struct RunArgs {
-    /// Experiment file (TOML); see experiments/.
-    file: Option<PathBuf>,
+    #[command(flatten)]
+    experiment: ExperimentArgs,
+    /// Engine: cpu (the reference), gpu (any adapter, software included), auto (a hardware GPU
+    /// when there is one, else the CPU). Default: the file's, else auto.
     #[arg(long, value_enum)]
     backend: Option<Backend>,
-    /// Number of trials (overrides the file).
+    /// Number of trials, 1 to 2^32. Default: the file's, else 1000.
     #[arg(long)]
     trials: Option<i128>,
+    /// Seed of every random number, 0 to 2^63 − 1. Default: the file's, else 2015.
     #[arg(long)]
     seed: Option<i128>,
-    /// Output folder (default results/<experiment name>).
+    /// Output folder. Default: results/<experiment name> (results/<name>.shard-K-of-N with
+    /// --shard).
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Replace an existing output folder.
+    /// Replace an existing output folder (only a swarmplc result, or an empty folder).
     #[arg(long)]
     force: bool,
-    /// No progress bar or notices.
+    /// No progress or notices on stderr.
     #[arg(long)]
     quiet: bool,
+    /// Float type of the CPU engine (the GPU computes in f32). Default: the file's, else f32.
     #[arg(long, value_enum)]
     precision: Option<Precision>,
     /// Finish an interrupted run of the same command (its checkpointed chunks are kept).
@@ -129,15 +163,15 @@ pub struct RunArgs {
     resume: bool,
     /// Run only shard K of N (trials ⌊K·T/N⌋ .. ⌊(K+1)·T/N⌋ − 1) into its own folder;
     /// `swarmplc merge` combines the shards.
-    #[arg(long)]
+    #[arg(long, value_name = "K/N")]
     shard: Option<String>,
-    /// Worker threads (default: every core). Results do not depend on it.
+    /// Worker threads, 1 to 4 × the cores. Default: every core. Results do not depend on it.
     #[arg(long)]
     threads: Option<usize>,
     /// Bootstrap resamples of the confidence intervals in summary.csv and pairs.csv.
     #[arg(long, default_value_t = DEFAULT_BOOTSTRAP)]
     bootstrap: usize,
-    /// Trials per chunk (default: 256 on the CPU, what fits --gpu-memory on the GPU).
+    /// Trials per chunk, at least 1. Default: 256 on the CPU, what fits --gpu-memory on the GPU.
     /// Results do not depend on it.
     #[arg(long)]
     chunk: Option<u64>,
@@ -146,7 +180,7 @@ pub struct RunArgs {
 }
 
 fn run(a: RunArgs) -> Result<()> {
-    let mut exp = Experiment::load_or_default(a.file.as_deref())?;
+    let mut exp = a.experiment.load()?;
     if let Some(t) = a.trials {
         exp.trials = check_trials(t)?;
     }
@@ -163,35 +197,44 @@ fn run(a: RunArgs) -> Result<()> {
         Some(s) => exp.out_dir().with_file_name(format!("{}.shard-{}-of-{}", exp.name, s.index, s.count)),
         None => exp.out_dir(),
     });
-    let opts = RunOptions {
-        chunk: a.chunk,
-        threads: check_threads(a.threads)?,
-        quiet: a.quiet,
-        bootstrap: a.bootstrap,
-        ..a.gpu.options()?
-    };
+    let threads = check_threads(a.threads)?;
+    let opts = RunOptions { chunk: a.chunk, threads, quiet: a.quiet, bootstrap: a.bootstrap, ..a.gpu.options()? };
     let report =
         run_experiment(RunRequest { exp: &exp, target: &target, force: a.force, resume: a.resume, shard, opts })?;
     if !a.quiet {
         eprintln!(
-            "wrote {}: {} trials, {:.3e} robot-steps in {:.2} s ({:.3e} robot-steps/s)",
+            "wrote {}: {} trials, {:.3e} robot-steps in {:.2} s ({:.3e} robot-steps/s); open {}",
             report.out.display(),
             exp.trials,
             report.robot_steps as f64,
             report.wall_s,
-            report.robot_steps as f64 / report.wall_s
+            report.robot_steps as f64 / report.wall_s,
+            report.out.join("report.html").display()
         );
     }
     Ok(())
 }
 
 #[derive(Args)]
+pub struct ShowArgs {
+    #[command(flatten)]
+    experiment: ExperimentArgs,
+}
+
+fn show(a: ShowArgs) -> Result<()> {
+    print!("{}", to_toml(&a.experiment.load()?));
+    Ok(())
+}
+
+#[derive(Args)]
 pub struct PredictArgs {
-    /// A scheme name, or "all".
+    /// A scheme (zoh, linear, ee, eee, eef, eeef, ekf, kf-cv), or "all".
     #[arg(long)]
     scheme: String,
+    /// Float type of the prediction.
     #[arg(long, value_enum, default_value = "f64")]
     precision: Precision,
+    /// The samples, oldest first (at least the scheme needs).
     #[arg(required = true, allow_negative_numbers = true, value_parser = finite_number)]
     samples: Vec<f64>,
 }
@@ -235,18 +278,26 @@ fn predict(a: PredictArgs) -> Result<()> {
 
 #[derive(Args)]
 pub struct TraceArgs {
-    file: Option<PathBuf>,
+    #[command(flatten)]
+    experiment: ExperimentArgs,
+    /// The trial, 0 to the experiment's trials − 1.
     #[arg(long)]
     trial: u64,
+    /// Loss probability, 0 to 1 (any, not only the experiment's).
     #[arg(long)]
     alpha: f64,
-    #[arg(long)]
+    #[arg(long, value_enum)]
     scheme: Scheme,
+    /// The sweep point, as `swarmplc show` numbers them (0: the first combination).
+    #[arg(long, default_value_t = 0)]
+    point: usize,
+    /// The CSV file to write.
     #[arg(long)]
     out: PathBuf,
-    /// Replace an existing file.
+    /// Replace existing files.
     #[arg(long)]
     force: bool,
+    /// Float type. Default: the experiment's.
     #[arg(long, value_enum)]
     precision: Option<Precision>,
     /// Also draw the formation at these steps (comma-separated) into FILE.snapshots.svg
@@ -262,11 +313,19 @@ pub fn snapshot_path(out: &Path) -> PathBuf {
 }
 
 fn trace(a: TraceArgs) -> Result<()> {
-    let exp = Experiment::load_or_default(a.file.as_deref())?;
+    let exp = a.experiment.load()?;
     if a.trial >= exp.trials {
         return Err(InputError::new(format!(
             "--trial {} is outside the experiment: allowed 0 ≤ trial < {} (its trials)",
             a.trial, exp.trials
+        ))
+        .into());
+    }
+    if a.point >= exp.points.len() {
+        return Err(InputError::new(format!(
+            "--point {} is outside the experiment: allowed 0 ≤ point < {} (its sweep points)",
+            a.point,
+            exp.points.len()
         ))
         .into());
     }
@@ -281,17 +340,16 @@ fn trace(a: TraceArgs) -> Result<()> {
             return Err(InputError::new(format!("{} exists: pass --force to replace it", path.display())).into());
         }
     }
-    if let Some(&s) = a.snapshot.iter().find(|&&s| s > exp.swarm.steps) {
-        return Err(InputError::new(format!(
-            "--snapshot {s} is outside the run: allowed 0 ≤ step ≤ {}",
-            exp.swarm.steps
-        ))
-        .into());
+    let steps = exp.points[a.point].swarm.steps;
+    if let Some(&s) = a.snapshot.iter().find(|&&s| s > steps) {
+        return Err(InputError::new(format!("--snapshot {s} is outside the run: allowed 0 ≤ step ≤ {steps}")).into());
     }
     let p = a.precision.unwrap_or(exp.precision);
     let mut svg = None;
+    let request =
+        crate::trace::TraceRequest { exp: &exp, point: a.point, trial: a.trial, alpha: a.alpha, scheme: a.scheme };
     write_atomic(&a.out, |w| {
-        svg = crate::trace::write_trace(w, &exp, a.trial, a.alpha, a.scheme, p, &a.snapshot)?;
+        svg = crate::trace::write_trace(w, &request, p, &a.snapshot)?;
         Ok(())
     })?;
     match (svg, svg_path) {
@@ -309,15 +367,18 @@ pub enum BenchBackend {
 
 #[derive(Args)]
 pub struct BenchArgs {
+    /// Engines to time, side by side with both.
     #[arg(long, value_enum, default_value = "cpu")]
     backend: BenchBackend,
     /// Batch sizes, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "4096")]
     trials: Vec<i128>,
-    #[arg(long, default_value = "eef")]
+    /// The lossy cell's scheme.
+    #[arg(long, value_enum, default_value = "eef")]
     scheme: Scheme,
     #[arg(long, value_enum, default_value = "f32")]
     precision: Precision,
+    /// Worker threads of the CPU engine, 1 to 4 × the cores. Default: every core.
     #[arg(long)]
     threads: Option<usize>,
     /// Repetitions; the best is printed.
@@ -439,33 +500,42 @@ fn bench_schemes(
 
 #[derive(Args)]
 pub struct MergeArgs {
+    /// The shard folders (results/NAME.shard-K-of-N), in any order.
     #[arg(required = true)]
     dirs: Vec<PathBuf>,
+    /// The merged result folder.
     #[arg(long)]
     out: PathBuf,
-    /// Replace an existing output folder.
+    /// Replace an existing output folder (only a swarmplc result, or an empty folder).
     #[arg(long)]
     force: bool,
+    /// Bootstrap resamples of the confidence intervals.
     #[arg(long, default_value_t = DEFAULT_BOOTSTRAP)]
     bootstrap: usize,
 }
 
 fn merge(a: MergeArgs) -> Result<()> {
     let done = crate::run::merge::merge(&a.dirs, &a.out, a.force, a.bootstrap)?;
-    eprintln!("merged {} shards into {}", a.dirs.len(), done.display());
+    eprintln!("merged {} shards into {}; open {}", a.dirs.len(), done.display(), done.join("report.html").display());
     Ok(())
 }
 
 #[derive(Args)]
 pub struct ReportArgs {
+    /// A finished result folder.
     dir: PathBuf,
+    /// Bootstrap resamples of the confidence intervals.
     #[arg(long, default_value_t = DEFAULT_BOOTSTRAP)]
     bootstrap: usize,
 }
 
 fn report(a: ReportArgs) -> Result<()> {
     crate::run::rebuild::rebuild(&a.dir, a.bootstrap)?;
-    eprintln!("rebuilt {}/summary.csv and pairs.csv", a.dir.display());
+    eprintln!(
+        "rebuilt the statistics, figures and report of {}; open {}",
+        a.dir.display(),
+        a.dir.join("report.html").display()
+    );
     Ok(())
 }
 
@@ -489,7 +559,9 @@ fn adapters() -> Result<()> {
 
 #[derive(Args)]
 pub struct ValidateArgs {
-    file: Option<PathBuf>,
+    #[command(flatten)]
+    experiment: ExperimentArgs,
+    /// Trials to compare.
     #[arg(long, default_value_t = 256)]
     trials: i128,
     #[command(flatten)]
@@ -497,7 +569,7 @@ pub struct ValidateArgs {
 }
 
 fn validate(a: ValidateArgs) -> Result<()> {
-    let exp = Experiment::load_or_default(a.file.as_deref())?;
+    let exp = a.experiment.load()?;
     let trials = check_trials(a.trials)?;
     let g = Gpu::open(a.gpu.adapter.as_deref(), false)
         .map_err(|e| InputError::new(format!("validate needs a GPU adapter: {e}")))?;

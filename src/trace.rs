@@ -2,7 +2,8 @@
 
 use crate::engine::cpu::{ideal_twin, lossy_run, Neighbors, Observer};
 use crate::error::InputError;
-use crate::model::plan::Cell;
+use crate::model::params::Consts;
+use crate::model::plan::{Cell, Plan};
 use crate::model::real::{Precision, Real};
 use crate::model::scheme::Scheme;
 use crate::model::start::initial_positions;
@@ -33,17 +34,26 @@ impl<R: Real> Observer<R> for Recorder<'_, R> {
     }
 }
 
-/// Traces trial `trial` of the experiment at loss probability `alpha` with `scheme`.
-pub fn trace<R: Real>(exp: &Experiment, trial: u64, alpha: f64, scheme: Scheme) -> Result<Vec<TraceRow<R>>> {
-    let mut plan = exp.plan();
-    let cell = Cell::new(alpha, scheme);
-    plan.cells = vec![cell];
-    let k = plan.consts::<R>();
-    let t = trial as u32;
-    let pos0 = initial_positions(plan.key, t, plan.swarm.robots, &k).map_err(|e| InputError::new(e.to_string()))?;
-    let ideal = ideal_twin(&plan, &k, &pos0);
+/// One trial of one cell: the experiment, its sweep point, the trial, α (any) and the scheme.
+pub struct TraceRequest<'a> {
+    pub exp: &'a Experiment,
+    pub point: usize,
+    pub trial: u64,
+    pub alpha: f64,
+    pub scheme: Scheme,
+}
+
+/// Every robot of the requested trial and cell at every step.
+pub fn trace<R: Real>(req: &TraceRequest) -> Result<Vec<TraceRow<R>>> {
+    let plan = req.exp.plan().at_point(req.point);
+    let plan = Plan { cells: vec![Cell::new(req.alpha, req.scheme)], ..plan };
+    let (point, cell) = (&plan.points[0], &plan.cells[0]);
+    let k = Consts::<R>::new(&point.swarm);
+    let t = req.trial as u32;
+    let pos0 = initial_positions(plan.key, t, point.swarm.robots, &k).map_err(|e| InputError::new(e.to_string()))?;
+    let ideal = ideal_twin(point, &k, &pos0);
     let mut rec = Recorder { ideal: &ideal, rows: Vec::new() };
-    lossy_run(&plan, &k, &cell, t, &pos0, &ideal, &mut rec);
+    lossy_run(&plan, &k, cell, t, &pos0, &ideal, &mut rec);
     Ok(rec.rows)
 }
 
@@ -51,32 +61,22 @@ pub fn trace<R: Real>(exp: &Experiment, trial: u64, alpha: f64, scheme: Scheme) 
 /// (None when no steps are asked for).
 pub fn write_trace(
     out: &mut dyn Write,
-    exp: &Experiment,
-    trial: u64,
-    alpha: f64,
-    scheme: Scheme,
+    req: &TraceRequest,
     p: Precision,
     snapshot_steps: &[usize],
 ) -> Result<Option<String>> {
-    fn rows<R: Real>(
-        out: &mut dyn Write,
-        exp: &Experiment,
-        trial: u64,
-        alpha: f64,
-        scheme: Scheme,
-        steps: &[usize],
-    ) -> Result<Option<String>> {
-        let trace = trace::<R>(exp, trial, alpha, scheme)?;
-        write_table(out, &trace)?;
+    fn rows<R: Real>(out: &mut dyn Write, req: &TraceRequest, steps: &[usize]) -> Result<Option<String>> {
+        let trace = trace::<R>(req)?;
+        write_table(out, &[], &trace)?;
         let title = format!(
-            "{} trial {trial}, alpha {alpha}, {scheme}: ideal (rings), lossy (dots), neighbors (lines)",
-            exp.name
+            "{} trial {}, alpha {}, {}: ideal (rings), lossy (dots), neighbors (lines)",
+            req.exp.name, req.trial, req.alpha, req.scheme
         );
         Ok((!steps.is_empty()).then(|| snapshots_svg(&title, &snapshots(&trace, steps))))
     }
     match p {
-        Precision::F32 => rows::<f32>(out, exp, trial, alpha, scheme, snapshot_steps),
-        Precision::F64 => rows::<f64>(out, exp, trial, alpha, scheme, snapshot_steps),
+        Precision::F32 => rows::<f32>(out, req, snapshot_steps),
+        Precision::F64 => rows::<f64>(out, req, snapshot_steps),
     }
 }
 

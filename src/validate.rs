@@ -118,8 +118,10 @@ fn histories(scheme: Scheme) -> Vec<Vec<f32>> {
         .collect()
 }
 
+/// Every scheme on random histories, with the constants of the plan's first point.
 fn schemes(gpu: &Gpu, plan: &Plan) -> Result<Check> {
-    let k = Consts::<f32>::new(&plan.swarm);
+    let plan = &plan.at_point(0);
+    let k = Consts::<f32>::new(&plan.points[0].swarm);
     let (mut bad, mut worst) = (0usize, 0f64);
     for s in Scheme::ALL {
         let cases: Vec<(Scheme, Vec<f32>)> = histories(s).into_iter().map(|h| (s, h)).collect();
@@ -154,8 +156,8 @@ struct CpuSteps {
 }
 
 fn cpu_states<R: Real, M: LinkMemory<R>>(plan: &Plan, cell: &Cell, trials: u32, s: usize) -> CpuSteps {
-    let k = plan.consts::<R>();
-    let n = plan.swarm.robots;
+    let k = Consts::<R>::new(&plan.point(cell).swarm);
+    let n = plan.point(cell).swarm.robots;
     let f32s = |p: &[V2<R>]| p.iter().map(|v| [v[0].f64() as f32, v[1].f64() as f32]).collect::<Vec<_>>();
     let mut out = CpuSteps { states: Vec::new(), after: Vec::new(), margins: Vec::new() };
     for t in 0..trials {
@@ -180,13 +182,14 @@ fn one_step(gpu: &Gpu, plan: &Plan) -> Result<Check> {
     let trials = (plan.trials.end - plan.trials.start).min(256) as u32;
     let (mut checked, mut ties, mut bad, mut worst) = (0usize, 0usize, 0usize, 0f64);
     for cell in &plan.cells {
-        let mut one = plan.clone();
-        one.cells = vec![*cell];
-        for s in STEP_STATES.into_iter().filter(|&s| s < plan.swarm.steps) {
+        // The cell alone, at its point.
+        let one = Plan { cells: vec![Cell { point: 0, ..*cell }], ..plan.at_point(cell.point) };
+        let (cell, swarm) = (&one.cells[0], &one.points[0].swarm);
+        for s in STEP_STATES.into_iter().filter(|&s| s < swarm.steps) {
             let CpuSteps { states, after, margins } = with_memory!(cell.scheme, f32, cpu_states(&one, cell, trials, s));
             let got = gpu.step_from(&one, 0, &states, s)?;
             for t in 0..trials as usize {
-                for i in 0..plan.swarm.robots {
+                for i in 0..swarm.robots {
                     if (margins[t][i] as f64) < NEAR_TIE {
                         ties += 1;
                         continue;
@@ -208,9 +211,9 @@ fn one_step(gpu: &Gpu, plan: &Plan) -> Result<Check> {
         name: "one step from the same state",
         passed: bad == 0,
         detail: format!(
-            "{trials} trials x {} cells x steps {:?}: {checked} robots checked, {bad} coordinates beyond 1e-5(1+|x|) (worst {worst:.2e}), {ties} near ties (margin < {NEAR_TIE}) skipped",
+            "{trials} trials x {} cells x steps {}: {checked} robots checked, {bad} coordinates beyond 1e-5(1+|x|) (worst {worst:.2e}), {ties} near ties (margin < {NEAR_TIE}) skipped",
             plan.cells.len(),
-            STEP_STATES.iter().filter(|&&s| s < plan.swarm.steps).collect::<Vec<_>>()
+            STEP_STATES.map(|s| s.to_string()).join(", ")
         ),
     })
 }
@@ -251,7 +254,7 @@ pub fn early_steps(g: &[TrialResult], c: &[TrialResult]) -> Check {
 
 pub fn curves(plan: &Plan, g: &[TrialResult], c: &[TrialResult]) -> Check {
     let agg = |r: &[TrialResult]| {
-        let mut cv = Curves::new(plan.cells.len(), plan.swarm.steps);
+        let mut cv = Curves::new(plan);
         r.iter().for_each(|t| cv.add(t));
         cv
     };

@@ -218,7 +218,7 @@ fn trace_writes_every_robot_at_every_step() {
     assert!(o.status.success(), "{}", stderr(&o));
     let text = fs::read_to_string(dir.path().join("t.csv")).unwrap();
     assert!(text.starts_with("step,robot,x_ideal,y_ideal,x_lossy,y_lossy,n1,n2\n"), "the documented header");
-    let rows: Vec<TraceRow<f32>> = read_all(&dir.path().join("t.csv"), robot_keys(30, 10)).unwrap();
+    let rows: Vec<TraceRow<f32>> = read_all(&dir.path().join("t.csv"), &[], robot_keys(30, 10)).unwrap();
     // Step 0 is the common start; the last step has no neighbors.
     assert_eq!(rows[0].ideal, rows[0].lossy);
     assert_eq!(rows[309].neighbors, None);

@@ -15,7 +15,7 @@ use swarmplc::model::scheme::Scheme;
 use swarmplc::model::start::initial_positions;
 use swarmplc::model::step::{form_err, move_delta, vnorm, vsub, V2};
 use swarmplc::report::curves::Curves;
-use swarmplc::report::tables::{write_header, write_rows, write_table, TrialRow};
+use swarmplc::report::tables::{write_header, write_rows, write_table, Layout, TrialRow};
 use swarmplc::run::runner::{run_chunks, RunOptions};
 use swarmplc::spec::Experiment;
 
@@ -34,14 +34,8 @@ fn an_equilateral_triangle_is_a_fixed_point() {
     let h = 0.75f64.sqrt();
     let tri: Vec<V2<f64>> = vec![[0.3, 0.2], [1.3, 0.2], [0.8, 0.2 + h]];
     assert!(form_err(&tri, 1.0) < 1e-15);
-    let plan = Plan {
-        swarm: p,
-        cells: vec![Cell::new(0.0, Scheme::Zoh)],
-        key: key_of(1),
-        trials: 0..1,
-        channel: Default::default(),
-    };
-    let traj = ideal_twin(&plan, &k, &tri);
+    let plan = Plan::single(p, Default::default(), vec![Cell::new(0.0, Scheme::Zoh)], key_of(1), 0..1);
+    let traj = ideal_twin(&plan.points[0], &k, &tri);
     for (s, step) in traj.chunks(3).enumerate() {
         for (a, b) in step.iter().zip(&tri) {
             assert!(vnorm(vsub(*a, *b)) < 1e-12, "step {s}: {a:?} moved from {b:?}");
@@ -95,21 +89,21 @@ fn f32_and_f64_agree_early_in_a_lossy_run() {
 
 /// `trials.csv` and `curves.csv` of the plan's trials as one run writes them.
 fn run_bytes(engine: &Engine, exp: &Experiment, opts: RunOptions) -> Vec<u8> {
-    let plan = exp.plan();
+    let (plan, layout) = (exp.plan(), Layout::of(exp));
     let mut bytes = Vec::new();
-    write_header::<TrialRow, _>(&mut bytes).unwrap();
-    let mut curves = Curves::new(plan.cells.len(), plan.swarm.steps);
+    write_header::<TrialRow, _>(&mut bytes, &layout.sweep).unwrap();
+    let mut curves = Curves::new(&plan);
     run_chunks(engine, &plan, 0, Precision::F32, &opts, |ts| {
         let rows: Vec<TrialRow> = ts
             .iter()
-            .flat_map(|t| plan.cells.iter().zip(&t.cells).map(|(c, r)| TrialRow::new(t.trial, c, r, 0.05)))
+            .flat_map(|t| layout.cells.iter().zip(&t.cells).map(|(c, r)| TrialRow::new(t.trial, c, r, 0.05)))
             .collect();
         write_rows(&mut bytes, &rows)?;
         ts.iter().for_each(|t| curves.add(t));
         Ok(())
     })
     .unwrap();
-    write_table(&mut bytes, &curves.rows(&plan)).unwrap();
+    write_table(&mut bytes, &layout.sweep, &curves.rows(&layout.cells)).unwrap();
     bytes
 }
 
@@ -136,14 +130,8 @@ fn a_step_that_turns_non_finite_is_discarded_and_the_cell_frozen_before_it() {
     use swarmplc::engine::cpu::{lossy_run_from, LossyState, Neighbors, Observer};
     use swarmplc::model::conceal::History;
     let swarm = SwarmParams { frame: Frame::Global, steps: 6, ..SwarmParams::defaults(3) };
-    let plan = Plan {
-        swarm,
-        cells: vec![Cell::new(0.5, Scheme::Linear)],
-        key: key_of(3),
-        trials: 0..1,
-        channel: Default::default(),
-    };
-    let k = plan.consts::<f32>();
+    let plan = Plan::single(swarm, Default::default(), vec![Cell::new(0.5, Scheme::Linear)], key_of(3), 0..1);
+    let k = plan.consts::<f32>().remove(0);
     let pos0: Vec<V2<f32>> = vec![[-3e38, 0.0], [3e38, 0.0], [0.0, 1.0]];
     let ideal: Vec<V2<f32>> = pos0.iter().cycle().take(3 * 7).copied().collect();
     struct Seen(Vec<Vec<V2<f32>>>);
@@ -199,9 +187,9 @@ engine_tests! {
         for frame in [Frame::Global, Frame::Relative] {
             let mut swarm = SwarmParams::defaults(10);
             swarm.frame = frame;
-            let plan = Plan { swarm, cells: vec![Cell::new(0.5, Scheme::Eef)], key: key_of(5), trials: 0..1, channel: Default::default() };
-            let k = plan.consts::<f64>();
-            let ideal = ideal_twin(&plan, &k, &initial_positions(plan.key, 0, 10, &k).unwrap());
+            let plan = Plan::single(swarm, Default::default(), vec![Cell::new(0.5, Scheme::Eef)], key_of(5), 0..1);
+            let k = &plan.consts::<f64>()[0];
+            let ideal = ideal_twin(&plan.points[0], k, &initial_positions(plan.key, 0, 10, k).unwrap());
             let r = &run(engine, &plan, 0..1)[0].cells[0];
             let p = |s: usize, i: usize| ideal[s * 10 + i];
             let (mut sum, mut count) = (0.0, 0u32);
@@ -280,6 +268,24 @@ engine_tests! {
         let alone = experiment("trials = 12\nschemes = [\"zoh\"]\n[channel]\nalpha = [0.9]\n").plan();
         for (a, b) in run(engine, &alone, 0..12).iter().zip(&all) {
             assert_eq!(a.cells[0], b.cells[0], "trial {}", a.trial);
+        }
+    }
+
+    fn a_sweep_point_runs_as_its_own_experiment(engine) {
+        // Every cell of a sweep pairs with the same experiment run alone at that point: the
+        // same trials, the same streams, the same bytes.
+        let base = "trials = 6\nschemes = [\"zoh\", \"eef\"]\n[swarm]\nsteps = 40\n[channel]\nalpha = [0.3]\n";
+        let swept = experiment(&format!("{base}[sweep]\nswarm.robots = [5, 8]\nswarm.dt = [0.05, 0.2]\n"));
+        assert_eq!(swept.points.len(), 4);
+        let all = run(engine, &swept.plan(), 0..6);
+        for (p, point) in swept.points.iter().enumerate() {
+            let sets: Vec<swarmplc::spec::document::Set> =
+                [format!("swarm.robots={}", point.values[0]), format!("swarm.dt={}", point.values[1])].iter().map(|s| s.parse().unwrap()).collect();
+            let alone = Experiment::parse_with(base, "t", "t", &sets).unwrap();
+            assert_eq!(alone.points[0].swarm, point.swarm);
+            for (a, b) in run(engine, &alone.plan(), 0..6).iter().zip(&all) {
+                assert_eq!(a.cells[..], b.cells[2 * p..2 * p + 2], "point {p}, trial {}", a.trial);
+            }
         }
     }
 }

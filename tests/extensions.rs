@@ -205,7 +205,7 @@ fn every_shipped_experiment_parses() {
     for entry in fs::read_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/experiments")).unwrap() {
         let path = entry.unwrap().path();
         if path.extension().is_some_and(|e| e == "toml") {
-            Experiment::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            Experiment::load(&path, &[]).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
             n += 1;
         }
     }

@@ -129,8 +129,8 @@ fn run_with_the_gpu_backend_writes_what_the_cpu_backend_writes() {
     let mut close = 0;
     for (a, b) in c.iter().zip(&g) {
         assert_eq!(
-            (a.trial, a.cell, a.summary.lost_fraction),
-            (b.trial, b.cell, b.summary.lost_fraction),
+            (a.trial, &a.cell, a.summary.lost_fraction),
+            (b.trial, &b.cell, b.summary.lost_fraction),
             "trial, cell and realised losses match exactly"
         );
         close += ((a.summary.l_mean - b.summary.l_mean).abs() <= 1e-3) as usize;

@@ -32,14 +32,14 @@ fn assert_finite(run: &CellRun, what: &str) {
 }
 
 fn plan(swarm: SwarmParams, alpha: f64, scheme: Scheme) -> Plan {
-    Plan { swarm, cells: vec![Cell::new(alpha, scheme)], key: key_of(11), trials: 0..1, channel: Default::default() }
+    Plan::single(swarm, Default::default(), vec![Cell::new(alpha, scheme)], key_of(11), 0..1)
 }
 
 /// One lossy run from given positions.
 fn run_from(p: &Plan, pos0: &[V2<f64>]) -> CellRun {
-    let k = p.consts::<f64>();
-    let ideal = ideal_twin(p, &k, pos0);
-    lossy_run(p, &k, &p.cells[0], 0, pos0, &ideal, &mut ())
+    let k = &p.consts::<f64>()[0];
+    let ideal = ideal_twin(&p.points[0], k, pos0);
+    lossy_run(p, k, &p.cells[0], 0, pos0, &ideal, &mut ())
 }
 
 proptest! {

@@ -31,8 +31,8 @@ fn curves_close(a: &Path, b: &Path, rel: f64) {
     assert_eq!(a.len(), b.len());
     for (x, y) in a.iter().zip(&b) {
         assert_eq!(
-            (x.cell, x.step, x.trials),
-            (y.cell, y.step, y.trials),
+            (&x.cell, x.step, x.trials),
+            (&y.cell, y.step, y.trials),
             "alpha, scheme, step and trial count are exact"
         );
         for (u, v) in [
@@ -196,12 +196,11 @@ fn a_fault_keeps_finished_chunks_and_resume_finishes() {
         e.contains("stopped after trial 20") && e.contains("--resume") && e.contains("injected fault after chunk 2"),
         "{e}"
     );
+    let layout = swarmplc::report::tables::Layout::of(&swarmplc::spec::Experiment::parse(EXP, "sw", "sw").unwrap());
     let kept = swarmplc::report::tables::read_all::<swarmplc::report::tables::TrialRow>(
         &d.join(".f.partial/trials.csv"),
-        swarmplc::report::tables::trial_keys(
-            0..20,
-            &swarmplc::report::summary::cell_keys(&swarmplc::spec::Experiment::parse(EXP, "sw", "sw").unwrap()),
-        ),
+        &layout.sweep,
+        swarmplc::report::tables::trial_keys(0..20, &layout.cells),
     );
     assert_eq!(kept.unwrap().len(), 20 * 6, "the two finished chunks are kept, whole");
     // A second fault during the resumed run, then a clean finish.

@@ -98,14 +98,14 @@ fn report_tables_agree_with_trials_csv() {
     let pairs = pairs_of(&out);
     assert_eq!(pairs.len(), 2 * 3);
     for r in &pairs {
-        let (a, b) = (l_mean(r.alpha, r.a), l_mean(r.alpha, r.b));
+        let (a, b) = (l_mean(r.group.alpha, r.a), l_mean(r.group.alpha, r.b));
         let d: Vec<f64> = a.iter().zip(&b).map(|(x, y)| x - y).collect();
         let (wins, ties) =
             (d.iter().filter(|&&v| v < 0.0).count() as u64, d.iter().filter(|&&v| v == 0.0).count() as u64);
         assert_eq!((r.wins, r.ties), (wins, ties));
         assert_eq!(r.wins + r.ties + r.losses, 60);
         assert!(close(r.prob_improvement.unwrap(), (wins as f64 + ties as f64 / 2.0) / 60.0, 1e-12));
-        if r.alpha == 0.0 {
+        if r.group.alpha == 0.0 {
             // Without loss every scheme is the ideal twin: all ties, no test.
             assert_eq!((r.mean_diff, r.p_wilcoxon, r.p_holm, ties), (Some(0.0), None, None, 60));
         } else {
@@ -176,7 +176,10 @@ fn the_report_page_is_self_contained_and_states_the_paper_claims() {
         let row = page
             .split("<tr>")
             .find(|row| {
-                row.contains(&format!("eef keeps the swarm closer to the lossless one than ekf (α = {})", r.alpha))
+                row.contains(&format!(
+                    "eef keeps the swarm closer to the lossless one than ekf (α = {})",
+                    r.group.alpha
+                ))
             })
             .unwrap();
         assert!(row.contains(want), "{row} should say {want}");

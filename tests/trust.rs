@@ -443,7 +443,14 @@ fn the_report_escapes_what_the_experiment_says() {
 #[test]
 fn json_writing_refuses_a_non_finite_number() {
     use swarmplc::report::curves::{Curves, Welford};
-    let mut c = Curves::new(1, 2);
+    let plan = swarmplc::spec::Experiment::parse(
+        "schemes = [\"zoh\"]\n[swarm]\nsteps = 2\n[channel]\nalpha = [0.2]\n",
+        "t",
+        "t",
+    )
+    .unwrap()
+    .plan();
+    let mut c = Curves::new(&plan);
     c.cells[0].l[1] = Welford { n: 1, mean: f64::NAN, m2: 0.0 };
     let err = swarmplc::run::json::finite_check(&c).unwrap_err().to_string();
     assert_eq!(err, "cells.0.l.1.1 is NaN, not a finite number");

@@ -7,7 +7,7 @@ use crate::model::conceal::LinkMemory;
 use crate::model::diverge::{judge, Transition};
 use crate::model::outcome::{CellRun, TrialResult};
 use crate::model::params::{Consts, Frame};
-use crate::model::plan::{burst_thresholds, Cell, Plan};
+use crate::model::plan::{burst_thresholds, Cell, Plan, Point};
 use crate::model::real::{Precision, Real};
 use crate::model::rng;
 use crate::model::scheme::with_memory;
@@ -34,12 +34,12 @@ impl<R> Observer<R> for () {
 /// when a stop is asked for; a swarm too dense to place is bad input.
 pub fn run_chunk(plan: &Plan, precision: Precision, range: Range<u64>) -> anyhow::Result<Vec<TrialResult>> {
     fn go<R: Real>(plan: &Plan, range: Range<u64>) -> anyhow::Result<Vec<TrialResult>> {
-        let k = plan.consts::<R>();
+        let consts = plan.consts::<R>();
         range
             .into_par_iter()
             .map(|t| {
                 check_stop()?;
-                run_trial(plan, &k, t).map_err(|e| InputError::new(e.to_string()).into())
+                run_trial(plan, &consts, t).map_err(|e| InputError::new(e.to_string()).into())
             })
             .collect()
     }
@@ -49,19 +49,37 @@ pub fn run_chunk(plan: &Plan, precision: Precision, range: Range<u64>) -> anyhow
     }
 }
 
-/// One trial: its ideal twin and every cell.
-pub fn run_trial<R: Real>(plan: &Plan, k: &Consts<R>, trial: u64) -> Result<TrialResult, TooDense> {
+/// A point's start and ideal twin within one trial.
+struct Twin<R> {
+    point: usize,
+    pos0: Vec<V2<R>>,
+    ideal: Vec<V2<R>>,
+}
+
+/// One trial: every cell in plan order, each against its point's start and ideal twin
+/// (computed once per run of cells of one point); `consts` are the points' constants
+/// (`Plan::consts`).
+pub fn run_trial<R: Real>(plan: &Plan, consts: &[Consts<R>], trial: u64) -> Result<TrialResult, TooDense> {
     let t = trial as u32;
-    let pos0 = initial_positions(plan.key, t, plan.swarm.robots, k)?;
-    let ideal = ideal_twin(plan, k, &pos0);
-    let cells = plan.cells.iter().map(|cell| lossy_run(plan, k, cell, t, &pos0, &ideal, &mut ())).collect();
+    let mut twin: Option<Twin<R>> = None;
+    let mut cells = Vec::with_capacity(plan.cells.len());
+    for cell in &plan.cells {
+        let (point, k) = (plan.point(cell), &consts[cell.point]);
+        if twin.as_ref().is_none_or(|w| w.point != cell.point) {
+            let pos0 = initial_positions(plan.key, t, point.swarm.robots, k)?;
+            let ideal = ideal_twin(point, k, &pos0);
+            twin = Some(Twin { point: cell.point, pos0, ideal });
+        }
+        let w = twin.as_ref().expect("set above");
+        cells.push(lossy_run(plan, k, cell, t, &w.pos0, &w.ideal, &mut ()));
+    }
     Ok(TrialResult { trial, cells })
 }
 
-/// The lossless swarm: positions at s = 0..S, flattened (S + 1)·n.
-pub fn ideal_twin<R: Real>(plan: &Plan, k: &Consts<R>, pos0: &[V2<R>]) -> Vec<V2<R>> {
+/// The lossless swarm of a point: positions at s = 0..S, flattened (S + 1)·n.
+pub fn ideal_twin<R: Real>(point: &Point, k: &Consts<R>, pos0: &[V2<R>]) -> Vec<V2<R>> {
     let n = pos0.len();
-    let steps = plan.swarm.steps;
+    let steps = point.swarm.steps;
     let mut traj = Vec::with_capacity((steps + 1) * n);
     traj.extend_from_slice(pos0);
     let mut rel = Beliefs::new(n);
@@ -146,11 +164,12 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
     /// Step s → s + 1 of trial t: the summed estimation error and the counts of the packets
     /// lost and drawn at step s.
     pub fn step(&mut self, plan: &Plan, k: &Consts<R>, cell: &Cell, t: u32, s: usize) -> StepCounts<R> {
+        let point = plan.point(cell);
         let n = self.pos.len();
-        let frame = plan.swarm.frame;
+        let frame = point.swarm.frame;
         let draws = s > 0 && cell.threshold > 0;
-        let burst = plan.channel.burst.map(|b| burst_thresholds(cell.alpha, b));
-        let noise = plan.channel.noise;
+        let burst = point.channel.burst.map(|b| burst_thresholds(cell.alpha, b));
+        let noise = point.channel.noise;
         let mut err = R::zero();
         let (mut lost_count, mut drawn) = (0u32, 0u32);
         let mut finite = true;
@@ -216,7 +235,7 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
                 } else {
                     let run = &mut self.lost_run[l];
                     *run += 1;
-                    if plan.swarm.conceal_horizon.is_some_and(|h| *run > h) {
+                    if point.swarm.conceal_horizon.is_some_and(|h| *run > h) {
                         [link[0].hold(), link[1].hold()]
                     } else {
                         [link[0].advance(None, k), link[1].advance(None, k)]
@@ -278,7 +297,7 @@ pub fn lossy_run_from<R: Real, M: LinkMemory<R>>(
     obs: &mut impl Observer<R>,
 ) -> CellRun {
     let n = state.pos.len();
-    let steps = plan.swarm.steps;
+    let steps = plan.steps(cell);
     let mut run = CellRun {
         l: Vec::with_capacity(steps + 1),
         est_err_sum: vec![0.0; steps + 1],

@@ -22,6 +22,17 @@ pub static STOP: AtomicUsize = AtomicUsize::new(0);
 #[error("interrupted by {}", signal_name(*.0))]
 pub struct Stopped(pub i32);
 
+impl Backend {
+    /// The name experiment files and `--backend` use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Backend::Cpu => "cpu",
+            Backend::Gpu => "gpu",
+            Backend::Auto => "auto",
+        }
+    }
+}
+
 fn signal_name(sig: i32) -> String {
     match sig {
         2 => "SIGINT".into(),

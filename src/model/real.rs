@@ -48,3 +48,14 @@ impl Precision {
         }
     }
 }
+
+/// A number as the tables and messages write it: the shortest text that reads back to the same value, in exponent
+/// notation only where plain digits would run long.
+pub fn fmt_num<R: Real>(x: R) -> String {
+    let a = x.abs();
+    if x == R::zero() || (a >= R::c(1e-5) && a < R::c(1e16)) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}

@@ -37,7 +37,7 @@ fn paired(pairs: &[PairRow], alpha: f64, x: Scheme, y: Scheme) -> Option<(f64, f
             return None;
         };
         let nan = f64::NAN;
-        (r.alpha == alpha).then(|| {
+        (r.group.sweep.is_empty() && r.group.alpha == alpha).then(|| {
             let (l, h) = (r.ci_low.unwrap_or(nan) * sign, r.ci_high.unwrap_or(nan) * sign);
             (r.mean_diff.unwrap_or(nan) * sign, l.min(h), l.max(h), r.p_holm.unwrap_or(nan))
         })

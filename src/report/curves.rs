@@ -4,7 +4,7 @@
 
 use crate::model::outcome::TrialResult;
 use crate::model::plan::Plan;
-use crate::report::tables::CurveRow;
+use crate::report::tables::{CellKey, CurveRow};
 
 /// Welford's running mean and sum of squared deviations, in f64. Serialised as
 /// [n, mean, m2]; JSON keeps f64 exactly (shortest round-trip text).
@@ -83,9 +83,13 @@ pub struct Curves {
 }
 
 impl Curves {
-    pub fn new(cells: usize, steps: usize) -> Curves {
-        let w = vec![Welford::default(); steps + 1];
-        Curves { cells: vec![CellCurve { l: w.clone(), est_err: w.clone(), form_err: w }; cells] }
+    /// Empty aggregates of the plan's cells, each over its own steps.
+    pub fn new(plan: &Plan) -> Curves {
+        let cell = |steps: usize| {
+            let w = vec![Welford::default(); steps + 1];
+            CellCurve { l: w.clone(), est_err: w.clone(), form_err: w }
+        };
+        Curves { cells: plan.cells.iter().map(|c| cell(plan.steps(c))).collect() }
     }
 
     /// Adds the aggregates of disjoint trials of the same cells.
@@ -109,13 +113,13 @@ impl Curves {
         }
     }
 
-    /// The rows of `curves.csv`: cells in plan order, steps 0..=S.
-    pub fn rows(&self, plan: &Plan) -> Vec<CurveRow> {
+    /// The rows of `curves.csv`: cells in plan order (labelled by `keys`), steps 0..=S.
+    pub fn rows(&self, keys: &[CellKey]) -> Vec<CurveRow> {
         let mut rows = Vec::new();
-        for (cell, curve) in plan.cells.iter().zip(&self.cells) {
+        for (cell, curve) in keys.iter().zip(&self.cells) {
             for (s, l) in curve.l.iter().enumerate() {
                 rows.push(CurveRow {
-                    cell: cell.into(),
+                    cell: cell.clone(),
                     step: s,
                     trials: l.n,
                     l_mean: l.mean(),

@@ -14,8 +14,8 @@ use crate::spec::Experiment;
 use anyhow::Result;
 use std::ops::Range;
 use std::path::Path;
-use summary::{cell_keys, Stats};
-use tables::{read_all, step_keys, write_table, CurveRow, PairRow, Record, SummaryRow, TrialRow};
+use summary::Stats;
+use tables::{read_all, step_keys, write_table, CurveRow, Layout, PairRow, Record, SummaryRow, TrialRow};
 
 /// A file of a result folder, by name, with its bytes.
 pub struct OutFile {
@@ -24,9 +24,9 @@ pub struct OutFile {
 }
 
 impl OutFile {
-    fn table<T: Record>(rows: &[T]) -> Result<OutFile> {
+    fn table<T: Record>(sweep: &[String], rows: &[T]) -> Result<OutFile> {
         let mut bytes = Vec::new();
-        write_table(&mut bytes, rows)?;
+        write_table(&mut bytes, sweep, rows)?;
         Ok(OutFile { name: T::FILE.into(), bytes })
     }
 }
@@ -34,9 +34,14 @@ impl OutFile {
 /// The statistics (`summary.csv`, `pairs.csv`), the figures and `report.html` of the result
 /// folder `dir`, from its `trials.csv` (which holds the trials `trials`) and `curves.csv`.
 pub fn build(dir: &Path, exp: &Experiment, trials: Range<u64>, bootstrap: usize) -> Result<Vec<OutFile>> {
+    let layout = Layout::of(exp);
     let stats: Stats = summary::stats(&dir.join(TrialRow::FILE), exp, trials, bootstrap)?;
-    let curves: Vec<CurveRow> = read_all(&dir.join(CurveRow::FILE), step_keys(&cell_keys(exp), exp.swarm.steps))?;
-    let mut files = vec![OutFile::table::<SummaryRow>(&stats.summary)?, OutFile::table::<PairRow>(&stats.pairs)?];
+    let curves: Vec<CurveRow> =
+        read_all(&dir.join(CurveRow::FILE), &layout.sweep, step_keys(&layout.cells, &layout.steps))?;
+    let mut files = vec![
+        OutFile::table::<SummaryRow>(&layout.sweep, &stats.summary)?,
+        OutFile::table::<PairRow>(&layout.sweep, &stats.pairs)?,
+    ];
     files.extend(page::page(exp, &curves, &stats));
     Ok(files)
 }

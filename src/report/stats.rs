@@ -111,29 +111,60 @@ pub fn holm(p: &[f64]) -> Vec<f64> {
     out
 }
 
+/// The mean of the middle half of `v` (the values after cutting ⌊n/4⌋ from each end), found
+/// by selection rather than sorting; `v` is reordered.
+fn middle_mean(v: &mut [f64]) -> f64 {
+    let (n, cut) = (v.len(), v.len() / 4);
+    if cut > 0 {
+        v.select_nth_unstable_by(cut - 1, f64::total_cmp);
+        let rest = &mut v[cut..];
+        rest.select_nth_unstable_by(n - 2 * cut, f64::total_cmp);
+    }
+    v[cut..n - cut].iter().sum::<f64>() / (n - 2 * cut) as f64
+}
+
+/// A statistic the bootstrap resamples.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Statistic {
+    Mean,
+    /// The interquartile mean (`iqm`).
+    Iqm,
+}
+
 /// 95 % percentile-bootstrap interval of the mean of `x`: `resamples` resamples drawn from the
 /// Philox stream (key, `stream`), so the same inputs give the same interval.
 pub fn bootstrap_ci(x: &[f64], resamples: usize, key: [u32; 2], stream: u32) -> Option<(f64, f64)> {
+    bootstrap(x, Statistic::Mean, resamples, key, stream)
+}
+
+/// 95 % percentile-bootstrap interval of `statistic` of `x` (see `bootstrap_ci`).
+pub fn bootstrap(x: &[f64], statistic: Statistic, resamples: usize, key: [u32; 2], stream: u32) -> Option<(f64, f64)> {
     let x = usable(x)?;
     let n = x.len();
     if resamples == 0 {
         return None;
     }
     // Resamples in parallel, collected in order: the interval does not depend on threads.
-    let means: Vec<f64> = (0..resamples as u32)
+    let values: Vec<f64> = (0..resamples as u32)
         .into_par_iter()
-        .map(|b| {
-            let mut total = 0.0;
-            for g in 0..n.div_ceil(4) {
-                let w = rng::philox4x32_10([stream, b, g as u32, BOOTSTRAP_STREAM], key);
-                // A 32-bit word scaled to an index in 0..n (bias below 2⁻³² · n).
-                for &word in &w[..(n - 4 * g).min(4)] {
-                    total += x[((word as u64 * n as u64) >> 32) as usize];
+        .map_init(
+            || Vec::with_capacity(n),
+            |sample, b| {
+                sample.clear();
+                for g in 0..n.div_ceil(4) {
+                    let w = rng::philox4x32_10([stream, b, g as u32, BOOTSTRAP_STREAM], key);
+                    // A 32-bit word scaled to an index in 0..n (bias below 2⁻³² · n).
+                    sample.extend(
+                        w[..(n - 4 * g).min(4)].iter().map(|&word| x[((word as u64 * n as u64) >> 32) as usize]),
+                    );
                 }
-            }
-            total / n as f64
-        })
+                match statistic {
+                    Statistic::Mean => sample.iter().sum::<f64>() / n as f64,
+                    Statistic::Iqm => middle_mean(sample),
+                }
+            },
+        )
         .collect();
-    let s = sorted(&means);
+    let s = sorted(&values);
     Some((finite(quantile_sorted(&s, 0.025))?, finite(quantile_sorted(&s, 0.975))?))
 }

@@ -7,23 +7,14 @@
 use crate::error::InputError;
 use crate::model::outcome::{CellRun, TrialSummary};
 use crate::model::plan::Cell;
-use crate::model::real::Real;
+use crate::model::real::{fmt_num, Real};
 use crate::model::scheme::Scheme;
+use crate::spec::sweep::SweepValue;
+use crate::spec::Experiment;
 use anyhow::{Context, Result};
 use std::fmt;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-
-/// A number for a CSV field: the shortest text that reads back to the same value, in exponent
-/// notation only where plain digits would run long.
-pub fn fmt_num<R: Real>(x: R) -> String {
-    let a = x.abs();
-    if x == R::zero() || (a >= R::c(1e-5) && a < R::c(1e16)) {
-        format!("{x}")
-    } else {
-        format!("{x:e}")
-    }
-}
 
 /// An optional number: an empty field for None.
 pub fn fmt_opt(x: Option<f64>) -> String {
@@ -39,14 +30,22 @@ pub struct Row<'a> {
     file: &'a str,
     line: u64,
     fields: &'a csv::StringRecord,
-    columns: &'a [usize],
-    names: &'static [&'static str],
+    /// Every column of the record (the sweep columns included) and its place in the file.
+    columns: &'a [(String, usize)],
+    /// The swept keys' columns, in order.
+    sweep: &'a [String],
 }
 
 impl Row<'_> {
-    fn field(&self, column: &'static str) -> &str {
-        let k = self.names.iter().position(|c| *c == column).expect("a column of the record");
-        self.fields.get(self.columns[k]).unwrap_or("")
+    fn field(&self, column: &str) -> &str {
+        let k = self.columns.iter().position(|(c, _)| c == column).expect("a column of the record");
+        self.fields.get(self.columns[k].1).unwrap_or("")
+    }
+
+    /// The swept values of the row's cell, by column name: numbers, or names.
+    pub fn sweep(&self) -> Vec<(String, SweepValue)> {
+        let value = |v: &str| v.parse::<f64>().map_or_else(|_| SweepValue::Text(v.to_string()), SweepValue::Num);
+        self.sweep.iter().map(|c| (c.clone(), value(self.field(c)))).collect()
     }
 
     fn bad(&self, column: &str, value: &str, what: &str) -> anyhow::Error {
@@ -98,19 +97,32 @@ impl Row<'_> {
 pub trait Record: Sized {
     /// The file name (for messages and the result folder).
     const FILE: &'static str;
+    /// The columns of an experiment without a sweep; a sweep's columns go before `alpha`.
     const COLUMNS: &'static [&'static str];
     /// What identifies a row; the tables hold their rows in a known order of keys.
     type Key: PartialEq + fmt::Display;
     fn key(&self) -> Self::Key;
     fn from_row(row: &Row) -> Result<Self>;
-    /// The fields in column order.
+    /// The fields in column order, sweep values included.
     fn fields(&self) -> Vec<String>;
 }
 
+/// The columns of `T`'s table for an experiment sweeping the keys `sweep` (their columns).
+pub fn columns<T: Record>(sweep: &[String]) -> Vec<String> {
+    let mut v = Vec::with_capacity(T::COLUMNS.len() + sweep.len());
+    for c in T::COLUMNS {
+        if *c == "alpha" {
+            v.extend(sweep.iter().cloned());
+        }
+        v.push(c.to_string());
+    }
+    v
+}
+
 /// Writes the header line of `T`'s table.
-pub fn write_header<T: Record, W: Write + ?Sized>(out: &mut W) -> Result<()> {
+pub fn write_header<T: Record, W: Write + ?Sized>(out: &mut W, sweep: &[String]) -> Result<()> {
     let mut csv = csv::Writer::from_writer(out);
-    csv.write_record(T::COLUMNS)?;
+    csv.write_record(columns::<T>(sweep))?;
     csv.flush()?;
     Ok(())
 }
@@ -125,7 +137,7 @@ pub fn write_rows<'a, T: Record + 'a, W: Write + ?Sized>(
     for r in rows {
         let fields = r.fields();
         if let Some(k) = fields.iter().position(|f| matches!(f.as_str(), "inf" | "-inf" | "NaN")) {
-            anyhow::bail!("refusing to write {} to {}: {}, column {}", fields[k], T::FILE, r.key(), T::COLUMNS[k]);
+            anyhow::bail!("refusing to write {} to {}: {}, field {}", fields[k], T::FILE, r.key(), k + 1);
         }
         csv.write_record(fields)?;
     }
@@ -137,9 +149,10 @@ pub fn write_rows<'a, T: Record + 'a, W: Write + ?Sized>(
 /// A whole table: header and rows.
 pub fn write_table<'a, T: Record + 'a, W: Write + ?Sized>(
     out: &mut W,
+    sweep: &[String],
     rows: impl IntoIterator<Item = &'a T>,
 ) -> Result<()> {
-    write_header::<T, W>(out)?;
+    write_header::<T, W>(out, sweep)?;
     write_rows(out, rows)
 }
 
@@ -147,6 +160,7 @@ pub fn write_table<'a, T: Record + 'a, W: Write + ?Sized>(
 /// order, and calling `each` on every record.
 pub fn read_each<T: Record>(
     path: &Path,
+    sweep: &[String],
     expected: impl IntoIterator<Item = T::Key>,
     mut each: impl FnMut(T) -> Result<()>,
 ) -> Result<()> {
@@ -157,17 +171,18 @@ pub fn read_each<T: Record>(
         .with_context(|| format!("cannot read {file}"))
         .map_err(|e| InputError::new(format!("{e:#}")))?;
     let head = r.headers().map_err(|e| InputError::new(format!("{file}: {e}")))?.clone();
-    let columns: Vec<usize> = T::COLUMNS
-        .iter()
+    let columns: Vec<(String, usize)> = columns::<T>(sweep)
+        .into_iter()
         .map(|c| {
-            head.iter().position(|h| h == *c).ok_or_else(|| {
+            let at = head.iter().position(|h| h == c).ok_or_else(|| {
                 InputError::new(format!(
                     "{file}: no column {c} (the header is {})",
                     head.iter().collect::<Vec<_>>().join(",")
                 ))
-            })
+            })?;
+            Ok((c, at))
         })
-        .collect::<Result<_, _>>()?;
+        .collect::<Result<_, InputError>>()?;
     let mut expected = expected.into_iter();
     let mut fields = csv::StringRecord::new();
     let (mut line, mut previous): (u64, Option<T::Key>) = (1, None);
@@ -178,7 +193,7 @@ pub fn read_each<T: Record>(
             break;
         }
         line = fields.position().map_or(line + 1, |p| p.line());
-        let row = Row { file: &file, line, fields: &fields, columns: &columns, names: T::COLUMNS };
+        let row = Row { file: &file, line, fields: &fields, columns: &columns, sweep };
         let record = T::from_row(&row)?;
         let key = record.key();
         match expected.next() {
@@ -211,31 +226,61 @@ pub fn read_each<T: Record>(
 }
 
 /// All records of the table at `path` (see `read_each`).
-pub fn read_all<T: Record>(path: &Path, expected: impl IntoIterator<Item = T::Key>) -> Result<Vec<T>> {
+pub fn read_all<T: Record>(
+    path: &Path,
+    sweep: &[String],
+    expected: impl IntoIterator<Item = T::Key>,
+) -> Result<Vec<T>> {
     let mut v = Vec::new();
-    read_each(path, expected, |r| {
+    read_each(path, sweep, expected, |r| {
         v.push(r);
         Ok(())
     })?;
     Ok(v)
 }
 
-/// A cell's label in the tables: α as the shortest f64 text (the bits round-trip) and the scheme.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// A cell's label in the tables: its swept values (by column), α (the shortest f64 text, whose
+/// bits round-trip) and the scheme.
+#[derive(Clone, Debug, PartialEq)]
 pub struct CellKey {
+    pub sweep: Vec<(String, SweepValue)>,
     pub alpha: f64,
     pub scheme: Scheme,
 }
 
-impl From<&Cell> for CellKey {
-    fn from(c: &Cell) -> CellKey {
-        CellKey { alpha: c.alpha, scheme: c.scheme }
+impl CellKey {
+    /// The key of a cell that sweeps nothing.
+    pub fn of(cell: &Cell) -> CellKey {
+        CellKey { sweep: Vec::new(), alpha: cell.alpha, scheme: cell.scheme }
+    }
+
+    /// Read from the row (`scheme` names the scheme's column).
+    fn from_row(r: &Row, scheme: &'static str) -> Result<CellKey> {
+        Ok(CellKey { sweep: r.sweep(), alpha: r.num("alpha")?, scheme: r.scheme(scheme)? })
+    }
+
+    /// Its sweep values, α and the scheme, as fields.
+    fn fields(&self) -> Vec<String> {
+        let mut f: Vec<String> = self.sweep.iter().map(|(_, v)| v.to_string()).collect();
+        f.push(fmt_num(self.alpha));
+        f.push(self.scheme.to_string());
+        f
+    }
+
+    /// Whether two keys are of the same point and α (they differ at most in the scheme).
+    pub fn same_group(&self, o: &CellKey) -> bool {
+        self.sweep == o.sweep && self.alpha == o.alpha
+    }
+
+    /// The sweep values in words: "dt 0.05, " (nothing without a sweep).
+    pub fn point(&self) -> String {
+        self.sweep.iter().map(|(k, v)| format!("{k} {v}, ")).collect()
     }
 }
 
 impl fmt::Display for CellKey {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "alpha {}, scheme {}", fmt_num(self.alpha), self.scheme)
+        write!(f, "{}alpha {}, scheme {}", self.point(), fmt_num(self.alpha), self.scheme)
     }
 }
 
@@ -248,13 +293,14 @@ pub struct TrialRow {
 }
 
 impl TrialRow {
-    /// The row of one trial's run of `cell`; a converged swarm stays below `converged_below`.
-    pub fn new(trial: u64, cell: &Cell, run: &CellRun, converged_below: f64) -> TrialRow {
-        TrialRow { trial, cell: cell.into(), summary: run.summary(converged_below) }
+    /// The row of one trial's run of the cell `cell`; a converged swarm stays below
+    /// `converged_below`.
+    pub fn new(trial: u64, cell: &CellKey, run: &CellRun, converged_below: f64) -> TrialRow {
+        TrialRow { trial, cell: cell.clone(), summary: run.summary(converged_below) }
     }
 }
 
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct TrialKey {
     pub trial: u64,
     pub cell: CellKey,
@@ -268,7 +314,7 @@ impl fmt::Display for TrialKey {
 
 /// The keys of a trials table: trial-major, cells in plan order.
 pub fn trial_keys(trials: std::ops::Range<u64>, cells: &[CellKey]) -> impl Iterator<Item = TrialKey> + '_ {
-    trials.flat_map(move |trial| cells.iter().map(move |&cell| TrialKey { trial, cell }))
+    trials.flat_map(move |trial| cells.iter().map(move |cell| TrialKey { trial, cell: cell.clone() }))
 }
 
 impl Record for TrialRow {
@@ -287,12 +333,12 @@ impl Record for TrialRow {
     ];
     type Key = TrialKey;
     fn key(&self) -> TrialKey {
-        TrialKey { trial: self.trial, cell: self.cell }
+        TrialKey { trial: self.trial, cell: self.cell.clone() }
     }
     fn from_row(r: &Row) -> Result<Self> {
         Ok(TrialRow {
             trial: r.int("trial")?,
-            cell: CellKey { alpha: r.num("alpha")?, scheme: r.scheme("scheme")? },
+            cell: CellKey::from_row(r, "scheme")?,
             summary: TrialSummary {
                 l_mean: r.num("l_mean")?,
                 l_final: r.num("l_final")?,
@@ -306,10 +352,9 @@ impl Record for TrialRow {
     }
     fn fields(&self) -> Vec<String> {
         let s = &self.summary;
-        vec![
-            self.trial.to_string(),
-            fmt_num(self.cell.alpha),
-            self.cell.scheme.to_string(),
+        let mut f = vec![self.trial.to_string()];
+        f.extend(self.cell.fields());
+        f.extend([
             fmt_num(s.l_mean),
             fmt_num(s.l_final),
             fmt_opt(s.est_err_mean),
@@ -317,7 +362,8 @@ impl Record for TrialRow {
             fmt_opt_int(s.converge_step),
             fmt_opt(s.lost_fraction),
             fmt_opt_int(s.diverge_step),
-        ]
+        ]);
+        f
     }
 }
 
@@ -334,7 +380,7 @@ pub struct CurveRow {
     pub form_err_mean: Option<f64>,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct StepKey {
     pub cell: CellKey,
     pub step: usize,
@@ -346,9 +392,9 @@ impl fmt::Display for StepKey {
     }
 }
 
-/// The keys of a curves table: cells in plan order, steps 0..=S.
-pub fn step_keys(cells: &[CellKey], steps: usize) -> impl Iterator<Item = StepKey> + '_ {
-    cells.iter().flat_map(move |&cell| (0..=steps).map(move |step| StepKey { cell, step }))
+/// The keys of a curves table: cells in plan order, each with its steps 0..=S.
+pub fn step_keys<'a>(cells: &'a [CellKey], steps: &'a [usize]) -> impl Iterator<Item = StepKey> + 'a {
+    cells.iter().zip(steps).flat_map(move |(cell, &s)| (0..=s).map(move |step| StepKey { cell: cell.clone(), step }))
 }
 
 impl Record for CurveRow {
@@ -357,11 +403,11 @@ impl Record for CurveRow {
         &["alpha", "scheme", "step", "trials", "l_mean", "l_sd", "l_sem", "est_err_mean", "form_err_mean"];
     type Key = StepKey;
     fn key(&self) -> StepKey {
-        StepKey { cell: self.cell, step: self.step }
+        StepKey { cell: self.cell.clone(), step: self.step }
     }
     fn from_row(r: &Row) -> Result<Self> {
         Ok(CurveRow {
-            cell: CellKey { alpha: r.num("alpha")?, scheme: r.scheme("scheme")? },
+            cell: CellKey::from_row(r, "scheme")?,
             step: r.int("step")?,
             trials: r.int("trials")?,
             l_mean: r.opt_num("l_mean")?,
@@ -372,9 +418,8 @@ impl Record for CurveRow {
         })
     }
     fn fields(&self) -> Vec<String> {
-        vec![
-            fmt_num(self.cell.alpha),
-            self.cell.scheme.to_string(),
+        let mut f = self.cell.fields();
+        f.extend([
             self.step.to_string(),
             self.trials.to_string(),
             fmt_opt(self.l_mean),
@@ -382,11 +427,13 @@ impl Record for CurveRow {
             fmt_opt(self.l_sem),
             fmt_opt(self.est_err_mean),
             fmt_opt(self.form_err_mean),
-        ]
+        ]);
+        f
     }
 }
 
-/// Mean, sd, median, IQM and the bootstrap interval of one per-trial column.
+/// Mean, sd, median, IQM and the bootstrap intervals of the mean and the IQM of one per-trial
+/// column.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Describe {
     pub mean: Option<f64>,
@@ -395,14 +442,33 @@ pub struct Describe {
     pub iqm: Option<f64>,
     pub ci_low: Option<f64>,
     pub ci_high: Option<f64>,
+    pub iqm_ci_low: Option<f64>,
+    pub iqm_ci_high: Option<f64>,
+}
+
+/// The columns of a `Describe` of the column `c`.
+macro_rules! describe_columns {
+    ($c:literal) => {
+        [
+            concat!($c, "_mean"),
+            concat!($c, "_sd"),
+            concat!($c, "_median"),
+            concat!($c, "_iqm"),
+            concat!($c, "_ci_low"),
+            concat!($c, "_ci_high"),
+            concat!($c, "_iqm_ci_low"),
+            concat!($c, "_iqm_ci_high"),
+        ]
+    };
 }
 
 impl Describe {
-    fn fields(&self) -> [String; 6] {
-        [self.mean, self.sd, self.median, self.iqm, self.ci_low, self.ci_high].map(fmt_opt)
+    fn fields(&self) -> [String; 8] {
+        [self.mean, self.sd, self.median, self.iqm, self.ci_low, self.ci_high, self.iqm_ci_low, self.iqm_ci_high]
+            .map(fmt_opt)
     }
 
-    fn from_row(r: &Row, c: [&'static str; 6]) -> Result<Describe> {
+    fn from_row(r: &Row, c: [&'static str; 8]) -> Result<Describe> {
         Ok(Describe {
             mean: r.opt_num(c[0])?,
             sd: r.opt_num(c[1])?,
@@ -410,6 +476,8 @@ impl Describe {
             iqm: r.opt_num(c[3])?,
             ci_low: r.opt_num(c[4])?,
             ci_high: r.opt_num(c[5])?,
+            iqm_ci_low: r.opt_num(c[6])?,
+            iqm_ci_high: r.opt_num(c[7])?,
         })
     }
 }
@@ -421,7 +489,10 @@ pub struct SummaryRow {
     pub trials: u64,
     pub l_mean: Describe,
     pub l_final: Describe,
+    /// The mean estimation error over the trials that lost a packet, with its bootstrap interval.
     pub est_err_mean: Option<f64>,
+    pub est_err_ci_low: Option<f64>,
+    pub est_err_ci_high: Option<f64>,
     pub converge_step_median: Option<f64>,
     pub converged_fraction: Option<f64>,
     /// Trials whose cell diverged (MODEL.md §6); the statistics above include them, frozen.
@@ -429,10 +500,8 @@ pub struct SummaryRow {
     pub rank: usize,
 }
 
-const L_MEAN: [&str; 6] =
-    ["l_mean_mean", "l_mean_sd", "l_mean_median", "l_mean_iqm", "l_mean_ci_low", "l_mean_ci_high"];
-const L_FINAL: [&str; 6] =
-    ["l_final_mean", "l_final_sd", "l_final_median", "l_final_iqm", "l_final_ci_low", "l_final_ci_high"];
+const L_MEAN: [&str; 8] = describe_columns!("l_mean");
+const L_FINAL: [&str; 8] = describe_columns!("l_final");
 
 impl Record for SummaryRow {
     const FILE: &'static str = "summary.csv";
@@ -446,13 +515,19 @@ impl Record for SummaryRow {
         L_MEAN[3],
         L_MEAN[4],
         L_MEAN[5],
+        L_MEAN[6],
+        L_MEAN[7],
         L_FINAL[0],
         L_FINAL[1],
         L_FINAL[2],
         L_FINAL[3],
         L_FINAL[4],
         L_FINAL[5],
+        L_FINAL[6],
+        L_FINAL[7],
         "est_err_mean",
+        "est_err_ci_low",
+        "est_err_ci_high",
         "converge_step_median",
         "converged_fraction",
         "diverged_fraction",
@@ -460,15 +535,17 @@ impl Record for SummaryRow {
     ];
     type Key = CellKey;
     fn key(&self) -> CellKey {
-        self.cell
+        self.cell.clone()
     }
     fn from_row(r: &Row) -> Result<Self> {
         Ok(SummaryRow {
-            cell: CellKey { alpha: r.num("alpha")?, scheme: r.scheme("scheme")? },
+            cell: CellKey::from_row(r, "scheme")?,
             trials: r.int("trials")?,
             l_mean: Describe::from_row(r, L_MEAN)?,
             l_final: Describe::from_row(r, L_FINAL)?,
             est_err_mean: r.opt_num("est_err_mean")?,
+            est_err_ci_low: r.opt_num("est_err_ci_low")?,
+            est_err_ci_high: r.opt_num("est_err_ci_high")?,
             converge_step_median: r.opt_num("converge_step_median")?,
             converged_fraction: r.opt_num("converged_fraction")?,
             diverged_fraction: r.opt_num("diverged_fraction")?,
@@ -476,11 +553,14 @@ impl Record for SummaryRow {
         })
     }
     fn fields(&self) -> Vec<String> {
-        let mut f = vec![fmt_num(self.cell.alpha), self.cell.scheme.to_string(), self.trials.to_string()];
+        let mut f = self.cell.fields();
+        f.push(self.trials.to_string());
         f.extend(self.l_mean.fields());
         f.extend(self.l_final.fields());
         f.extend([
             fmt_opt(self.est_err_mean),
+            fmt_opt(self.est_err_ci_low),
+            fmt_opt(self.est_err_ci_high),
             fmt_opt(self.converge_step_median),
             fmt_opt(self.converged_fraction),
             fmt_opt(self.diverged_fraction),
@@ -490,10 +570,35 @@ impl Record for SummaryRow {
     }
 }
 
-/// `pairs.csv`: one row per α and pair of schemes (A, B), on the per-trial l_mean.
+/// A group of cells compared with each other: one point and one α.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GroupKey {
+    pub sweep: Vec<(String, SweepValue)>,
+    pub alpha: f64,
+}
+
+impl GroupKey {
+    pub fn of(cell: &CellKey) -> GroupKey {
+        GroupKey { sweep: cell.sweep.clone(), alpha: cell.alpha }
+    }
+
+    /// The sweep values in words: "dt 0.05, " (nothing without a sweep).
+    pub fn point(&self) -> String {
+        self.sweep.iter().map(|(k, v)| format!("{k} {v}, ")).collect()
+    }
+}
+
+impl fmt::Display for GroupKey {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}alpha {}", self.point(), fmt_num(self.alpha))
+    }
+}
+
+/// `pairs.csv`: one row per group (point, α) and pair of schemes (A, B), on the per-trial
+/// l_mean.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PairRow {
-    pub alpha: f64,
+    pub group: GroupKey,
     pub a: Scheme,
     pub b: Scheme,
     pub trials: u64,
@@ -508,24 +613,25 @@ pub struct PairRow {
     pub losses: u64,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct PairKey {
-    pub alpha: f64,
+    pub group: GroupKey,
     pub a: Scheme,
     pub b: Scheme,
 }
 
 impl fmt::Display for PairKey {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "alpha {}, schemes {} and {}", fmt_num(self.alpha), self.a, self.b)
+        write!(f, "{}, schemes {} and {}", self.group, self.a, self.b)
     }
 }
 
-/// The keys of a pairs table: per α, every pair (A, B) with A before B in the scheme list.
-pub fn pair_keys<'a>(alphas: &'a [f64], schemes: &'a [Scheme]) -> impl Iterator<Item = PairKey> + 'a {
-    alphas.iter().flat_map(move |&alpha| {
-        (0..schemes.len())
-            .flat_map(move |i| (i + 1..schemes.len()).map(move |j| PairKey { alpha, a: schemes[i], b: schemes[j] }))
+/// The keys of a pairs table: per group, every pair (A, B) with A before B in the scheme list.
+pub fn pair_keys<'a>(groups: &'a [GroupKey], schemes: &'a [Scheme]) -> impl Iterator<Item = PairKey> + 'a {
+    groups.iter().flat_map(move |g| {
+        (0..schemes.len()).flat_map(move |i| {
+            (i + 1..schemes.len()).map(move |j| PairKey { group: g.clone(), a: schemes[i], b: schemes[j] })
+        })
     })
 }
 
@@ -548,11 +654,11 @@ impl Record for PairRow {
     ];
     type Key = PairKey;
     fn key(&self) -> PairKey {
-        PairKey { alpha: self.alpha, a: self.a, b: self.b }
+        PairKey { group: self.group.clone(), a: self.a, b: self.b }
     }
     fn from_row(r: &Row) -> Result<Self> {
         Ok(PairRow {
-            alpha: r.num("alpha")?,
+            group: GroupKey { sweep: r.sweep(), alpha: r.num("alpha")? },
             a: r.scheme("scheme_a")?,
             b: r.scheme("scheme_b")?,
             trials: r.int("trials")?,
@@ -568,8 +674,9 @@ impl Record for PairRow {
         })
     }
     fn fields(&self) -> Vec<String> {
-        vec![
-            fmt_num(self.alpha),
+        let mut f: Vec<String> = self.group.sweep.iter().map(|(_, v)| v.to_string()).collect();
+        f.extend([
+            fmt_num(self.group.alpha),
             self.a.to_string(),
             self.b.to_string(),
             self.trials.to_string(),
@@ -582,7 +689,8 @@ impl Record for PairRow {
             self.wins.to_string(),
             self.ties.to_string(),
             self.losses.to_string(),
-        ]
+        ]);
+        f
     }
 }
 
@@ -639,6 +747,43 @@ impl<R: Real> Record for TraceRow<R> {
         let [xi, yi] = self.ideal.map(fmt_num);
         let [xl, yl] = self.lossy.map(fmt_num);
         vec![self.step.to_string(), self.robot.to_string(), xi, yi, xl, yl, n1, n2]
+    }
+}
+
+/// What the tables of an experiment hold, in order: the sweep columns, every cell's key and
+/// steps, and the groups (point, α) that pairs compare within.
+#[derive(Clone, Debug)]
+pub struct Layout {
+    pub sweep: Vec<String>,
+    pub cells: Vec<CellKey>,
+    pub steps: Vec<usize>,
+    pub groups: Vec<GroupKey>,
+}
+
+impl Layout {
+    pub fn of(exp: &Experiment) -> Layout {
+        let sweep: Vec<String> = exp.sweep.iter().map(|a| a.column().to_string()).collect();
+        let plan = exp.plan();
+        let cells: Vec<CellKey> = plan
+            .cells
+            .iter()
+            .map(|c| {
+                let values = &exp.points[c.point].values;
+                CellKey {
+                    sweep: sweep.iter().cloned().zip(values.iter().cloned()).collect(),
+                    alpha: c.alpha,
+                    scheme: c.scheme,
+                }
+            })
+            .collect();
+        let steps = plan.cells.iter().map(|c| plan.steps(c)).collect();
+        let mut groups: Vec<GroupKey> = Vec::new();
+        for c in &cells {
+            if groups.last().is_none_or(|g| !(g.sweep == c.sweep && g.alpha == c.alpha)) {
+                groups.push(GroupKey::of(c));
+            }
+        }
+        Layout { sweep, cells, steps, groups }
     }
 }
 

@@ -3,8 +3,9 @@
 //! exact accumulators merged with the parallel formula, and the statistics rebuilt.
 
 use crate::error::InputError;
-use crate::report::summary::cell_keys;
-use crate::report::tables::{read_each, trial_keys, write_header, write_rows, write_table, CurveRow, Record, TrialRow};
+use crate::report::tables::{
+    read_each, trial_keys, write_header, write_rows, write_table, CurveRow, Layout, Record, TrialRow,
+};
 use crate::run::checkpoint::{same_experiment, Accumulators, ACCUMULATORS};
 use crate::run::integrity::{verify, FileRecord};
 use crate::run::json::{read_json, write_json};
@@ -95,24 +96,29 @@ pub fn merge(dirs: &[PathBuf], target: &Path, force: bool, bootstrap: usize) -> 
         curves.merge(&p.acc.curves);
     }
     // Each shard's rows, checked against its trial range, in shard order: the rows of one run.
-    let cells = cell_keys(&exp);
+    let layout = Layout::of(&exp);
     write_atomic(&out.path(TrialRow::FILE), |w| {
-        write_header::<TrialRow, _>(w)?;
+        write_header::<TrialRow, _>(w, &layout.sweep)?;
         let mut rows = Vec::with_capacity(4096);
         for p in &parts {
             let range = p.shard.range(exp.trials);
-            read_each::<TrialRow>(&p.dir.join(TrialRow::FILE), trial_keys(range, &cells), |row| {
-                rows.push(row);
-                if rows.len() == rows.capacity() {
-                    write_rows(w, &rows)?;
-                    rows.clear();
-                }
-                Ok(())
-            })?;
+            read_each::<TrialRow>(
+                &p.dir.join(TrialRow::FILE),
+                &layout.sweep,
+                trial_keys(range, &layout.cells),
+                |row| {
+                    rows.push(row);
+                    if rows.len() == rows.capacity() {
+                        write_rows(w, &rows)?;
+                        rows.clear();
+                    }
+                    Ok(())
+                },
+            )?;
         }
         write_rows(w, &rows)
     })?;
-    write_atomic(&out.path(CurveRow::FILE), |w| write_table(w, &curves.rows(&plan)))?;
+    write_atomic(&out.path(CurveRow::FILE), |w| write_table(w, &layout.sweep, &curves.rows(&layout.cells)))?;
     write_files(out.stage(), &crate::report::build(out.stage(), &exp, plan.trials.clone(), bootstrap)?)?;
     let acc = Accumulators {
         experiment: parts[0].acc.experiment.clone(),

@@ -12,7 +12,7 @@ use crate::model::plan::Plan;
 use crate::model::real::Precision;
 use crate::report::curves::Curves;
 use crate::report::summary::DEFAULT_BOOTSTRAP;
-use crate::report::tables::{write_header, write_rows, write_table, CurveRow, Record, TrialRow};
+use crate::report::tables::{write_header, write_rows, write_table, CurveRow, Layout, Record, TrialRow};
 use crate::run::checkpoint::{same_experiment, Accumulators, Checkpoint, ACCUMULATORS, CHECKPOINT};
 use crate::run::integrity::{digest, hex, FileRecord};
 use crate::run::json::{read_json, write_json};
@@ -183,7 +183,13 @@ fn check_checkpoint(c: &Checkpoint, path: &Path, plan: &Plan) -> Result<Sha256> 
     Ok(hasher)
 }
 
-fn start(out: &Staged, plan: &Plan, experiment: &serde_json::Value, shard: Option<Shard>) -> Result<Start> {
+fn start(
+    out: &Staged,
+    plan: &Plan,
+    layout: &Layout,
+    experiment: &serde_json::Value,
+    shard: Option<Shard>,
+) -> Result<Start> {
     let path = out.path(TrialRow::FILE);
     let checkpoint = out.path(CHECKPOINT);
     if out.resuming() && checkpoint.exists() {
@@ -210,9 +216,9 @@ fn start(out: &Staged, plan: &Plan, experiment: &serde_json::Value, shard: Optio
     let file = File::create(&path).with_context(|| format!("cannot write {}", path.display()))?;
     let mut trials = TrialsFile { file: BufWriter::new(file), hasher: Sha256::new(), bytes: 0, rows: 0 };
     let mut header = Vec::new();
-    write_header::<TrialRow, _>(&mut header)?;
+    write_header::<TrialRow, _>(&mut header, &layout.sweep)?;
     trials.append(&header, 0)?;
-    let curves = Curves::new(plan.cells.len(), plan.swarm.steps);
+    let curves = Curves::new(plan);
     Ok(Start { next_trial: plan.trials.start, trials, curves, resumed: false })
 }
 
@@ -233,7 +239,8 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
     })?;
     let plan = shard_plan(exp, shard);
     let experiment = serde_json::to_value(exp)?;
-    let Start { next_trial, mut trials, mut curves, resumed } = start(&out, &plan, &experiment, shard)?;
+    let layout = Layout::of(exp);
+    let Start { next_trial, mut trials, mut curves, resumed } = start(&out, &plan, &layout, &experiment, shard)?;
     if resumed {
         out.keep_on_failure();
     }
@@ -249,7 +256,9 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
             .progress_chars("=> "),
     );
     bar.set_position(next_trial - plan.trials.start);
-    let converged_below = CONVERGED_PER_SPACING * plan.swarm.spacing;
+    // A cell has converged while its form_err stays below 0.05 of its point's spacing.
+    let converged_below: Vec<f64> =
+        plan.cells.iter().map(|c| CONVERGED_PER_SPACING * plan.point(c).swarm.spacing).collect();
     let fault: Option<usize> = std::env::var(FAULT_AFTER_CHUNK).ok().and_then(|v| v.parse().ok());
     let (mut chunks_done, mut done) = (0usize, next_trial);
     let begun = Instant::now();
@@ -257,7 +266,7 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
         let rows: Vec<TrialRow> = chunk
             .iter()
             .flat_map(|t| {
-                plan.cells.iter().zip(&t.cells).map(|(cell, run)| TrialRow::new(t.trial, cell, run, converged_below))
+                (0..t.cells.len()).map(|c| TrialRow::new(t.trial, &layout.cells[c], &t.cells[c], converged_below[c]))
             })
             .collect();
         let mut bytes = Vec::new();
@@ -312,7 +321,7 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
     let wall_s = begun.elapsed().as_secs_f64();
     trials.sync()?;
     drop(trials);
-    write_atomic(&out.path(CurveRow::FILE), |w| write_table(w, &curves.rows(&plan)))?;
+    write_atomic(&out.path(CurveRow::FILE), |w| write_table(w, &layout.sweep, &curves.rows(&layout.cells)))?;
     let files =
         with_threads(opts.threads, || crate::report::build(out.stage(), exp, plan.trials.clone(), opts.bootstrap))??;
     write_files(out.stage(), &files)?;

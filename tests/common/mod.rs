@@ -7,9 +7,8 @@ use std::path::Path;
 use std::process::{Command, Output};
 use swarmplc::engine::gpu::Gpu;
 use swarmplc::engine::Engine;
-use swarmplc::report::summary::cell_keys;
 use swarmplc::report::tables::{
-    pair_keys, read_all, step_keys, trial_keys, CurveRow, PairRow, Record, SummaryRow, TrialRow,
+    pair_keys, read_all, step_keys, trial_keys, CurveRow, Layout, PairRow, Record, SummaryRow, TrialRow,
 };
 use swarmplc::run::rebuild::read_manifest;
 
@@ -37,23 +36,24 @@ pub fn first_error_line(o: &Output) -> String {
 /// The rows of `trials.csv` of the result folder `dir`, checked against its manifest.
 pub fn trials_of(dir: &Path) -> Vec<TrialRow> {
     let m = read_manifest(dir).unwrap();
-    read_all(&dir.join(TrialRow::FILE), trial_keys(m.trial_range[0]..m.trial_range[1], &cell_keys(&m.experiment)))
-        .unwrap()
+    let l = Layout::of(&m.experiment);
+    read_all(&dir.join(TrialRow::FILE), &l.sweep, trial_keys(m.trial_range[0]..m.trial_range[1], &l.cells)).unwrap()
 }
 
 pub fn curves_of(dir: &Path) -> Vec<CurveRow> {
-    let m = read_manifest(dir).unwrap();
-    read_all(&dir.join(CurveRow::FILE), step_keys(&cell_keys(&m.experiment), m.experiment.swarm.steps)).unwrap()
+    let l = Layout::of(&read_manifest(dir).unwrap().experiment);
+    read_all(&dir.join(CurveRow::FILE), &l.sweep, step_keys(&l.cells, &l.steps)).unwrap()
 }
 
 pub fn summary_of(dir: &Path) -> Vec<SummaryRow> {
-    let m = read_manifest(dir).unwrap();
-    read_all(&dir.join(SummaryRow::FILE), cell_keys(&m.experiment)).unwrap()
+    let l = Layout::of(&read_manifest(dir).unwrap().experiment);
+    read_all(&dir.join(SummaryRow::FILE), &l.sweep, l.cells.iter().cloned()).unwrap()
 }
 
 pub fn pairs_of(dir: &Path) -> Vec<PairRow> {
     let m = read_manifest(dir).unwrap();
-    read_all(&dir.join(PairRow::FILE), pair_keys(&m.experiment.alphas, &m.experiment.schemes)).unwrap()
+    let l = Layout::of(&m.experiment);
+    read_all(&dir.join(PairRow::FILE), &l.sweep, pair_keys(&l.groups, &m.experiment.schemes)).unwrap()
 }
 
 /// A line on the terminal even when the test harness captures the test's output.

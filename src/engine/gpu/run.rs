@@ -25,8 +25,12 @@ impl Gpu {
     /// Bytes of each chunk buffer per trial of the plan (pos, rel, links, series, robot,
     /// state); a chunk of T trials needs T times each.
     fn per_trial_bytes(plan: &Plan) -> [u64; 6] {
-        let (n, s1, c, lw) =
-            (plan.swarm.robots as u64, plan.swarm.steps as u64 + 1, plan.cells.len() as u64, link_words(plan) as u64);
+        let (n, s1, c, lw) = (
+            plan.points[0].swarm.robots as u64,
+            plan.points[0].swarm.steps as u64 + 1,
+            plan.cells.len() as u64,
+            link_words(plan) as u64,
+        );
         [2 * (c + 1) * n * 8, (c + 1) * n * n * 8, c * n * n * 2 * lw * 4, c * s1 * 16, c * n * 16, c * 16]
     }
 
@@ -34,19 +38,26 @@ impl Gpu {
     /// `budget` bytes of GPU memory (the series and states are counted twice: buffer and
     /// readback copy).
     pub fn max_chunk(&self, plan: &Plan, budget: u64) -> Result<u64> {
+        (0..plan.points.len())
+            .map(|p| self.max_point_chunk(&plan.at_point(p), budget))
+            .try_fold(MAX_CHUNK, |a, b| Ok(a.min(b?)))
+    }
+
+    /// `max_chunk` of a plan of one point.
+    fn max_point_chunk(&self, plan: &Plan, budget: u64) -> Result<u64> {
         let per = Gpu::per_trial_bytes(plan);
         let binding = self.limits.max_storage_buffer_binding_size.min(self.limits.max_buffer_size);
         let total: u64 = per.iter().sum::<u64>() + per[3] + per[5];
         let mut t = (budget / total).min(binding / per.iter().max().unwrap()).min(MAX_CHUNK);
         // Invocation indices are u32.
-        let invocations_per_trial = (plan.cells.len() as u64 + 1) * plan.swarm.robots as u64;
+        let invocations_per_trial = (plan.cells.len() as u64 + 1) * plan.points[0].swarm.robots as u64;
         t = t.min(u32::MAX as u64 / invocations_per_trial);
         if t == 0 {
             return Err(InputError::new(format!(
                 "one trial needs {:.1} MiB of GPU memory ({} robots, {} steps, {} cells), more than the budget or the adapter's buffer limit: raise --gpu-memory or run fewer cells at once",
                 total as f64 / (1 << 20) as f64,
-                plan.swarm.robots,
-                plan.swarm.steps,
+                plan.points[0].swarm.robots,
+                plan.points[0].swarm.steps,
                 plan.cells.len()
             ))
             .into());
@@ -119,13 +130,41 @@ impl Gpu {
 
     /// Runs trials `range` (at most `max_chunk` of them) and returns their results in order.
     pub fn run_chunk(&self, plan: &Plan, range: Range<u64>) -> Result<(Vec<TrialResult>, GpuTiming)> {
+        if plan.points.len() == 1 {
+            return self.run_point(plan, range);
+        }
+        // One point at a time (its buffers and constants are its own), then each trial's cells
+        // back in plan order.
+        let mut results: Vec<TrialResult> =
+            range.clone().map(|trial| TrialResult { trial, cells: Vec::new() }).collect();
+        let mut slots: Vec<Vec<Option<crate::model::outcome::CellRun>>> =
+            vec![vec![None; plan.cells.len()]; results.len()];
+        let mut timing = GpuTiming::default();
+        for p in 0..plan.points.len() {
+            let (part, t) = self.run_point(&plan.at_point(p), range.clone())?;
+            timing += t;
+            let at: Vec<usize> = (0..plan.cells.len()).filter(|&c| plan.cells[c].point == p).collect();
+            for (slot, trial) in slots.iter_mut().zip(part) {
+                for (&c, run) in at.iter().zip(trial.cells) {
+                    slot[c] = Some(run);
+                }
+            }
+        }
+        for (r, slot) in results.iter_mut().zip(slots) {
+            r.cells = slot.into_iter().map(|c| c.expect("every cell has a point")).collect();
+        }
+        Ok((results, timing))
+    }
+
+    /// `run_chunk` of a plan of one point.
+    fn run_point(&self, plan: &Plan, range: Range<u64>) -> Result<(Vec<TrialResult>, GpuTiming)> {
         let mut timing = GpuTiming::default();
         let start = Instant::now();
         let trials = range.end - range.start;
         let p = self.params(plan, range.start, trials);
         let ch = self.chunk_buffers(plan, trials);
-        let (n, runs) = (plan.swarm.robots, plan.cells.len() + 1);
-        let k = Consts::<f32>::new(&plan.swarm);
+        let (n, runs) = (plan.points[0].swarm.robots, plan.cells.len() + 1);
+        let k = Consts::<f32>::new(&plan.points[0].swarm);
         let starts: Vec<Vec<V2<f32>>> = range
             .clone()
             .into_par_iter()
@@ -148,7 +187,7 @@ impl Gpu {
         let lossy = trials * plan.cells.len() as u64;
         let phase = |phase: u32, step: usize, invocations: u64| (Params { phase, step: step as u32, ..p }, invocations);
         let measure = |m: usize| [phase(PHASE_METRICS, m, lossy * n as u64), phase(PHASE_REDUCE, m, lossy)];
-        let steps = plan.swarm.steps;
+        let steps = plan.points[0].swarm.steps;
         let mut phases = measure(0).to_vec();
         for s in 0..steps {
             phases.push(phase(PHASE_STEP, s, trials * (runs * n) as u64));
@@ -183,7 +222,7 @@ impl Gpu {
     ) -> Result<Vec<Vec<V2<f32>>>> {
         let mut plan = plan.clone();
         plan.cells.truncate(1);
-        let (n, t) = (plan.swarm.robots, states.len());
+        let (n, t) = (plan.points[0].swarm.robots, states.len());
         let lw = link_words(&plan);
         let words = plan.cells[0].scheme.memory_words();
         let p = self.params(&plan, first_trial as u64, t as u64);
@@ -278,7 +317,7 @@ pub struct StepState {
 /// The readback as `TrialResult`s, in the CPU engine's shape.
 fn unpack(plan: &Plan, range: Range<u64>, series: &[[f32; 4]], state: &[[u32; 4]]) -> Vec<TrialResult> {
     let t_count = (range.end - range.start) as usize;
-    let s1 = plan.swarm.steps + 1;
+    let s1 = plan.points[0].swarm.steps + 1;
     range
         .enumerate()
         .map(|(ti, trial)| {

@@ -95,13 +95,15 @@ pub fn link_words(plan: &Plan) -> usize {
 }
 
 impl Params {
-    /// The constants of `plan` (MODEL.md §1–3, from `Consts`); dispatch fields are zero.
+    /// The constants of `plan`, a plan of one point (MODEL.md §1–3, from `Consts`); dispatch
+    /// fields are zero.
     pub fn new(plan: &Plan) -> Params {
-        let k = Consts::<f32>::new(&plan.swarm);
+        let swarm = &plan.points[0].swarm;
+        let k = Consts::<f32>::new(swarm);
         Params {
-            n: plan.swarm.robots as u32,
-            steps: plan.swarm.steps as u32,
-            frame: frame_code(plan.swarm.frame),
+            n: swarm.robots as u32,
+            steps: swarm.steps as u32,
+            frame: frame_code(swarm.frame),
             cells: plan.cells.len() as u32,
             runs: plan.cells.len() as u32 + 1,
             key0: plan.key[0],

@@ -1,0 +1,126 @@
+//! An experiment as a TOML document: `--set KEY=VALUE` changes a key of the file before it is
+//! read, and `to_toml` writes a resolved experiment back as a file (`swarmplc show`), every
+//! default filled in, that reads back to the same experiment.
+
+use super::Experiment;
+use crate::error::InputError;
+use crate::model::params::ChannelModel;
+use crate::spec::check::Res;
+use crate::spec::sweep::SweepValue;
+use std::str::FromStr;
+use toml::{Table, Value};
+
+/// One `--set KEY=VALUE`: a dotted key of the experiment file and a TOML value (a bare word
+/// that is not one reads as a string: `--set swarm.frame=global`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Set {
+    path: Vec<String>,
+    value: Value,
+}
+
+impl FromStr for Set {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Set, String> {
+        let bad = || format!("--set {s} is not allowed: write KEY=VALUE with a dotted key, e.g. swarm.robots=20");
+        let (key, text) = s.split_once('=').ok_or_else(bad)?;
+        let path: Vec<String> = key.trim().split('.').map(str::to_string).collect();
+        if path.iter().any(|p| p.is_empty() || !p.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')) {
+            return Err(bad());
+        }
+        let text = text.trim();
+        let value = toml::from_str::<Table>(&format!("v = {text}"))
+            .ok()
+            .and_then(|mut t| t.remove("v"))
+            .unwrap_or_else(|| Value::String(text.to_string()));
+        Ok(Set { path, value })
+    }
+}
+
+impl Set {
+    /// Sets the key in `doc`, making the tables on its way.
+    pub fn apply(&self, doc: &mut Table) -> Res<()> {
+        let (last, tables) = self.path.split_last().expect("a key has a name");
+        let mut t = doc;
+        for (k, name) in tables.iter().enumerate() {
+            let entry = t.entry(name.clone()).or_insert_with(|| Value::Table(Table::new()));
+            t = entry.as_table_mut().ok_or_else(|| {
+                InputError::new(format!("--set {}: {} is not a table", self.path.join("."), self.path[..=k].join(".")))
+            })?;
+        }
+        t.insert(last.clone(), self.value.clone());
+        Ok(())
+    }
+}
+
+/// The keys whose values are whole numbers.
+fn integer_key(key: &str) -> bool {
+    matches!(key, "robots" | "steps" | "conceal_horizon")
+}
+
+fn value_of(key: &str, v: &SweepValue) -> Value {
+    match v {
+        SweepValue::Num(x) if integer_key(key) => Value::Integer(*x as i64),
+        SweepValue::Num(x) => Value::Float(*x),
+        SweepValue::Text(s) => Value::String(s.clone()),
+    }
+}
+
+/// The experiment as an experiment file.
+pub fn to_toml(exp: &Experiment) -> String {
+    let mut doc = Table::new();
+    let s = |x: &str| Value::String(x.to_string());
+    doc.insert("name".into(), s(&exp.name));
+    doc.insert("description".into(), s(&exp.description));
+    doc.insert("trials".into(), Value::Integer(exp.trials as i64));
+    doc.insert("seed".into(), Value::Integer(exp.seed as i64));
+    doc.insert("schemes".into(), Value::Array(exp.schemes.iter().map(|x| s(x.name())).collect()));
+    doc.insert("backend".into(), s(exp.backend.name()));
+    doc.insert("precision".into(), s(exp.precision.name()));
+    if let Some(out) = &exp.out {
+        doc.insert("out".into(), s(&out.display().to_string()));
+    }
+    let w = &exp.swarm;
+    let mut swarm = Table::new();
+    swarm.insert("robots".into(), Value::Integer(w.robots as i64));
+    for (k, v) in
+        [("spacing", w.spacing), ("gain_distance", w.gain_distance), ("gain_angle", w.gain_angle), ("dt", w.dt)]
+    {
+        swarm.insert(k.into(), Value::Float(v));
+    }
+    swarm.insert("steps".into(), Value::Integer(w.steps as i64));
+    swarm.insert("init_side".into(), Value::Float(w.init_side));
+    swarm.insert("min_separation".into(), Value::Float(w.min_separation));
+    swarm.insert("frame".into(), s(w.frame.name()));
+    if let Some(h) = w.conceal_horizon {
+        swarm.insert("conceal_horizon".into(), Value::Integer(h.into()));
+    }
+    if let Some(r) = w.range {
+        swarm.insert("range".into(), Value::Float(r));
+    }
+    swarm.insert("diverge_limit".into(), Value::Float(w.diverge_limit));
+    doc.insert("swarm".into(), Value::Table(swarm));
+    let c = &exp.channel;
+    let mut channel = Table::new();
+    let model = match c.model {
+        ChannelModel::Bernoulli => "bernoulli",
+        ChannelModel::GilbertElliott => "gilbert-elliott",
+    };
+    channel.insert("model".into(), s(model));
+    channel.insert("alpha".into(), Value::Array(exp.alphas.iter().map(|&a| Value::Float(a)).collect()));
+    if let Some(b) = c.burst {
+        channel.insert("burst".into(), Value::Float(b));
+    }
+    channel.insert("noise".into(), Value::Float(c.noise));
+    doc.insert("channel".into(), Value::Table(channel));
+    if !exp.sweep.is_empty() {
+        let mut sweep = Table::new();
+        for axis in &exp.sweep {
+            let (section, key) = axis.key.split_once('.').expect("section.key");
+            let t = sweep.entry(section.to_string()).or_insert_with(|| Value::Table(Table::new()));
+            let values = axis.values.iter().map(|v| value_of(key, v)).collect();
+            t.as_table_mut().expect("a table").insert(key.into(), Value::Array(values));
+        }
+        doc.insert("sweep".into(), Value::Table(sweep));
+    }
+    toml::to_string(&doc).expect("a TOML table serialises")
+}

@@ -1,0 +1,308 @@
+//! Experiment files: parse, fill in MODEL.md §1's defaults, validate with one clear line per
+//! problem naming the field and what is allowed. `check` holds the field checks, `sweep` the
+//! `[sweep]` table, `document` the `--set` overrides and the TOML form `show` prints.
+
+pub mod check;
+pub mod document;
+pub mod sweep;
+
+use crate::engine::Backend;
+use crate::error::InputError;
+use crate::model::params::{Channel, ChannelModel, Frame, SwarmParams};
+use crate::model::plan::{Cell, Plan, Point};
+use crate::model::real::Precision;
+use crate::model::rng;
+use crate::model::scheme::Scheme;
+use check::{
+    check_alpha, check_name, check_seed, check_trials, int_in, length, non_negative, positive, Res, MAX_ROBOTS,
+    MAX_STEPS, MIN_ROBOTS,
+};
+use document::Set;
+use serde::{Deserialize, Serialize, Serializer};
+use std::path::{Path, PathBuf};
+use sweep::{Axis, SweepPoint};
+
+/// The experiment `swarmplc run` runs without a file: both paper α, every scheme.
+pub const DEFAULT_EXPERIMENT: &str = include_str!("../../experiments/default.toml");
+
+/// A validated experiment: everything a run needs, defaults resolved. Its JSON form (in every
+/// manifest, checkpoint and accumulators file) reads back to the same experiment.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Experiment {
+    pub name: String,
+    pub description: String,
+    pub trials: u64,
+    pub seed: u64,
+    #[serde(serialize_with = "scheme_names", deserialize_with = "scheme_parse")]
+    pub schemes: Vec<Scheme>,
+    /// The channel and swarm as the file gives them, before any sweep.
+    pub channel: Channel,
+    pub alphas: Vec<f64>,
+    pub backend: Backend,
+    pub precision: Precision,
+    pub out: Option<PathBuf>,
+    pub swarm: SwarmParams,
+    /// The swept keys, in the order the file lists them (none without `[sweep]`).
+    pub sweep: Vec<Axis>,
+    /// Every combination of the swept values, resolved (the base alone without a sweep).
+    pub points: Vec<SweepPoint>,
+}
+
+fn scheme_names<S: Serializer>(v: &[Scheme], s: S) -> Result<S::Ok, S::Error> {
+    s.collect_seq(v.iter().map(|x| x.name()))
+}
+
+fn scheme_parse<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<Scheme>, D::Error> {
+    let names: Vec<String> = Deserialize::deserialize(d)?;
+    names.iter().map(|n| n.parse().map_err(serde::de::Error::custom)).collect()
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileSpec {
+    name: Option<String>,
+    description: Option<String>,
+    trials: Option<i64>,
+    seed: Option<i64>,
+    schemes: Option<Vec<String>>,
+    backend: Option<Backend>,
+    precision: Option<Precision>,
+    out: Option<PathBuf>,
+    #[serde(default)]
+    swarm: FileSwarm,
+    #[serde(default)]
+    channel: FileChannel,
+    #[serde(default)]
+    sweep: Option<toml::Table>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct FileSwarm {
+    robots: Option<i64>,
+    spacing: Option<f64>,
+    gain_distance: Option<f64>,
+    gain_angle: Option<f64>,
+    dt: Option<f64>,
+    steps: Option<i64>,
+    init_side: Option<f64>,
+    min_separation: Option<f64>,
+    frame: Option<Frame>,
+    conceal_horizon: Option<i64>,
+    range: Option<f64>,
+    diverge_limit: Option<f64>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct FileChannel {
+    model: Option<ChannelModel>,
+    alpha: Option<Vec<f64>>,
+    burst: Option<f64>,
+    noise: Option<f64>,
+}
+
+/// The TOML error as one line: where, and what (toml's own message names the key).
+fn toml_error(origin: &str, text: Option<&str>, e: toml::de::Error) -> InputError {
+    let line = text.zip(e.span()).map(|(t, s)| t[..s.start.min(t.len())].matches('\n').count() + 1);
+    let msg = e.message().trim().replace('\n', " ");
+    match line {
+        Some(l) => InputError::new(format!("{origin}, line {l}: {msg}")),
+        None => InputError::new(format!("{origin}: {msg}")),
+    }
+}
+
+/// `[swarm]` with MODEL.md §1's defaults, checked.
+pub(crate) fn swarm_params(f: &FileSwarm) -> Res<SwarmParams> {
+    let robots =
+        int_in("swarm.robots", f.robots.unwrap_or(10).into(), MIN_ROBOTS as i128, MAX_ROBOTS as i128)? as usize;
+    let d = SwarmParams::defaults(robots);
+    let spacing = length("swarm.spacing", f.spacing.unwrap_or(d.spacing), false)?;
+    Ok(SwarmParams {
+        robots,
+        spacing,
+        gain_distance: non_negative("swarm.gain_distance", f.gain_distance.unwrap_or(d.gain_distance))?,
+        gain_angle: non_negative("swarm.gain_angle", f.gain_angle.unwrap_or(d.gain_angle))?,
+        dt: positive("swarm.dt", f.dt.unwrap_or(d.dt))?,
+        steps: int_in("swarm.steps", f.steps.unwrap_or(d.steps as i64).into(), 1, MAX_STEPS as i128)? as usize,
+        init_side: length("swarm.init_side", f.init_side.unwrap_or(d.init_side * spacing), false)?,
+        min_separation: length("swarm.min_separation", f.min_separation.unwrap_or(d.min_separation * spacing), true)?,
+        frame: f.frame.unwrap_or_default(),
+        conceal_horizon: f
+            .conceal_horizon
+            .map(|h| int_in("swarm.conceal_horizon", h.into(), 0, u32::MAX.into()).map(|h| h as u32))
+            .transpose()?,
+        range: f.range.map(|r| length("swarm.range", r, false)).transpose()?,
+        diverge_limit: length("swarm.diverge_limit", f.diverge_limit.unwrap_or(d.diverge_limit), false)?,
+    })
+}
+
+/// `[channel]` but its α, checked against the α list.
+pub(crate) fn channel(f: &FileChannel, alphas: &[f64]) -> Res<Channel> {
+    let model = f.model.unwrap_or_default();
+    let burst = match (model, f.burst) {
+        (ChannelModel::Bernoulli, Some(_)) => {
+            return Err(InputError::new(
+                "channel.burst is for model = \"gilbert-elliott\"; the Bernoulli channel has no bursts",
+            ))
+        }
+        (ChannelModel::Bernoulli, None) => None,
+        (ChannelModel::GilbertElliott, None) => {
+            return Err(InputError::new(
+                "channel.burst is missing: a gilbert-elliott channel needs its mean burst length ≥ 1",
+            ))
+        }
+        (ChannelModel::GilbertElliott, Some(b)) => {
+            if !(b.is_finite() && b >= 1.0) {
+                return Err(InputError::new(format!("channel.burst = {b} is out of range: allowed 1 ≤ burst (steps)")));
+            }
+            for (i, &a) in alphas.iter().enumerate() {
+                if a > b / (b + 1.0) {
+                    return Err(InputError::new(format!(
+                        "channel.alpha[{i}] = {a} needs channel.burst ≥ {:.4} (α/(1 − α)) for a gilbert-elliott channel; burst is {b}",
+                        a / (1.0 - a)
+                    )));
+                }
+            }
+            Some(b)
+        }
+    };
+    Ok(Channel { model, burst, noise: length("channel.noise", f.noise.unwrap_or(0.0), true)? })
+}
+
+fn alphas(f: &FileChannel) -> Res<Vec<f64>> {
+    let alphas = f.alpha.clone().unwrap_or_else(|| vec![0.2, 0.5]);
+    if alphas.is_empty() {
+        return Err(InputError::new("channel.alpha = [] is empty: list at least one α in [0, 1]"));
+    }
+    for (i, &a) in alphas.iter().enumerate() {
+        check_alpha(&format!("channel.alpha[{i}]"), a)?;
+        if alphas[..i].contains(&a) {
+            return Err(InputError::new(format!(
+                "channel.alpha[{i}] = {a} repeats an earlier value: list each α once"
+            )));
+        }
+    }
+    Ok(alphas)
+}
+
+fn schemes(names: Option<Vec<String>>) -> Res<Vec<Scheme>> {
+    let Some(names) = names else { return Ok(Scheme::ALL.to_vec()) };
+    if names.is_empty() {
+        return Err(InputError::new(format!("schemes = [] is empty: list at least one of {}", Scheme::names())));
+    }
+    let mut v: Vec<Scheme> = Vec::new();
+    for (i, s) in names.iter().enumerate() {
+        let sc: Scheme = s.parse().map_err(|e| InputError::new(format!("schemes[{i}]: {e}")))?;
+        if v.contains(&sc) {
+            return Err(InputError::new(format!("schemes[{i}] = \"{s}\" is listed twice: list each scheme once")));
+        }
+        v.push(sc);
+    }
+    Ok(v)
+}
+
+impl Experiment {
+    /// Parses and validates an experiment; `origin` names it in messages, `default_name` is
+    /// used when the file has no `name`.
+    pub fn parse(text: &str, origin: &str, default_name: &str) -> Res<Experiment> {
+        Experiment::parse_with(text, origin, default_name, &[])
+    }
+
+    /// `parse` with `--set KEY=VALUE` overrides applied to the file first.
+    pub fn parse_with(text: &str, origin: &str, default_name: &str, sets: &[Set]) -> Res<Experiment> {
+        let mut doc: toml::Table = toml::from_str(text).map_err(|e| toml_error(origin, Some(text), e))?;
+        sets.iter().try_for_each(|s| s.apply(&mut doc))?;
+        // From the text when it is all there is, so that messages can say the line.
+        let f: FileSpec = if sets.is_empty() {
+            toml::from_str(text).map_err(|e| toml_error(origin, Some(text), e))?
+        } else {
+            doc.clone().try_into().map_err(|e| toml_error(&format!("{origin} with --set"), None, e))?
+        };
+        let name = f.name.unwrap_or_else(|| default_name.to_string());
+        check_name(&name)?;
+        let swarm = swarm_params(&f.swarm)?;
+        let alphas = alphas(&f.channel)?;
+        let schemes = schemes(f.schemes)?;
+        let channel = channel(&f.channel, &alphas)?;
+        let trials = check_trials(f.trials.unwrap_or(1000).into())?;
+        let seed = check_seed("seed", f.seed.unwrap_or(2015).into())?;
+        let (sweep, points) = sweep::points(f.sweep.as_ref(), &doc, &alphas, (&swarm, &channel))?;
+        Ok(Experiment {
+            name,
+            description: f.description.unwrap_or_default(),
+            trials,
+            seed,
+            schemes,
+            channel,
+            alphas,
+            backend: f.backend.unwrap_or(Backend::Auto),
+            precision: f.precision.unwrap_or(Precision::F32),
+            out: f.out,
+            swarm,
+            sweep,
+            points,
+        })
+    }
+
+    /// Reads an experiment file (with `--set` overrides); the name defaults to the file's stem.
+    pub fn load(path: &Path, sets: &[Set]) -> Res<Experiment> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| InputError::new(format!("cannot read experiment file {}: {e}", path.display())))?;
+        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("experiment");
+        Experiment::parse_with(&text, &path.display().to_string(), stem, sets)
+    }
+
+    /// The embedded default experiment.
+    pub fn default_experiment() -> Experiment {
+        Experiment::parse(DEFAULT_EXPERIMENT, "default experiment", "default").expect("the embedded default is valid")
+    }
+
+    /// The file at `path`, or the default experiment, with `--set` overrides.
+    pub fn load_or_default(path: Option<&Path>, sets: &[Set]) -> Res<Experiment> {
+        match path {
+            Some(p) => Experiment::load(p, sets),
+            None => Experiment::parse_with(DEFAULT_EXPERIMENT, "default experiment", "default", sets),
+        }
+    }
+
+    /// Where outputs go unless the command line says otherwise.
+    pub fn out_dir(&self) -> PathBuf {
+        self.out.clone().unwrap_or_else(|| Path::new("results").join(&self.name))
+    }
+
+    /// What the GPU engine does not compute yet, if some point of the experiment uses it.
+    pub fn gpu_unsupported(&self) -> Option<&'static str> {
+        self.points.iter().find_map(|p| {
+            if p.channel.model != ChannelModel::Bernoulli {
+                Some("channel.model = \"gilbert-elliott\"")
+            } else if p.channel.noise > 0.0 {
+                Some("channel.noise")
+            } else if p.swarm.conceal_horizon.is_some() {
+                Some("swarm.conceal_horizon")
+            } else if p.swarm.range.is_some() {
+                Some("swarm.range")
+            } else {
+                None
+            }
+        })
+    }
+
+    /// What the engines run: the cells point × α × scheme (point-major, then α), every trial.
+    pub fn plan(&self) -> Plan {
+        let points = self.points.iter().map(|p| Point { swarm: p.swarm.clone(), channel: p.channel }).collect();
+        let cells = (0..self.points.len())
+            .flat_map(|p| {
+                self.alphas
+                    .iter()
+                    .flat_map(move |&alpha| self.schemes.iter().map(move |&scheme| Cell::at(p, alpha, scheme)))
+            })
+            .collect();
+        Plan { points, cells, key: rng::key_of(self.seed), trials: 0..self.trials }
+    }
+
+    /// Robot-steps of the whole experiment: per point its ideal twin plus one lossy run per cell.
+    pub fn robot_steps(&self) -> u64 {
+        self.plan().robot_steps()
+    }
+}
