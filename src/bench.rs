@@ -7,10 +7,11 @@ use crate::model::conceal::LinkMemory;
 use crate::model::params::{Consts, SwarmParams};
 use crate::model::real::{Precision, Real};
 use crate::model::scheme::{with_memory, Scheme};
-use crate::report::plot::{LinePlot, Series};
-use crate::report::tables::{read_all, Layout, Record, SummaryRow};
-use crate::run::output::write_atomic;
-use crate::run::rebuild::read_manifest;
+use crate::report::figure_files;
+use crate::report::figures::Named;
+use crate::report::plot::{style_of, Figure, Panel, Series};
+use crate::report::tables::{read_all, GroupKey, Layout, Record, SummaryRow};
+use crate::run::rebuild::{add_files, COST_FIGURE};
 use crate::run::runner::{run_chunks, RunOptions};
 use crate::spec::Experiment;
 use anyhow::Result;
@@ -124,35 +125,42 @@ pub fn scheme_costs(calls: usize) -> Vec<SchemeCost> {
         .collect()
 }
 
-/// Cost against accuracy: each scheme at its nanoseconds per concealment, its mean l_mean at
-/// every α of the result folder `dir` (one point per α, joined). Writes
-/// `fig_cost_vs_accuracy.svg` into `dir` and returns its path.
+/// Cost against accuracy: one panel per α of the result folder `dir`, each scheme one point at
+/// its nanoseconds per concealment and its mean l_mean there. Adds `fig_cost_vs_accuracy`
+/// (SVG, PNG, PDF) to `dir` and returns the SVG's path.
 pub fn write_cost_plot(dir: &Path, costs: &[SchemeCost]) -> Result<PathBuf> {
-    let exp = read_manifest(dir)?.experiment;
-    let layout = Layout::of(&exp);
-    let summary: Vec<SummaryRow> = read_all(&dir.join(SummaryRow::FILE), &layout.sweep, layout.cells.iter().cloned())?;
-    let series = costs
-        .iter()
-        .filter_map(|c| {
-            let rows: Vec<&SummaryRow> = summary.iter().filter(|r| r.cell.scheme == c.scheme).collect();
-            let points: Vec<(f64, f64)> =
-                rows.iter().map(|r| (c.ns_conceal, r.l_mean.mean.unwrap_or(f64::NAN))).collect();
-            let alphas: Vec<String> = rows.iter().map(|r| crate::model::real::fmt_num(r.cell.alpha)).collect();
-            (!points.is_empty()).then(|| Series {
-                name: format!("{} (α {})", c.scheme.name(), alphas.join(", ")),
-                points,
-                band: Vec::new(),
+    add_files(dir, |m| {
+        let layout = Layout::of(&m.experiment);
+        let summary: Vec<SummaryRow> =
+            read_all(&dir.join(SummaryRow::FILE), &layout.sweep, layout.cells.iter().cloned())?;
+        let panels = layout
+            .groups
+            .iter()
+            .map(|g| {
+                let series = costs
+                    .iter()
+                    .filter_map(|c| {
+                        let row = summary.iter().find(|r| GroupKey::of(&r.cell) == *g && r.cell.scheme == c.scheme)?;
+                        let points = vec![(c.ns_conceal, row.l_mean.mean?)];
+                        Some(Series {
+                            label: c.scheme.name().into(),
+                            style: style_of(c.scheme),
+                            points,
+                            band: Vec::new(),
+                        })
+                    })
+                    .collect();
+                let (x, y) = ("ns per concealment (f32, one core)", "mean l_mean (d_u)");
+                Panel { scatter: true, ..Panel::lines(g.words(), x, y, series) }
             })
-        })
-        .collect();
-    let plot = LinePlot {
-        title: "cost against accuracy: ns per concealment and mean l_mean at each α".into(),
-        x_label: "ns per concealment (f32, one core)".into(),
-        y_label: "mean l_mean (units of d_u)".into(),
-        series,
-    };
-    let path = dir.join("fig_cost_vs_accuracy.svg");
-    let svg = plot.svg();
-    write_atomic(&path, |w| Ok(w.write_all(svg.as_bytes())?))?;
-    Ok(path)
+            .collect();
+        let figure = Figure::grid(
+            "Cost against accuracy",
+            panels,
+            3,
+            "Each point is a scheme: further left is cheaper, lower is closer to the lossless swarm.",
+        );
+        figure_files(&[Named { stem: COST_FIGURE.into(), figure, caption: String::new() }])
+    })?;
+    Ok(dir.join(format!("{COST_FIGURE}.svg")))
 }

@@ -286,6 +286,7 @@ pub struct TraceArgs {
     /// Loss probability, 0 to 1 (any, not only the experiment's).
     #[arg(long)]
     alpha: f64,
+    /// The concealment scheme of the lossy run.
     #[arg(long, value_enum)]
     scheme: Scheme,
     /// The sweep point, as `swarmplc show` numbers them (0: the first combination).
@@ -300,16 +301,16 @@ pub struct TraceArgs {
     /// Float type. Default: the experiment's.
     #[arg(long, value_enum)]
     precision: Option<Precision>,
-    /// Also draw the formation at these steps (comma-separated) into FILE.snapshots.svg
-    /// (FILE without its extension).
+    /// Also draw the formation at these steps (comma-separated) into FILE.snapshots.svg and
+    /// .png (FILE without its extension).
     #[arg(long, value_delimiter = ',')]
     snapshot: Vec<usize>,
 }
 
-/// Where `trace --out FILE --snapshot …` draws: FILE's stem with `.snapshots.svg`.
-pub fn snapshot_path(out: &Path) -> PathBuf {
+/// Where `trace --out FILE --snapshot …` draws: FILE's stem with `.snapshots.svg` and `.png`.
+fn snapshot_paths(out: &Path) -> [PathBuf; 2] {
     let stem = out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "trace".into());
-    out.with_file_name(format!("{stem}.snapshots.svg"))
+    ["svg", "png"].map(|ext| out.with_file_name(format!("{stem}.snapshots.{ext}")))
 }
 
 fn trace(a: TraceArgs) -> Result<()> {
@@ -330,8 +331,8 @@ fn trace(a: TraceArgs) -> Result<()> {
         .into());
     }
     check_alpha("--alpha", a.alpha)?;
-    let svg_path = (!a.snapshot.is_empty()).then(|| snapshot_path(&a.out));
-    for path in std::iter::once(&a.out).chain(&svg_path) {
+    let drawings = if a.snapshot.is_empty() { Vec::new() } else { snapshot_paths(&a.out).to_vec() };
+    for path in std::iter::once(&a.out).chain(&drawings) {
         if path.is_dir() {
             let msg = format!("{} is a folder: give --out a file path such as trace.csv", path.display());
             return Err(InputError::new(msg).into());
@@ -352,10 +353,12 @@ fn trace(a: TraceArgs) -> Result<()> {
         svg = crate::trace::write_trace(w, &request, p, &a.snapshot)?;
         Ok(())
     })?;
-    match (svg, svg_path) {
-        (Some(svg), Some(path)) => write_atomic(&path, |w| Ok(w.write_all(svg.as_bytes())?)),
-        _ => Ok(()),
+    if let (Some(svg), [svg_path, png_path]) = (svg, drawings.as_slice()) {
+        let png = crate::report::render::png(&svg)?;
+        write_atomic(svg_path, |w| Ok(w.write_all(svg.as_bytes())?))?;
+        write_atomic(png_path, |w| Ok(w.write_all(&png)?))?;
     }
+    Ok(())
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]

@@ -89,6 +89,11 @@ pub fn snapshots<R: Real>(rows: &[TraceRow<R>], steps: &[usize]) -> Vec<Snapshot
             let at: Vec<&TraceRow<R>> = rows.iter().filter(|r| r.step == s).collect();
             (!at.is_empty()).then(|| Snapshot {
                 step: s,
+                l_alpha: at
+                    .iter()
+                    .map(|r| (r.ideal[0] - r.lossy[0]).f64().hypot((r.ideal[1] - r.lossy[1]).f64()))
+                    .sum::<f64>()
+                    / at.len() as f64,
                 ideal: at.iter().map(|r| xy(r.ideal)).collect(),
                 lossy: at.iter().map(|r| xy(r.lossy)).collect(),
                 edges: at

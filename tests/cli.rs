@@ -20,20 +20,26 @@ fn written(dir: &Path) -> Vec<String> {
     v
 }
 
-/// What a run of SMALL writes.
-const SMALL_FILES: [&str; 11] = [
-    "accumulators.json",
-    "curves.csv",
-    "fig_est_err_vs_alpha.svg",
-    "fig_l_alpha_0.2.svg",
-    "fig_l_alpha_0.5.svg",
-    "fig_l_mean_vs_alpha.svg",
-    "manifest.json",
-    "pairs.csv",
-    "report.html",
-    "summary.csv",
-    "trials.csv",
-];
+/// The text of every <text> element of an SVG, trimmed.
+fn texts(svg: &str) -> Vec<String> {
+    svg.split("<text")
+        .skip(1)
+        .map(|t| t[t.find('>').unwrap() + 1..t.find("</text>").unwrap()].trim().to_string())
+        .collect()
+}
+
+/// What a run of SMALL writes: its tables, state and page, and five figures in three formats.
+fn small_files() -> Vec<String> {
+    let mut v: Vec<String> =
+        ["accumulators.json", "curves.csv", "manifest.json", "pairs.csv", "report.html", "summary.csv", "trials.csv"]
+            .map(String::from)
+            .to_vec();
+    for fig in ["fig_est_err_vs_alpha", "fig_improvement", "fig_l_alpha", "fig_l_mean_vs_alpha", "fig_profile"] {
+        v.extend(["pdf", "png", "svg"].map(|ext| format!("{fig}.{ext}")));
+    }
+    v.sort();
+    v
+}
 
 const SMALL: &str =
     "name = \"small\"\ntrials = 6\nschemes = [\"zoh\", \"eef\"]\n[swarm]\nsteps = 30\n[channel]\nalpha = [0.2, 0.5]\n";
@@ -63,7 +69,7 @@ fn a_run_writes_its_files_with_the_documented_columns() {
     let o = swarmplc(dir.path(), &["run", "small.toml", "--quiet"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let out = dir.path().join("results/small");
-    assert_eq!(written(&out), SMALL_FILES);
+    assert_eq!(written(&out), small_files());
     let trials = fs::read_to_string(out.join("trials.csv")).unwrap();
     let mut lines = trials.lines();
     assert_eq!(
@@ -85,6 +91,24 @@ fn a_run_writes_its_files_with_the_documented_columns() {
     assert_eq!(manifest["seed"], 2015);
     assert_eq!(manifest["robot_steps"], 6 * 5 * 30 * 10);
     assert!(manifest["robot_steps_per_s"].as_f64().unwrap() > 0.0);
+    assert_eq!(
+        manifest["command"],
+        serde_json::json!([env!("CARGO_BIN_EXE_swarmplc"), "run", "small.toml", "--quiet"])
+    );
+    let started = humantime::parse_rfc3339(manifest["started_utc"].as_str().unwrap()).unwrap();
+    let age = std::time::SystemTime::now().duration_since(started).unwrap();
+    assert!(age.as_secs() < 600, "started {age:?} ago");
+    // Every file but the manifest itself, each once.
+    let mut listed: Vec<String> =
+        manifest["files"].as_array().unwrap().iter().map(|f| f["name"].as_str().unwrap().to_string()).collect();
+    listed.push("manifest.json".into());
+    listed.sort();
+    assert_eq!(listed, small_files());
+    for ext in ["png", "pdf"] {
+        let bytes = fs::read(out.join(format!("fig_l_alpha.{ext}"))).unwrap();
+        let magic: &[u8] = if ext == "png" { b"\x89PNG" } else { b"%PDF" };
+        assert!(bytes.starts_with(magic), "fig_l_alpha.{ext} is a {ext}");
+    }
 }
 
 #[test]
@@ -121,7 +145,7 @@ fn an_existing_output_folder_is_refused_unless_forced_and_replaced_whole() {
     // --force replaces the result whole, with the new run's rows.
     let o = swarmplc(dir.path(), &["run", "small.toml", "--quiet", "--out", "out", "--force", "--seed", "8"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert_eq!(written(&dir.path().join("out")), SMALL_FILES);
+    assert_eq!(written(&dir.path().join("out")), small_files());
     assert_ne!(fs::read(dir.path().join("out/trials.csv")).unwrap(), before);
     assert_eq!(written(dir.path()), ["out"], "no staging folder or lock left behind");
 }
@@ -295,9 +319,14 @@ fn trace_draws_formation_snapshots() {
     assert!(o.status.success(), "{}", stderr(&o));
     let svg = fs::read_to_string(dir.path().join("t.snapshots.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("step 0") && svg.contains("step 10") && svg.contains("step 30"));
-    // 10 robots: 10 rings (ideal) and 10 dots (lossy) per panel; 20 neighbor edges at steps 0 and 10.
-    assert_eq!(svg.matches("r=\"5\"").count(), 30);
-    assert_eq!(svg.matches("<line").count(), 40);
+    let t = texts(&svg);
+    assert!(t.iter().any(|x| x == "step 0, l_α = 0") && t.contains(&"x (d_u)".into()), "axes and l_α: {t:?}");
+    // 10 robots: 10 rings (ideal) and 10 dots (lossy) per panel; 20 neighbor edges at steps 0
+    // and 10 (none at the last step, which chooses no neighbors).
+    assert_eq!(svg.matches("r=\"6\"").count(), 30);
+    assert_eq!(svg.matches("r=\"3\"").count(), 30);
+    assert_eq!(svg.matches("opacity=\"0.55\"").count(), 40);
+    assert!(fs::read(dir.path().join("t.snapshots.png")).unwrap().starts_with(b"\x89PNG"));
     let mut bad = args.to_vec();
     bad[11] = "0,31";
     bad.push("--force");
@@ -320,8 +349,19 @@ fn bench_schemes_plots_cost_against_accuracy() {
     for s in ["zoh", "linear", "ee", "eee", "eef", "eeef", "ekf", "kf-cv"] {
         assert!(out.lines().any(|l| l.split_whitespace().next() == Some(s)), "{s} missing:\n{out}");
     }
-    let svg = fs::read_to_string(dir.path().join("results/small/fig_cost_vs_accuracy.svg")).unwrap();
-    // The run has zoh and eef at α 0.2 and 0.5: two series of two points.
-    assert!(svg.contains("zoh (α 0.2, 0.5)") && svg.contains("eef (α 0.2, 0.5)"));
-    assert_eq!(svg.matches("<circle").count(), 4);
+    let out = dir.path().join("results/small");
+    let svg = fs::read_to_string(out.join("fig_cost_vs_accuracy.svg")).unwrap();
+    // The run has zoh and eef at α 0.2 and 0.5: a panel per α, each scheme one named point.
+    let t = texts(&svg);
+    let count = |s: &str| t.iter().filter(|x| *x == s).count();
+    assert!(count("α = 0.2") == 1 && count("α = 0.5") == 1, "{t:?}");
+    assert_eq!(count("zoh"), 2 + 1, "a name per point and one in the legend");
+    assert_eq!(count("eef"), 2 + 1);
+    // zoh's marker is a circle: one per panel and one in the legend.
+    assert_eq!(svg.matches("<circle").count(), 3);
+    // The folder's manifest lists the figure, and `report` keeps it.
+    let listed = |name: &str| fs::read_to_string(out.join("manifest.json")).unwrap().contains(&format!("\"{name}\""));
+    assert!(listed("fig_cost_vs_accuracy.png"));
+    assert!(swarmplc(dir.path(), &["report", "results/small", "--bootstrap", "50"]).status.success());
+    assert!(listed("fig_cost_vs_accuracy.svg") && out.join("fig_cost_vs_accuracy.pdf").is_file());
 }

@@ -200,14 +200,17 @@ fn the_gpu_engine_refuses_what_it_does_not_compute_and_auto_falls_back() {
 }
 
 #[test]
-fn every_shipped_experiment_parses() {
+fn every_shipped_experiment_parses_and_is_in_the_readme() {
+    let readme = fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
     let mut n = 0;
     for entry in fs::read_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/experiments")).unwrap() {
         let path = entry.unwrap().path();
         if path.extension().is_some_and(|e| e == "toml") {
             Experiment::load(&path, &[]).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            let name = path.file_name().unwrap().to_string_lossy();
+            assert!(readme.contains(&format!("| `{name}` |")), "README.md's table of experiments lacks {name}");
             n += 1;
         }
     }
-    assert_eq!(n, 8);
+    assert_eq!(n, 9);
 }

@@ -149,45 +149,103 @@ fn merged_shards_rebuild_the_same_statistics() {
     }
 }
 
+/// The claims rows of a report page: (claim, measured, statistic, verdict).
+fn claim_rows(page: &str) -> Vec<[String; 4]> {
+    let table = &page[page.find("claim of the paper").unwrap()..];
+    let table = &table[..table.find("</table>").unwrap()];
+    table
+        .split("<tr>")
+        .skip(1)
+        .map(|row| {
+            let cells: Vec<String> = row
+                .split("<td")
+                .skip(1)
+                .map(|c| {
+                    let c = &c[c.find('>').unwrap() + 1..];
+                    c[..c.find("</td>").unwrap()].to_string()
+                })
+                .collect();
+            [cells[0].clone(), cells[1].clone(), cells[2].clone(), cells[3].clone()]
+        })
+        .collect()
+}
+
+fn run_pc(d: &std::path::Path, name: &str, schemes: &str, alphas: &str) -> std::path::PathBuf {
+    let exp = format!(
+        "name = \"{name}\"\ntrials = 40\nschemes = [{schemes}]\n[swarm]\nsteps = 80\n[channel]\nalpha = [{alphas}]\n"
+    );
+    fs::write(d.join(format!("{name}.toml")), exp).unwrap();
+    let o = swarmplc(d, &["run", &format!("{name}.toml"), "--quiet", "--backend", "cpu", "--bootstrap", "200"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    d.join("results").join(name)
+}
+
 #[test]
 fn the_report_page_is_self_contained_and_states_the_paper_claims() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let exp = "name = \"pc\"\ntrials = 40\nschemes = [\"ee\", \"eee\", \"eef\", \"eeef\", \"ekf\"]\n[swarm]\nsteps = 80\n[channel]\nalpha = [0.2, 0.5]\n";
-    fs::write(d.join("pc.toml"), exp).unwrap();
-    let o = swarmplc(d, &["run", "pc.toml", "--quiet", "--backend", "cpu", "--bootstrap", "200"]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let out = d.join("results/pc");
+    let out = run_pc(d, "pc", "\"ee\", \"eee\", \"eef\", \"eeef\", \"ekf\"", "0.2, 0.5");
     let page = fs::read_to_string(out.join("report.html")).unwrap();
-    // Offline: no address but the SVG namespace.
-    assert!(!page.replace("http://www.w3.org/2000/svg", "").contains("http"));
-    assert_eq!(page.matches("<svg").count(), 4, "two curve plots and two sweep plots, inline");
-    // One row per (better, worse, α) claim, plus the α, lattice and cost claims.
-    assert_eq!(page.matches("keeps the swarm closer to the lossless one than").count(), 2 * 3 * 2);
-    for r in pairs_of(&out).iter().filter(|r| (r.a, r.b) == (Scheme::Eef, Scheme::Ekf)) {
-        let (d, p) = (r.mean_diff.unwrap(), r.p_holm.unwrap());
-        let want = if p >= 0.05 {
-            "not shown"
-        } else if d < 0.0 {
-            "supported"
-        } else {
-            "contradicted"
-        };
-        let row = page
-            .split("<tr>")
-            .find(|row| {
-                row.contains(&format!(
-                    "eef keeps the swarm closer to the lossless one than ekf (α = {})",
-                    r.group.alpha
-                ))
-            })
-            .unwrap();
-        assert!(row.contains(want), "{row} should say {want}");
-    }
-    assert!(page.contains("larger α hurts every scheme") && page.contains("form its lattice faster"));
-    for f in ["fig_l_alpha_0.2.svg", "fig_l_alpha_0.5.svg", "fig_l_mean_vs_alpha.svg", "fig_est_err_vs_alpha.svg"] {
+    // Offline: no address at all; every figure is one of the folder's files, with its copies.
+    assert!(!page.contains("http"));
+    let figures: Vec<&str> = page.split("<img src=\"").skip(1).map(|s| &s[..s.find('"').unwrap()]).collect();
+    assert_eq!(figures.len(), 5, "{figures:?}");
+    for f in &figures {
+        let stem = f.strip_suffix(".svg").unwrap();
         assert!(fs::read_to_string(out.join(f)).unwrap().starts_with("<svg"), "{f}");
+        assert!(out.join(format!("{stem}.png")).is_file() && out.join(format!("{stem}.pdf")).is_file(), "{stem}");
     }
+    assert!(page.contains("the paper's Fig. 2") || page.contains("paper's Fig. 2 at α = 0.2"));
+    // Per α: six l_mean claims and six convergence claims, then α and cost.
+    let rows = claim_rows(&page);
+    assert_eq!(rows.len(), 2 * (6 + 6) + 2);
+    let verdicts = ["supported", "contradicted", "no significant difference", "descriptive"];
+    assert!(rows.iter().all(|r| verdicts.contains(&r[3].as_str())), "{rows:?}");
+    // The l_mean verdicts from pairs.csv: the six raw Wilcoxon p of the family, Holm-adjusted
+    // here, against 0.05, signed by the mean difference.
+    let pairs = pairs_of(&out);
+    for alpha in [0.2, 0.5] {
+        let mut family = Vec::new();
+        for better in [Scheme::Eef, Scheme::Eeef] {
+            for worse in [Scheme::Ee, Scheme::Eee, Scheme::Ekf] {
+                let r = pairs
+                    .iter()
+                    .find(|r| r.group.alpha == alpha && [r.a, r.b].contains(&better) && [r.a, r.b].contains(&worse))
+                    .unwrap();
+                let diff = if r.a == better { r.mean_diff.unwrap() } else { -r.mean_diff.unwrap() };
+                family.push((better, worse, diff, r.p_wilcoxon.unwrap()));
+            }
+        }
+        let adjusted = holm(&family.iter().map(|f| f.3).collect::<Vec<_>>());
+        for ((better, worse, diff, _), h) in family.into_iter().zip(adjusted) {
+            let want = match (h < 0.05, diff < 0.0) {
+                (false, _) => "no significant difference",
+                (true, true) => "supported",
+                (true, false) => "contradicted",
+            };
+            let claim = format!("{better} keeps the swarm closer to its lossless twin than {worse} (α = {alpha})");
+            let row = rows.iter().find(|r| r[0] == claim).unwrap_or_else(|| panic!("no row {claim}"));
+            assert_eq!(row[3], want, "{row:?}: Holm p {h}");
+            assert!(row[2].contains("(family of 6)"), "{row:?}");
+        }
+    }
+    assert!(rows.iter().any(|r| r[0].starts_with("larger α hurts every scheme")));
+    assert!(rows.iter().any(|r| r[0].starts_with("eeef forms the lattice faster than ekf (α = 0.5)")));
+}
+
+#[test]
+fn a_claim_says_the_same_whatever_else_the_experiment_holds() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let small = claim_rows(&fs::read_to_string(run_pc(d, "a", "\"ee\", \"eef\"", "0.2").join("report.html")).unwrap());
+    let more = run_pc(d, "b", "\"zoh\", \"ee\", \"linear\", \"eef\", \"kf-cv\"", "0.1, 0.2, 0.7");
+    let more = claim_rows(&fs::read_to_string(more.join("report.html")).unwrap());
+    // eef against ee at α = 0.2, on l_mean and on convergence: the same measurement, p and verdict.
+    let at = |rows: &[[String; 4]]| -> Vec<[String; 4]> {
+        rows.iter().filter(|r| r[0].contains("(α = 0.2)")).cloned().collect()
+    };
+    assert_eq!(at(&small).len(), 2);
+    assert_eq!(at(&small), at(&more));
 }
 
 mod any_input {

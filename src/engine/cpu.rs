@@ -1,7 +1,7 @@
 //! The reference engine (MODEL.md §2, §5): the ideal twin once per trial, then every cell's
 //! lossy run against it. Trials run in parallel; each is a pure function of its index.
 
-use crate::engine::check_stop;
+use crate::engine::{check_stop, TRIALS_DONE};
 use crate::error::InputError;
 use crate::model::conceal::LinkMemory;
 use crate::model::diverge::{judge, Transition};
@@ -15,6 +15,7 @@ use crate::model::start::{initial_positions, TooDense};
 use crate::model::step::{form_err, in_range, l_alpha, robot_update, vadd, vnorm, vsub, Beliefs, V2};
 use rayon::prelude::*;
 use std::ops::Range;
+use std::sync::atomic::Ordering;
 
 /// Neighbors of each robot at a step (None: it did not move).
 pub type Neighbors = Option<(usize, usize)>;
@@ -39,7 +40,9 @@ pub fn run_chunk(plan: &Plan, precision: Precision, range: Range<u64>) -> anyhow
             .into_par_iter()
             .map(|t| {
                 check_stop()?;
-                run_trial(plan, &consts, t).map_err(|e| InputError::new(e.to_string()).into())
+                let r = run_trial(plan, &consts, t).map_err(|e| InputError::new(e.to_string()))?;
+                TRIALS_DONE.fetch_add(1, Ordering::Relaxed);
+                Ok(r)
             })
             .collect()
     }

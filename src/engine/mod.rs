@@ -11,11 +11,15 @@ use anyhow::Result;
 use gpu::{Gpu, GpuTiming};
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 
 /// The signal that asked the run to stop (0: none), set by `run::interrupt`: the engines give
 /// up the chunk they compute at its next trial (CPU) or submission (GPU).
 pub static STOP: AtomicUsize = AtomicUsize::new(0);
+
+/// Trials the engines have finished in this process, for progress: the CPU engine counts each
+/// trial as it ends, the GPU engine a chunk's trials when it is read back.
+pub static TRIALS_DONE: AtomicU64 = AtomicU64::new(0);
 
 /// Why an engine gave up a chunk: the run was asked to stop by signal `.0`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
@@ -169,7 +173,12 @@ impl Engine {
     ) -> Result<(Vec<TrialResult>, GpuTiming)> {
         match self {
             Engine::Cpu => Ok((cpu::run_chunk(plan, precision, range)?, GpuTiming::default())),
-            Engine::Gpu(g) => g.run_chunk(plan, range),
+            Engine::Gpu(g) => {
+                let trials = range.end - range.start;
+                let out = g.run_chunk(plan, range)?;
+                TRIALS_DONE.fetch_add(trials, Ordering::Relaxed);
+                Ok(out)
+            }
         }
     }
 }

@@ -4,8 +4,10 @@
 
 pub mod claims;
 pub mod curves;
+pub mod figures;
 pub mod page;
 pub mod plot;
+pub mod render;
 pub mod stats;
 pub mod summary;
 pub mod tables;
@@ -42,6 +44,21 @@ pub fn build(dir: &Path, exp: &Experiment, trials: Range<u64>, bootstrap: usize)
         OutFile::table::<SummaryRow>(&layout.sweep, &stats.summary)?,
         OutFile::table::<PairRow>(&layout.sweep, &stats.pairs)?,
     ];
-    files.extend(page::page(exp, &curves, &stats));
+    let figures = figures::figures(exp, &curves, &stats);
+    files.extend(figure_files(&figures)?);
+    files
+        .push(OutFile { name: "report.html".into(), bytes: page::page(exp, &stats, &figures, bootstrap).into_bytes() });
+    Ok(files)
+}
+
+/// Each figure as SVG, PNG and PDF.
+pub fn figure_files(figures: &[figures::Named]) -> Result<Vec<OutFile>> {
+    let mut files = Vec::new();
+    for f in figures {
+        let svg = f.figure.svg();
+        files.push(OutFile { name: format!("{}.png", f.stem), bytes: render::png(&svg)? });
+        files.push(OutFile { name: format!("{}.pdf", f.stem), bytes: render::pdf(&svg)? });
+        files.push(OutFile { name: format!("{}.svg", f.stem), bytes: svg.into_bytes() });
+    }
     Ok(files)
 }

@@ -1,157 +1,225 @@
-//! `report.html` and the figures: one self-contained page (inline SVG and CSS, no network)
-//! with the experiment, the plots, the summary and pairs tables, and the paper's claims set
-//! against the measurements.
+//! `report.html`: one page over the result folder, readable offline: the experiment in words,
+//! the paper's claims against the measurements, the figures (the folder's own SVG files, with
+//! their PNG and PDF copies), and the summary and paired comparisons in compact tables. Every
+//! string from the experiment is escaped by the template (maud).
 
-use crate::report::claims::claims;
-use crate::report::plot::{LinePlot, Series};
+use crate::model::real::fmt_num;
+use crate::report::claims::{claims, p_words, Verdict};
+use crate::report::figures::Named;
 use crate::report::summary::Stats;
-use crate::report::tables::{CurveRow, Record};
-use crate::report::OutFile;
+use crate::report::tables::Describe;
 use crate::spec::Experiment;
 use maud::{html, Markup, PreEscaped, DOCTYPE};
 
-/// l_α against step for each α (the paper's Fig. 2 and 3), with 95 % bands (±1.96 SEM).
-fn curve_plots(curves: &[CurveRow], exp: &Experiment) -> Vec<(String, LinePlot)> {
-    let nan = f64::NAN;
-    exp.alphas
-        .iter()
-        .map(|&alpha| {
-            let series = exp
-                .schemes
-                .iter()
-                .map(|&s| {
-                    let rows: Vec<&CurveRow> =
-                        curves.iter().filter(|r| r.cell.alpha == alpha && r.cell.scheme == s).collect();
-                    let pt = |r: &&CurveRow| (r.step as f64, r.l_mean.unwrap_or(nan), r.l_sem.unwrap_or(nan));
-                    Series {
-                        name: s.name().into(),
-                        points: rows.iter().map(|r| (pt(r).0, pt(r).1)).collect(),
-                        band: rows.iter().map(pt).map(|(x, y, e)| (x, y - 1.96 * e, y + 1.96 * e)).collect(),
-                    }
-                })
-                .collect();
-            let plot = LinePlot {
-                title: format!("l_α against step, α = {alpha} ({}; 95 % bands)", exp.name),
-                x_label: "step".into(),
-                y_label: "l_α (mean over trials, units of d_u)".into(),
-                series,
-            };
-            (format!("fig_l_alpha_{alpha}.svg"), plot)
-        })
-        .collect()
-}
+const STYLE: &str = "\
+body{font-family:system-ui,-apple-system,'Segoe UI',Roboto,'DejaVu Sans',sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222;line-height:1.45}\
+h1{margin-bottom:.2em}h2{margin-top:1.8em;border-bottom:1px solid #ddd;padding-bottom:.2em}\
+.scroll{max-width:100%;overflow-x:auto;margin:1em 0}\
+table{border-collapse:collapse;font-size:13px}td,th{border:1px solid #d4d4d4;padding:3px 7px;vertical-align:top}\
+th{background:#f3f3f3;text-align:left}td.n{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap}\
+td.t{text-align:left}figure{margin:1.5em 0}figure img{max-width:100%;height:auto;border:1px solid #eee}\
+figcaption{font-size:14px;color:#333;margin-top:.4em}details{margin:1.5em 0}summary{cursor:pointer;font-weight:600}.supported{color:#0a6b2b}.contradicted{color:#a4260b}\
+.muted{color:#666;font-size:13px}";
 
-/// l_mean and est_err against α per scheme, for sweeps.
-fn sweep_plots(stats: &Stats, exp: &Experiment) -> Vec<(String, LinePlot)> {
-    if exp.alphas.len() < 2 {
-        return Vec::new();
+/// A number for the page: three significant digits, in scientific notation when small or large.
+pub fn num(x: f64) -> String {
+    let a = x.abs();
+    if x == 0.0 {
+        "0".into()
+    } else if !(1e-3..1e5).contains(&a) {
+        format!("{x:.2e}").replace('-', "−")
+    } else {
+        let digits = (2 - a.log10().floor() as i32).clamp(0, 6) as usize;
+        format!("{x:.digits$}").replace('-', "−")
     }
-    let nan = f64::NAN;
-    let per = |band: bool| -> Vec<Series> {
-        exp.schemes
-            .iter()
-            .map(|&s| {
-                let rows: Vec<_> = stats.summary.iter().filter(|r| r.cell.scheme == s).collect();
-                let value = |r: &&crate::report::tables::SummaryRow| if band { r.l_mean.mean } else { r.est_err_mean };
-                Series {
-                    name: s.name().into(),
-                    points: rows.iter().map(|r| (r.cell.alpha, value(r).unwrap_or(nan))).collect(),
-                    band: if band {
-                        rows.iter()
-                            .map(|r| (r.cell.alpha, r.l_mean.ci_low.unwrap_or(nan), r.l_mean.ci_high.unwrap_or(nan)))
-                            .collect()
-                    } else {
-                        Vec::new()
-                    },
-                }
-            })
-            .collect()
-    };
-    vec![
-        (
-            "fig_l_mean_vs_alpha.svg".into(),
-            LinePlot {
-                title: format!("l_mean against α ({}; 95 % bootstrap CI)", exp.name),
-                x_label: "α".into(),
-                y_label: "l_mean".into(),
-                series: per(true),
-            },
-        ),
-        (
-            "fig_est_err_vs_alpha.svg".into(),
-            LinePlot {
-                title: format!("estimation error against α ({})", exp.name),
-                x_label: "α".into(),
-                y_label: "est_err_mean (units of d_u)".into(),
-                series: per(false),
-            },
-        ),
-    ]
 }
 
-/// A table's rows, numbers with a fraction shown to four decimals.
-fn html_table<T: Record>(rows: &[T]) -> Markup {
-    let shown = |v: String| {
-        v.parse::<f64>().ok().filter(|_| v.contains('.') || v.contains('e')).map(|x| format!("{x:.4}")).unwrap_or(v)
+fn opt(x: Option<f64>) -> String {
+    x.map(num).unwrap_or_else(|| "–".into())
+}
+
+/// "0.0123 [0.0101, 0.0150]".
+fn with_interval(v: Option<f64>, lo: Option<f64>, hi: Option<f64>) -> String {
+    match (v, lo, hi) {
+        (Some(v), Some(lo), Some(hi)) => format!("{} [{}, {}]", num(v), num(lo), num(hi)),
+        (v, _, _) => opt(v),
+    }
+}
+
+fn percent(x: Option<f64>) -> String {
+    x.map(|v| format!("{:.1} %", 100.0 * v)).unwrap_or_else(|| "–".into())
+}
+
+/// The experiment in words.
+fn described(exp: &Experiment) -> String {
+    let s = &exp.swarm;
+    let list = |v: Vec<String>| v.join(", ");
+    let sweep = if exp.sweep.is_empty() {
+        String::new()
+    } else {
+        let axes: Vec<String> = exp
+            .sweep
+            .iter()
+            .map(|a| format!("{} ∈ {{{}}}", a.column(), list(a.values.iter().map(|v| v.to_string()).collect())))
+            .collect();
+        format!(" Swept: {}, {} points in all.", axes.join("; "), exp.points.len())
     };
+    // A swept key's base value describes no cell: say "swept" instead.
+    let or_swept = |key: &str, text: String| {
+        if exp.sweep.iter().any(|a| a.key == format!("swarm.{key}")) {
+            format!("{key} swept")
+        } else {
+            text
+        }
+    };
+    format!(
+        "{} paired trials (seed {}) of a swarm of {} over {} of {}, with {} and {}, in the {}; packets are lost with \
+         probability α ∈ {{{}}}; schemes: {}.{sweep} Every scheme and α of a trial starts from the same positions and sees \
+         nested losses, so every comparison below is paired by trial.",
+        exp.trials,
+        exp.seed,
+        or_swept("robots", format!("{} robots", s.robots)),
+        or_swept("steps", format!("{} steps", s.steps)),
+        or_swept("dt", format!("T = {} s", fmt_num(s.dt))),
+        or_swept("gain_distance", format!("gain a = {} per second", fmt_num(s.gain_distance))),
+        or_swept("gain_angle", format!("gain k = {} per second", fmt_num(s.gain_angle))),
+        or_swept("frame", format!("{} frame", s.frame.name())),
+        list(exp.alphas.iter().map(|&a| fmt_num(a)).collect()),
+        list(exp.schemes.iter().map(|s| s.to_string()).collect()),
+    )
+}
+
+/// The cell's sweep coordinates, one table cell each.
+fn sweep_cells(sweep: &[(String, crate::spec::sweep::SweepValue)]) -> Markup {
+    html! { @for (_, v) in sweep { td.n { (v.to_string()) } } }
+}
+
+fn summary_table(exp: &Experiment, stats: &Stats) -> Markup {
+    let interval = |d: &Describe| with_interval(d.mean, d.ci_low, d.ci_high);
+    let iqm = |d: &Describe| with_interval(d.iqm, d.iqm_ci_low, d.iqm_ci_high);
     html! {
-        table {
-            tr { @for h in T::COLUMNS { th { (h) } } }
-            @for r in rows { tr { @for v in r.fields() { td { (shown(v)) } } } }
+        div.scroll { table {
+            tr {
+                @for a in &exp.sweep { th { (a.column()) } }
+                th { "α" } th { "scheme" } th { "l_mean, mean [95 % CI]" } th { "l_mean, IQM [95 % CI]" } th { "l_mean, median" }
+                th { "est_err, mean" } th { "converged" } th { "diverged" } th { "rank" }
+            }
+            @for r in &stats.summary {
+                tr {
+                    (sweep_cells(&r.cell.sweep))
+                    td.n { (fmt_num(r.cell.alpha)) } td.t { (r.cell.scheme.to_string()) }
+                    td.n { (interval(&r.l_mean)) } td.n { (iqm(&r.l_mean)) } td.n { (opt(r.l_mean.median)) }
+                    td.n { (opt(r.est_err_mean)) } td.n { (percent(r.converged_fraction)) } td.n { (percent(r.diverged_fraction)) }
+                    td.n { (r.rank) }
+                }
+            }
+        } }
+    }
+}
+
+fn pairs_table(exp: &Experiment, stats: &Stats) -> Markup {
+    html! {
+        div.scroll { table {
+            tr {
+                @for a in &exp.sweep { th { (a.column()) } }
+                th { "α" } th { "A" } th { "B" } th { "l_mean A − B [95 % CI]" } th { "Holm p" } th { "P(A < B)" } th { "wins / ties / losses of A" }
+            }
+            @for r in &stats.pairs {
+                tr {
+                    (sweep_cells(&r.group.sweep))
+                    td.n { (fmt_num(r.group.alpha)) } td.t { (r.a.to_string()) } td.t { (r.b.to_string()) }
+                    td.n { (with_interval(r.mean_diff, r.ci_low, r.ci_high)) }
+                    td.n { (r.p_holm.map(p_words).unwrap_or_else(|| "no test".into())) }
+                    td.n { (opt(r.prob_improvement)) }
+                    td.n { (r.wins) " / " (r.ties) " / " (r.losses) }
+                }
+            }
+        } }
+    }
+}
+
+/// Numbered figure `k` with its caption and its files.
+fn figure(k: usize, f: &Named) -> Markup {
+    html! {
+        figure {
+            a href={ (f.stem) ".png" } { img src={ (f.stem) ".svg" } alt=(f.figure.title) loading="lazy"; }
+            figcaption {
+                b { "Figure " (k) ". " } (f.caption) " "
+                span.muted { "(" a href={ (f.stem) ".svg" } { "SVG" } ", " a href={ (f.stem) ".png" } { "PNG" } ", " a href={ (f.stem) ".pdf" } { "PDF" } ")" }
+            }
         }
     }
 }
 
-const STYLE: &str = "body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}\
-table{border-collapse:collapse;font-size:12px;margin:1em 0}td,th{border:1px solid #ccc;padding:2px 6px;text-align:right}\
-th{background:#f4f4f4}figure{margin:1em 0}";
+/// Figures of more panels than this go under a fold, where they do not lengthen the page.
+const MAIN_PANELS: usize = 6;
+/// Tables of more rows than this, likewise.
+const MAIN_ROWS: usize = 40;
 
-/// The figures and `report.html` of an experiment from its curves and statistics. Every
-/// string from the experiment is escaped by the template; only the figures' own SVG is not.
-pub fn page(exp: &Experiment, curves: &[CurveRow], stats: &Stats) -> Vec<OutFile> {
-    let plots: Vec<(String, LinePlot)> = curve_plots(curves, exp).into_iter().chain(sweep_plots(stats, exp)).collect();
-    let figures: Vec<(String, String)> = plots.iter().map(|(file, plot)| (file.clone(), plot.svg())).collect();
-    let s = &exp.swarm;
-    let list = |v: Vec<String>| v.join(", ");
+/// A table of `rows` rows, under a fold when it is long.
+fn folded(rows: usize, table: Markup) -> Markup {
+    html! {
+        @if rows <= MAIN_ROWS { (table) } @else { details { summary { "Show all " (rows) " rows" } (table) } }
+    }
+}
+
+/// The page over the result folder, whose figures are `figures`.
+pub fn page(exp: &Experiment, stats: &Stats, figures: &[Named], resamples: usize) -> String {
+    let claims = claims(exp, stats, resamples);
+    let (main, detail): (Vec<&Named>, Vec<&Named>) = figures.iter().partition(|f| f.figure.panels() <= MAIN_PANELS);
     let page = html! {
         (DOCTYPE)
         html lang="en" {
             head {
                 meta charset="utf-8";
+                meta name="viewport" content="width=device-width, initial-scale=1";
                 title { "swarmplc: " (exp.name) }
                 style { (PreEscaped(STYLE)) }
             }
             body {
                 h1 { (exp.name) }
-                p { (exp.description) }
+                @if !exp.description.is_empty() { p { (exp.description) } }
+                p { (described(exp)) }
                 p {
-                    (exp.trials) " paired trials, seed " (exp.seed) ", " (s.robots) " robots, " (s.steps) " steps of T = " (s.dt)
-                    " s, gains a = " (s.gain_distance) ", k = " (s.gain_angle) ", frame " (s.frame.name())
-                    "; packets lost with probability α ∈ {" (list(exp.alphas.iter().map(|a| a.to_string()).collect())) "}; schemes "
-                    (list(exp.schemes.iter().map(|s| s.to_string()).collect()))
-                    ". l_α is the mean distance between the lossy swarm and its lossless twin, in units of the spacing d_u. \
-                     Every scheme and α of a trial sees the same start and nested losses, so the comparisons below are paired."
+                    "l_α is the mean distance between the lossy swarm and its lossless twin, in units of the spacing d_u; \
+                     l_mean is its mean over the steps of a trial. A trial whose l_α passes "
+                    (fmt_num(exp.swarm.diverge_limit)) " d_u diverged and is frozen (MODEL.md §6); the statistics include it."
                 }
-                h2 { "Paper against measurement" }
-                p { "A verdict of \"supported\" or \"contradicted\" needs a Holm-adjusted paired p below 0.05; the rest is descriptive." }
-                table {
+                h2 { "The paper's claims against this experiment" }
+                p.muted {
+                    "Each claim is a family of paired Wilcoxon signed-rank tests, Holm-adjusted within the family; a verdict \
+                     of supported or contradicted needs an adjusted p below 0.05, otherwise there is no significant difference."
+                }
+                div.scroll { table {
                     tr { th { "claim of the paper" } th { "measured" } th { "statistic" } th { "verdict" } }
-                    @for c in claims(exp, &stats.pairs, &stats.summary) {
-                        tr { td { (c.claim) } td { (c.measured) } td { (c.statistic) } td { (c.verdict) } }
+                    @for c in &claims {
+                        @let class = match c.verdict { Verdict::Supported => "supported", Verdict::Contradicted => "contradicted", _ => "" };
+                        tr { td.t { (c.claim) } td.t { (c.measured) } td.t { (c.statistic) } td class={ "t " (class) } { (c.verdict.words()) } }
+                    }
+                } }
+                h2 { "Figures" }
+                @for (k, f) in main.iter().enumerate() { (figure(k + 1, f)) }
+                @if !detail.is_empty() {
+                    details {
+                        summary {
+                            "Small multiples: every " (if exp.sweep.is_empty() { "α" } else { "point and α" })
+                            " in its own panel (" (detail.len()) " figures; open a figure for full size)"
+                        }
+                        @for (k, f) in detail.iter().enumerate() { (figure(main.len() + k + 1, f)) }
                     }
                 }
-                h2 { "Figures" }
-                @for (file, svg) in &figures { figure { (PreEscaped(svg)) figcaption { (file) } } }
                 h2 { "Summary" }
-                (html_table(&stats.summary))
-                h2 { "Paired comparisons (l_mean)" }
-                (html_table(&stats.pairs))
-                p { "Column meanings: README.md. Generated by swarmplc " (env!("CARGO_PKG_VERSION")) "." }
+                p.muted { "Per cell over " (exp.trials) " trials; intervals are 95 % percentile bootstraps. Every column: summary.csv." }
+                (folded(stats.summary.len(), summary_table(exp, stats)))
+                h2 { "Paired comparisons" }
+                p.muted {
+                    "Per trial, l_mean of A minus l_mean of B (negative: A kept the swarm closer); Holm within each "
+                    (if exp.sweep.is_empty() { "α" } else { "point and α" }) ". Every column: pairs.csv."
+                }
+                (folded(stats.pairs.len(), pairs_table(exp, stats)))
+                p.muted { "The columns of every table are explained in README.md. Generated by swarmplc " (env!("CARGO_PKG_VERSION")) "." }
             }
         }
     };
-    let mut files: Vec<OutFile> =
-        figures.into_iter().map(|(name, svg)| OutFile { name, bytes: svg.into_bytes() }).collect();
-    files.push(OutFile { name: "report.html".into(), bytes: (page.into_string() + "\n").into_bytes() });
-    files
+    page.into_string() + "\n"
 }

@@ -271,16 +271,11 @@ impl CellKey {
     pub fn same_group(&self, o: &CellKey) -> bool {
         self.sweep == o.sweep && self.alpha == o.alpha
     }
-
-    /// The sweep values in words: "dt 0.05, " (nothing without a sweep).
-    pub fn point(&self) -> String {
-        self.sweep.iter().map(|(k, v)| format!("{k} {v}, ")).collect()
-    }
 }
 
 impl fmt::Display for CellKey {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}alpha {}, scheme {}", self.point(), fmt_num(self.alpha), self.scheme)
+        write!(f, "{}, scheme {}", GroupKey::of(self), self.scheme)
     }
 }
 
@@ -585,6 +580,11 @@ impl GroupKey {
     /// The sweep values in words: "dt 0.05, " (nothing without a sweep).
     pub fn point(&self) -> String {
         self.sweep.iter().map(|(k, v)| format!("{k} {v}, ")).collect()
+    }
+
+    /// For a reader: "dt 0.05, α = 0.2".
+    pub fn words(&self) -> String {
+        format!("{}α = {}", self.point(), fmt_num(self.alpha))
     }
 }
 

@@ -5,6 +5,7 @@ use crate::run::integrity::FileRecord;
 use crate::run::shard::Shard;
 use crate::spec::Experiment;
 use serde::{Deserialize, Serialize};
+use std::time::SystemTime;
 
 pub const MANIFEST: &str = "manifest.json";
 
@@ -49,6 +50,13 @@ pub struct MergedShard {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Manifest {
     pub swarmplc_version: String,
+    /// When this run or merge began, UTC (RFC 3339, to the second); empty in folders of
+    /// swarmplc before 0.2, which did not record it.
+    #[serde(default)]
+    pub started_utc: String,
+    /// The command line that made the folder (empty before 0.2).
+    #[serde(default)]
+    pub command: Vec<String>,
     /// The resolved experiment, every default filled in.
     pub experiment: Experiment,
     pub seed: u64,
@@ -63,7 +71,9 @@ pub struct Manifest {
 }
 
 impl Manifest {
+    /// The manifest of a folder whose making began at `started`, by this process.
     pub fn new(
+        started: SystemTime,
         experiment: &Experiment,
         shard: Option<Shard>,
         trial_range: [u64; 2],
@@ -72,6 +82,8 @@ impl Manifest {
     ) -> Manifest {
         Manifest {
             swarmplc_version: env!("CARGO_PKG_VERSION").into(),
+            started_utc: humantime::format_rfc3339_seconds(started).to_string(),
+            command: std::env::args().collect(),
             experiment: experiment.clone(),
             seed: experiment.seed,
             trials: experiment.trials,

@@ -16,6 +16,7 @@ use crate::run::shard::Shard;
 use crate::spec::Experiment;
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
+use std::time::SystemTime;
 
 struct Part {
     dir: PathBuf,
@@ -82,6 +83,7 @@ fn check_set(parts: &mut [Part]) -> Result<(), InputError> {
 
 /// Merges the shard folders `dirs` into `target`.
 pub fn merge(dirs: &[PathBuf], target: &Path, force: bool, bootstrap: usize) -> Result<PathBuf> {
+    let started = SystemTime::now();
     if dirs.is_empty() {
         return Err(InputError::new("merge: give the shard folders to merge").into());
     }
@@ -133,7 +135,7 @@ pub fn merge(dirs: &[PathBuf], target: &Path, force: bool, bootstrap: usize) -> 
         .map(|p| MergedShard { dir: p.dir.display().to_string(), shard: p.shard, engine: p.manifest.engine().cloned() })
         .collect();
     let records = FileRecord::all(out.stage(), &[MANIFEST])?;
-    let manifest = Manifest::new(&exp, None, [0, exp.trials], Origin::Merge { merged_from }, records);
+    let manifest = Manifest::new(started, &exp, None, [0, exp.trials], Origin::Merge { merged_from }, records);
     write_json(&out.path(MANIFEST), &manifest, true)?;
     out.commit()
 }

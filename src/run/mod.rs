@@ -10,6 +10,7 @@ pub mod lock;
 pub mod manifest;
 pub mod merge;
 pub mod output;
+pub mod progress;
 pub mod rebuild;
 pub mod runner;
 pub mod shard;

@@ -30,7 +30,7 @@ pub struct Staged {
 /// Names a swarmplc folder holds: its tables and files, figures, and the temporary names
 /// `write_atomic` uses (dot files).
 fn ours(name: &str) -> bool {
-    const FILES: [&str; 9] = [
+    const FILES: [&str; 8] = [
         "trials.csv",
         "curves.csv",
         "summary.csv",
@@ -39,7 +39,6 @@ fn ours(name: &str) -> bool {
         "accumulators.json",
         "checkpoint.json",
         "manifest.json",
-        "fig_cost_vs_accuracy.svg",
     ];
     FILES.contains(&name) || name.starts_with("fig_") || name.starts_with('.')
 }

@@ -18,16 +18,16 @@ use crate::run::integrity::{digest, hex, FileRecord};
 use crate::run::json::{read_json, write_json};
 use crate::run::manifest::{EngineInfo, Manifest, Origin, MANIFEST};
 use crate::run::output::{write_atomic, write_files, Staged};
+use crate::run::progress::watch;
 use crate::run::shard::{chunks_from, describe, shard_plan, Shard};
 use crate::spec::Experiment;
 use anyhow::{Context, Result};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use sha2::{Digest, Sha256};
 use std::borrow::Cow;
 use std::fs::{File, OpenOptions};
 use std::io::{BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::time::{Instant, SystemTime};
 
 /// Tests set this to a chunk number to make a run fail right after that chunk's checkpoint,
 /// as a lost device would.
@@ -228,6 +228,7 @@ fn start(
 /// interrupted after its first chunk keeps its finished chunks for `--resume`.
 pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
     let RunRequest { exp, target, force, resume, shard, opts } = req;
+    let started = SystemTime::now();
     crate::run::interrupt::install();
     let mut out = Staged::begin(target, force, resume)?;
     let engine = Engine::open(&EngineRequest {
@@ -245,56 +246,46 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
         out.keep_on_failure();
     }
     let total = plan.trials.end - plan.trials.start;
-    let bar = if opts.quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr())
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} trials  {per_sec}  ETA {eta}")
-            .expect("valid template")
-            .progress_chars("=> "),
-    );
-    bar.set_position(next_trial - plan.trials.start);
     // A cell has converged while its form_err stays below 0.05 of its point's spacing.
     let converged_below: Vec<f64> =
         plan.cells.iter().map(|c| CONVERGED_PER_SPACING * plan.point(c).swarm.spacing).collect();
     let fault: Option<usize> = std::env::var(FAULT_AFTER_CHUNK).ok().and_then(|v| v.parse().ok());
     let (mut chunks_done, mut done) = (0usize, next_trial);
     let begun = Instant::now();
-    let result = run_chunks(&engine, &plan, next_trial, exp.precision, &opts, |chunk| {
-        let rows: Vec<TrialRow> = chunk
-            .iter()
-            .flat_map(|t| {
-                (0..t.cells.len()).map(|c| TrialRow::new(t.trial, &layout.cells[c], &t.cells[c], converged_below[c]))
-            })
-            .collect();
-        let mut bytes = Vec::new();
-        write_rows(&mut bytes, &rows)?;
-        trials.append(&bytes, rows.len() as u64)?;
-        chunk.iter().for_each(|t| curves.add(t));
-        done = chunk.last().map_or(done, |t| t.trial + 1);
-        // The rows reach the disk before the checkpoint that counts them.
-        trials.sync()?;
-        let c = Checkpoint {
-            experiment: Cow::Borrowed(&experiment),
-            shard,
-            next_trial: done,
-            trials_csv_bytes: trials.bytes,
-            trials_csv_rows: trials.rows,
-            trials_csv_sha256: hex(trials.hasher.clone().finalize()),
-            curves: Cow::Borrowed(&curves),
-        };
-        write_json(&out.path(CHECKPOINT), &c, false)?;
-        out.keep_on_failure();
-        bar.inc(chunk.len() as u64);
-        chunks_done += 1;
-        if fault == Some(chunks_done) {
-            anyhow::bail!("injected fault after chunk {chunks_done} ({FAULT_AFTER_CHUNK})");
-        }
-        Ok(())
+    let result = watch(opts.quiet, total, next_trial - plan.trials.start, || {
+        run_chunks(&engine, &plan, next_trial, exp.precision, &opts, |chunk| {
+            let rows: Vec<TrialRow> = chunk
+                .iter()
+                .flat_map(|t| {
+                    (0..t.cells.len())
+                        .map(|c| TrialRow::new(t.trial, &layout.cells[c], &t.cells[c], converged_below[c]))
+                })
+                .collect();
+            let mut bytes = Vec::new();
+            write_rows(&mut bytes, &rows)?;
+            trials.append(&bytes, rows.len() as u64)?;
+            chunk.iter().for_each(|t| curves.add(t));
+            done = chunk.last().map_or(done, |t| t.trial + 1);
+            // The rows reach the disk before the checkpoint that counts them.
+            trials.sync()?;
+            let c = Checkpoint {
+                experiment: Cow::Borrowed(&experiment),
+                shard,
+                next_trial: done,
+                trials_csv_bytes: trials.bytes,
+                trials_csv_rows: trials.rows,
+                trials_csv_sha256: hex(trials.hasher.clone().finalize()),
+                curves: Cow::Borrowed(&curves),
+            };
+            write_json(&out.path(CHECKPOINT), &c, false)?;
+            out.keep_on_failure();
+            chunks_done += 1;
+            if fault == Some(chunks_done) {
+                anyhow::bail!("injected fault after chunk {chunks_done} ({FAULT_AFTER_CHUNK})");
+            }
+            Ok(())
+        })
     });
-    bar.finish_and_clear();
     let engine_info = result.map_err(|e| {
         let kept = (done - plan.trials.start, total, out.stage().display());
         let stopped = e.chain().find_map(|c| c.downcast_ref::<Stopped>()).copied();
@@ -339,7 +330,7 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
         robot_steps_per_s: if wall_s > 0.0 { robot_steps as f64 / wall_s } else { 0.0 },
     };
     let records = FileRecord::all(out.stage(), &[MANIFEST])?;
-    let manifest = Manifest::new(exp, shard, [plan.trials.start, plan.trials.end], origin, records);
+    let manifest = Manifest::new(started, exp, shard, [plan.trials.start, plan.trials.end], origin, records);
     write_json(&out.path(MANIFEST), &manifest, true)?;
     let out = out.commit()?;
     Ok(RunReport { out, wall_s, robot_steps })

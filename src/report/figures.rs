@@ -1,0 +1,529 @@
+//! Which figures an experiment gets, built from its tables:
+//! - l_α against step, one panel per (point, α): the paper's Fig. 2 and 3;
+//! - for α and every numeric swept key with two values or more, l_mean against it with its
+//!   bootstrap intervals and the diverged fraction in a strip beneath, and est_err against it;
+//! - a performance profile (the fraction of trials with l_mean ≤ τ) and the matrix of
+//!   probabilities of improvement between schemes, one panel per (point, α);
+//! - with one swept key, a regime map per pair of schemes: the probability of improvement at
+//!   every (value, α).
+//!
+//! Panels per (point, α) are small multiples in one figure, a row per point, up to
+//! `MAX_PANELS`; beyond that each point gets its own figure.
+
+use crate::model::real::fmt_num;
+use crate::model::scheme::Scheme;
+use crate::report::plot::{style_of, Figure, Panel, Series, YScale};
+use crate::report::summary::Stats;
+use crate::report::tables::{CurveRow, GroupKey, Layout, SummaryRow};
+use crate::spec::sweep::SweepValue;
+use crate::spec::Experiment;
+
+/// A figure with its file stem and the caption the page gives it.
+pub struct Named {
+    pub stem: String,
+    pub figure: Figure,
+    pub caption: String,
+}
+
+impl Named {
+    /// A figure of the panels of `set`: its stem and title gain the set's point, if it has one.
+    fn of_set(
+        exp: &Experiment,
+        set: &Set,
+        stem: &str,
+        title: &str,
+        panels: Vec<Panel>,
+        note: impl Into<String>,
+        caption: String,
+    ) -> Named {
+        let title = with_point(&format!("{title}: {}", exp.name), &set.words);
+        Named {
+            stem: format!("{stem}{}", set.suffix),
+            figure: Figure::grid(title, panels, columns(exp), note),
+            caption,
+        }
+    }
+}
+
+const COLUMNS: usize = 3;
+const BOOTSTRAP_NOTE: &str = "Bands: 95 % bootstrap interval of the mean.";
+
+/// Panels of one figure at most, before it splits into one figure per point.
+const MAX_PANELS: usize = 30;
+
+/// "_dt-0.05_robots-10" for a point of a sweep, "" without one.
+fn suffix(exp: &Experiment, p: usize) -> String {
+    exp.sweep.iter().zip(&exp.points[p].values).map(|(a, v)| format!("_{}-{v}", a.column())).collect()
+}
+
+/// The groups of one figure, with its file suffix and the point it is of, in words.
+struct Set {
+    suffix: String,
+    words: String,
+    /// (index into `Layout::groups`, point index, the group).
+    groups: Vec<(usize, usize, GroupKey)>,
+}
+
+/// One set of every group, or, past `MAX_PANELS`, one set per point.
+fn sets(exp: &Experiment, layout: &Layout) -> Vec<Set> {
+    let per_point = exp.alphas.len();
+    let of = |p: usize| (p * per_point..(p + 1) * per_point).map(move |g| (g, p, layout.groups[g].clone()));
+    if layout.groups.len() <= MAX_PANELS {
+        let groups = (0..exp.points.len()).flat_map(of).collect();
+        return vec![Set { suffix: String::new(), words: String::new(), groups }];
+    }
+    (0..exp.points.len())
+        .map(|p| Set { suffix: suffix(exp, p), words: point_words(exp, p), groups: of(p).collect() })
+        .collect()
+}
+
+/// Panels to a row: one row per point where α has few values.
+fn columns(exp: &Experiment) -> usize {
+    if exp.alphas.len() <= 5 {
+        exp.alphas.len()
+    } else {
+        COLUMNS
+    }
+}
+
+/// A panel's title: its point (when the figure holds several) and α.
+fn panel_title(exp: &Experiment, set: &Set, p: usize, alpha: f64) -> String {
+    let point = if set.words.is_empty() && !exp.sweep.is_empty() { point_words(exp, p) + ", " } else { String::new() };
+    format!("{point}α = {}", fmt_num(alpha))
+}
+
+/// An l_α panel's title, with the paper's figure it matches (the paper's swarm and channel at
+/// α = 0.2 or 0.5).
+fn l_alpha_title(exp: &Experiment, set: &Set, p: usize, alpha: f64) -> String {
+    let paper = Experiment::default_experiment();
+    let is_paper = exp.points[p].swarm == paper.swarm && exp.points[p].channel == paper.channel;
+    match paper_figure(alpha).filter(|_| is_paper) {
+        Some(f) => format!("{} (the paper's {f})", panel_title(exp, set, p, alpha)),
+        None => panel_title(exp, set, p, alpha),
+    }
+}
+
+/// "dt = 0.05, robots = 10" (empty without a sweep).
+fn point_words(exp: &Experiment, p: usize) -> String {
+    exp.sweep
+        .iter()
+        .zip(&exp.points[p].values)
+        .map(|(a, v)| format!("{} = {v}", a.column()))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn with_point(title: &str, words: &str) -> String {
+    if words.is_empty() {
+        title.to_string()
+    } else {
+        format!("{title}, {words}")
+    }
+}
+
+/// The paper's figure at α, if it has one.
+fn paper_figure(alpha: f64) -> Option<&'static str> {
+    if alpha == 0.2 {
+        Some("Fig. 2")
+    } else if alpha == 0.5 {
+        Some("Fig. 3")
+    } else {
+        None
+    }
+}
+
+fn l_alpha(exp: &Experiment, curves: &[CurveRow], set: &Set) -> Named {
+    let nan = f64::NAN;
+    let panels = set
+        .groups
+        .iter()
+        .map(|(_, p, g)| {
+            let series = exp
+                .schemes
+                .iter()
+                .map(|&s| {
+                    let rows: Vec<&CurveRow> =
+                        curves.iter().filter(|r| GroupKey::of(&r.cell) == *g && r.cell.scheme == s).collect();
+                    let at = |r: &&CurveRow| (r.step as f64, r.l_mean.unwrap_or(nan), r.l_sem.unwrap_or(nan));
+                    Series {
+                        label: s.to_string(),
+                        style: style_of(s),
+                        points: rows.iter().map(|r| (at(r).0, at(r).1)).collect(),
+                        band: rows.iter().map(at).map(|(x, y, e)| (x, (y - 1.96 * e).max(0.0), y + 1.96 * e)).collect(),
+                    }
+                })
+                .collect();
+            // The axis is judged on the last nine tenths of the run, not the rise from 0.
+            let from = exp.points[*p].swarm.steps as f64 / 10.0;
+            Panel {
+                y: YScale::AutoFrom(from),
+                ..Panel::lines(l_alpha_title(exp, set, *p, g.alpha), "step", "l_α, mean over trials (d_u)", series)
+            }
+        })
+        .collect();
+    let words = &set.words;
+    let papers: Vec<String> =
+        exp.alphas.iter().filter_map(|&a| paper_figure(a).map(|f| format!("{f} at α = {}", fmt_num(a)))).collect();
+    let beside =
+        if papers.is_empty() { String::new() } else { format!(" Ours beside the paper's {}.", papers.join(" and ")) };
+    Named::of_set(
+        exp,
+        set,
+        "fig_l_alpha",
+        "l_α against step",
+        panels,
+        format!("Bands: 95 % interval of the mean over the {} trials (±1.96 SEM).", exp.trials),
+        format!(
+            "l_α, the mean distance between the lossy swarm and its lossless twin (units of d_u), against the step, averaged \
+             over {} paired trials{}; one panel per {}, bands the 95 % interval of the mean (±1.96 standard errors). A log \
+             axis is used when the values span more than two decades.{beside}",
+            exp.trials,
+            if words.is_empty() { String::new() } else { format!(" at {words}") },
+            if exp.sweep.is_empty() || !words.is_empty() { "α" } else { "point and α, a row per point" }
+        ),
+    )
+}
+
+/// An axis that can be drawn against: α, or a numeric swept key.
+struct Versus {
+    name: String,
+    /// Which sweep axis (None: α).
+    axis: Option<usize>,
+}
+
+fn versus(exp: &Experiment) -> Vec<Versus> {
+    let mut v = Vec::new();
+    if exp.alphas.len() >= 2 {
+        v.push(Versus { name: "alpha".into(), axis: None });
+    }
+    for (i, a) in exp.sweep.iter().enumerate() {
+        if a.values.len() >= 2 && a.values.iter().all(|x| matches!(x, SweepValue::Num(_))) {
+            v.push(Versus { name: a.column().to_string(), axis: Some(i) });
+        }
+    }
+    v
+}
+
+/// The value of `vs` in a summary row, and the row's other coordinates in words.
+fn split(r: &SummaryRow, vs: &Versus) -> (f64, String) {
+    let mut others: Vec<String> = Vec::new();
+    let mut x = r.cell.alpha;
+    for (i, (k, v)) in r.cell.sweep.iter().enumerate() {
+        match (vs.axis == Some(i), v) {
+            (true, SweepValue::Num(n)) => x = *n,
+            _ => others.push(format!("{k} = {v}")),
+        }
+    }
+    if vs.axis.is_some() {
+        others.push(format!("α = {}", fmt_num(r.cell.alpha)));
+    }
+    (x, others.join(", "))
+}
+
+/// A value and its interval (low, high), any of them missing.
+type WithInterval = (Option<f64>, Option<f64>, Option<f64>);
+
+/// The panels against `vs`: one per combination of the other coordinates, each series a
+/// scheme through `value` with its interval as a band, each with its strip of the diverged
+/// fraction.
+fn against(
+    exp: &Experiment,
+    stats: &Stats,
+    vs: &Versus,
+    y_label: &str,
+    value: &dyn Fn(&SummaryRow) -> WithInterval,
+) -> Vec<(Panel, Panel)> {
+    let mut panels: Vec<(String, Vec<Series>, Vec<Series>)> = Vec::new();
+    let empty = || -> Vec<Series> {
+        exp.schemes
+            .iter()
+            .map(|&s| Series { label: s.to_string(), style: style_of(s), points: Vec::new(), band: Vec::new() })
+            .collect()
+    };
+    for r in &stats.summary {
+        let (x, others) = split(r, vs);
+        let at = panels.iter().position(|p| p.0 == others).unwrap_or_else(|| {
+            panels.push((others.clone(), empty(), empty()));
+            panels.len() - 1
+        });
+        let k = exp.schemes.iter().position(|&s| s == r.cell.scheme).expect("a scheme of the experiment");
+        let (v, lo, hi) = value(r);
+        if let Some(v) = v {
+            panels[at].1[k].points.push((x, v));
+            if let (Some(lo), Some(hi)) = (lo, hi) {
+                panels[at].1[k].band.push((x, lo, hi));
+            }
+        }
+        panels[at].2[k].points.push((x, r.diverged_fraction.unwrap_or(0.0)));
+    }
+    let x_label = if vs.axis.is_none() { "α (loss probability)".to_string() } else { vs.name.clone() };
+    // A swept key on a geometric grid (dt = 0.025 … 0.4) reads on a log axis.
+    let xs = stats.summary.iter().map(|r| split(r, vs).0);
+    let (lo, hi) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+    let x_log = vs.axis.is_some() && lo > 0.0 && hi / lo >= 8.0;
+    panels
+        .into_iter()
+        .map(|(title, mut main, mut strip)| {
+            for s in main.iter_mut().chain(strip.iter_mut()) {
+                s.points.sort_by(|a, b| a.0.total_cmp(&b.0));
+                s.band.sort_by(|a, b| a.0.total_cmp(&b.0));
+            }
+            let strip = Panel {
+                y: YScale::Fixed(0.0, 1.0),
+                strip: true,
+                x_log,
+                ..Panel::lines("", &x_label, "diverged fraction", strip)
+            };
+            (Panel { x_log, ..Panel::lines(title, &x_label, y_label, main) }, strip)
+        })
+        .collect()
+}
+
+/// Rows of panels, `COLUMNS` wide, each row of panels followed by the row of their strips when
+/// `strips`.
+fn rows_of(panels: Vec<(Panel, Panel)>, strips: bool) -> Vec<Vec<Panel>> {
+    let mut rows = Vec::new();
+    for chunk in panels.chunks(COLUMNS) {
+        rows.push(chunk.iter().map(|p| p.0.clone()).collect());
+        if strips {
+            rows.push(chunk.iter().map(|p| p.1.clone()).collect());
+        }
+    }
+    rows
+}
+
+fn summaries(exp: &Experiment, stats: &Stats) -> Vec<Named> {
+    let mut out = Vec::new();
+    for vs in versus(exp) {
+        let l = against(exp, stats, &vs, "l_mean, mean over trials (d_u)", &|r| {
+            (r.l_mean.mean, r.l_mean.ci_low, r.l_mean.ci_high)
+        });
+        let x = if vs.axis.is_none() { "α".to_string() } else { vs.name.clone() };
+        // The strips only where some trial diverged: a row of flat zeros says less than a word.
+        let diverged = stats.summary.iter().any(|r| r.diverged_fraction.is_some_and(|f| f > 0.0));
+        let limit = fmt_num(exp.swarm.diverge_limit);
+        let (note, strips) = if diverged {
+            (
+                format!("{BOOTSTRAP_NOTE} Strips: the fraction of trials that diverged."),
+                format!(
+                    "beneath each panel the fraction of trials whose lossy swarm diverged (l_α beyond {limit} d_u, \
+                     MODEL.md §6), which the means include at their frozen values"
+                ),
+            )
+        } else {
+            (format!("{BOOTSTRAP_NOTE} No trial diverged."), format!("no trial diverged (l_α beyond {limit} d_u)"))
+        };
+        out.push(Named {
+            stem: format!("fig_l_mean_vs_{}", vs.name),
+            figure: Figure { title: format!("l_mean against {x}: {}", exp.name), rows: rows_of(l, diverged), note },
+            caption: format!(
+                "l_mean, the mean over steps 1 … S of l_α, averaged over {} paired trials, against {x}; bands the 95 % \
+                 percentile-bootstrap interval of the mean; {strips}. A log axis, where the values span more than two \
+                 decades, cannot show zeros (α = 0 loses nothing).",
+                exp.trials,
+            ),
+        });
+        let e = against(exp, stats, &vs, "est_err, mean over trials (d_u)", &|r| {
+            (r.est_err_mean, r.est_err_ci_low, r.est_err_ci_high)
+        });
+        out.push(Named {
+            stem: format!("fig_est_err_vs_{}", vs.name),
+            figure: Figure {
+                title: format!("estimation error against {x}: {}", exp.name),
+                rows: rows_of(e, false),
+                note: BOOTSTRAP_NOTE.into(),
+            },
+            caption: format!(
+                "est_err, the error |ĉ − p| of the concealed positions pooled over every lost packet of a trial, averaged \
+                 over the trials that lost one, against {x}; bands the 95 % percentile-bootstrap interval of the mean."
+            ),
+        });
+    }
+    out
+}
+
+/// The Wilson 95 % interval of a proportion k/n.
+fn wilson(k: usize, n: usize) -> (f64, f64) {
+    let (n, p, z) = (n as f64, k as f64 / n.max(1) as f64, 1.96f64);
+    let d = 1.0 + z * z / n;
+    let c = (p + z * z / (2.0 * n)) / d;
+    let h = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / d;
+    ((c - h).max(0.0), (c + h).min(1.0))
+}
+
+fn profile(exp: &Experiment, stats: &Stats, set: &Set) -> Named {
+    let schemes = exp.schemes.len();
+    let panels = set
+        .groups
+        .iter()
+        .map(|&(gi, p, ref g)| {
+            let cols = &stats.columns[gi * schemes..(gi + 1) * schemes];
+            let all = cols.iter().flat_map(|c| c.l_mean.iter().copied()).filter(|v| *v > 0.0);
+            let (lo, hi) = all.fold((f64::INFINITY, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
+            let taus: Vec<f64> = if hi > 0.0 {
+                let (a, b) = (lo.log10(), hi.log10().max(lo.log10() + 1e-9));
+                (0..=48).map(|k| 10f64.powf(a + (b - a) * k as f64 / 48.0)).collect()
+            } else {
+                Vec::new()
+            };
+            let series = exp
+                .schemes
+                .iter()
+                .zip(cols)
+                .map(|(&s, c)| {
+                    let n = c.l_mean.len();
+                    let at = |t: f64| c.l_mean.iter().filter(|&&v| v <= t).count();
+                    Series {
+                        label: s.to_string(),
+                        style: style_of(s),
+                        points: taus.iter().map(|&t| (t, at(t) as f64 / n.max(1) as f64)).collect(),
+                        band: taus
+                            .iter()
+                            .map(|&t| {
+                                let (l, h) = wilson(at(t), n);
+                                (t, l, h)
+                            })
+                            .collect(),
+                    }
+                })
+                .collect();
+            Panel {
+                x_log: true,
+                y: YScale::Fixed(0.0, 1.0),
+                ..Panel::lines(
+                    panel_title(exp, set, p, g.alpha),
+                    "τ: l_mean threshold (d_u)",
+                    "fraction of trials with l_mean ≤ τ",
+                    series,
+                )
+            }
+        })
+        .collect();
+    Named::of_set(
+        exp,
+        set,
+        "fig_profile",
+        "performance profile",
+        panels,
+        "Bands: Wilson 95 % interval of the fraction.",
+        format!(
+            "Performance profile: the fraction of the {} trials whose l_mean is at most τ, against τ on a log axis (higher \
+             and further left is better); bands the Wilson 95 % interval of the fraction. A curve that stays low at large τ \
+             has trials that ran away.",
+            exp.trials
+        ),
+    )
+}
+
+/// P(A better than B) in group g, from the pair (A, B) or (B, A) of `pairs.csv`.
+fn prob_improvement(stats: &Stats, g: &GroupKey, a: Scheme, b: Scheme) -> Option<f64> {
+    stats.pairs.iter().filter(|r| r.group == *g).find_map(|r| {
+        if (r.a, r.b) == (a, b) {
+            r.prob_improvement
+        } else if (r.a, r.b) == (b, a) {
+            r.prob_improvement.map(|v| 1.0 - v)
+        } else {
+            None
+        }
+    })
+}
+
+fn improvement(exp: &Experiment, stats: &Stats, set: &Set) -> Named {
+    let panels = set
+        .groups
+        .iter()
+        .map(|(_, p, g)| {
+            let mut cells = Vec::new();
+            for &a in &exp.schemes {
+                for &b in &exp.schemes {
+                    let v = if a == b { 0.5 } else { prob_improvement(stats, g, a, b).unwrap_or(0.5) };
+                    cells.push((a.to_string(), b.to_string(), v));
+                }
+            }
+            Panel {
+                cells,
+                ..Panel::lines(panel_title(exp, set, *p, g.alpha), "scheme B", "A (rows) better than B", Vec::new())
+            }
+        })
+        .collect();
+    Named::of_set(
+        exp,
+        set,
+        "fig_improvement",
+        "probability of improvement",
+        panels,
+        "P(l_mean of A < l_mean of B) + ½ P(equal), paired by trial. Blue: the row's scheme is better; vermillion: worse.",
+        format!(
+            "Probability of improvement: for each pair of schemes, the probability that the row's scheme keeps the swarm \
+             closer to its lossless twin than the column's in the same trial (ties count half), over {} paired trials. \
+             0.5 is no better than chance.",
+            exp.trials
+        ),
+    )
+}
+
+/// The pairs a regime map shows: every pair up to six, else each scheme against the first
+/// (the experiment's baseline).
+fn map_pairs(schemes: &[Scheme]) -> Vec<(Scheme, Scheme)> {
+    let all: Vec<(Scheme, Scheme)> =
+        schemes.iter().enumerate().flat_map(|(i, &a)| schemes[i + 1..].iter().map(move |&b| (a, b))).collect();
+    if all.len() <= 6 {
+        all
+    } else {
+        schemes[1..].iter().map(|&b| (schemes[0], b)).collect()
+    }
+}
+
+/// With exactly one swept key: per pair of schemes, P(A better than B) at every (value, α).
+fn regime_map(exp: &Experiment, layout: &Layout, stats: &Stats) -> Option<Named> {
+    let [axis] = exp.sweep.as_slice() else { return None };
+    if exp.schemes.len() < 2 {
+        return None;
+    }
+    let key = axis.column();
+    let panels = map_pairs(&exp.schemes)
+        .into_iter()
+        .map(|(a, b)| {
+            let cells = layout
+                .groups
+                .iter()
+                .map(|g| {
+                    let row = g.sweep.first().map_or(String::new(), |(_, v)| format!("{key} {v}"));
+                    (row, format!("α {}", fmt_num(g.alpha)), prob_improvement(stats, g, a, b).unwrap_or(0.5))
+                })
+                .collect();
+            Panel { cells, ..Panel::lines(format!("P({a} better than {b})"), "α", key, Vec::new()) }
+        })
+        .collect();
+    Some(Named {
+        stem: format!("fig_regimes_{key}"),
+        figure: Figure::grid(
+            format!("where each scheme wins, {key} × α: {}", exp.name),
+            panels,
+            COLUMNS,
+            "P(l_mean of A < l_mean of B) + ½ P(equal), paired by trial. Blue: A is better; vermillion: B is.",
+        ),
+        caption: format!(
+            "Regime map: for each pair of schemes A, B, the probability that A keeps the swarm closer to its lossless \
+             twin than B in the same trial (ties count half), at every {key} (rows) and α (columns), over {} paired \
+             trials each. 0.5 is no better than chance; pairs.csv has the tests.",
+            exp.trials
+        ),
+    })
+}
+
+/// Every figure of the experiment.
+pub fn figures(exp: &Experiment, curves: &[CurveRow], stats: &Stats) -> Vec<Named> {
+    let layout = Layout::of(exp);
+    let sets = sets(exp, &layout);
+    let mut out: Vec<Named> = sets.iter().map(|set| l_alpha(exp, curves, set)).collect();
+    out.extend(summaries(exp, stats));
+    out.extend(regime_map(exp, &layout, stats));
+    for set in &sets {
+        out.push(profile(exp, stats, set));
+        if exp.schemes.len() >= 2 {
+            out.push(improvement(exp, stats, set));
+        }
+    }
+    out
+}
