@@ -62,7 +62,7 @@ pub fn bench(
         })?;
         std::hint::black_box(checksum);
         let row = BenchRow {
-            engine: engine.name(),
+            engine: engine.label(),
             trials: exp.trials,
             robot_steps: exp.robot_steps(),
             best_s: start.elapsed().as_secs_f64(),
@@ -119,7 +119,7 @@ pub fn scheme_costs(calls: usize) -> Vec<SchemeCost> {
     Scheme::ALL
         .into_iter()
         .map(|s| {
-            let (ns_conceal, ns_arrival) = with_memory!(s, f32, cost(calls));
+            let (ns_conceal, ns_arrival) = with_memory!(s, f32, cost::<f32>(calls));
             SchemeCost { scheme: s, ns_conceal, ns_arrival, words_per_link: 2 * s.memory_words() }
         })
         .collect()

@@ -3,7 +3,7 @@
 
 use crate::bench::{bench, bench_experiment, scheme_costs, write_cost_plot, BenchRow};
 use crate::engine::gpu::{list_adapters, Gpu};
-use crate::engine::{Backend, Engine, EngineRequest, DEFAULT_GPU_MEMORY_MIB};
+use crate::engine::{Backend, CpuEngine, Engine, EngineRequest, DEFAULT_GPU_MEMORY_MIB};
 use crate::error::InputError;
 use crate::model::conceal::predict_after;
 use crate::model::params::{Consts, SwarmParams};
@@ -135,10 +135,14 @@ fn check_threads(threads: Option<usize>) -> Result<Option<usize>, InputError> {
 pub struct RunArgs {
     #[command(flatten)]
     experiment: ExperimentArgs,
-    /// Engine: cpu (the reference), gpu (any adapter, software included), auto (a hardware GPU
-    /// when there is one, else the CPU). Default: the file's, else auto.
+    /// Engine: cpu, gpu (any adapter, software included), auto (a hardware GPU when there is
+    /// one, else the CPU). Default: the file's, else auto.
     #[arg(long, value_enum)]
     backend: Option<Backend>,
+    /// CPU engine: simd (trials in vector lanes) or reference (one trial at a time, the
+    /// readable twin of MODEL.md). The same bytes either way.
+    #[arg(long, value_enum, default_value = "simd")]
+    engine: CpuEngine,
     /// Number of trials, 1 to 2^32. Default: the file's, else 1000.
     #[arg(long)]
     trials: Option<i128>,
@@ -198,7 +202,14 @@ fn run(a: RunArgs) -> Result<()> {
         None => exp.out_dir(),
     });
     let threads = check_threads(a.threads)?;
-    let opts = RunOptions { chunk: a.chunk, threads, quiet: a.quiet, bootstrap: a.bootstrap, ..a.gpu.options()? };
+    let opts = RunOptions {
+        chunk: a.chunk,
+        threads,
+        quiet: a.quiet,
+        bootstrap: a.bootstrap,
+        cpu_engine: a.engine,
+        ..a.gpu.options()?
+    };
     let report =
         run_experiment(RunRequest { exp: &exp, target: &target, force: a.force, resume: a.resume, shard, opts })?;
     if !a.quiet {
@@ -407,7 +418,7 @@ fn bench_command(a: BenchArgs) -> Result<()> {
     }
     let mut engines = Vec::new();
     if a.backend != BenchBackend::Gpu {
-        engines.push(Engine::Cpu);
+        engines.extend([Engine::Cpu(CpuEngine::Simd), Engine::Cpu(CpuEngine::Reference)]);
     }
     if a.backend != BenchBackend::Cpu {
         let req = EngineRequest {
@@ -415,12 +426,17 @@ fn bench_command(a: BenchArgs) -> Result<()> {
             gpu_unsupported: None,
             adapter: opts.adapter.clone(),
             precision: a.precision,
+            cpu: CpuEngine::default(),
             quiet: true,
         };
         engines.push(Engine::open(&req)?);
     }
     for e in &engines {
-        println!("{}: {}", e.name(), with_threads(opts.threads, || e.device())?);
+        let how = match e {
+            Engine::Cpu(c) => format!(", {}", c.describe(a.precision)),
+            Engine::Gpu(_) => String::new(),
+        };
+        println!("{}: {}{how}", e.label(), with_threads(opts.threads, || e.device())?);
     }
     println!(
         "scheme {}, {}, alpha 0.2, 10 robots, 210 steps; a trial is 2 runs (ideal twin + lossy); best of {}",
@@ -429,7 +445,7 @@ fn bench_command(a: BenchArgs) -> Result<()> {
         a.repeat
     );
     println!(
-        "{:>7} {:>6} {:>12} {:>9} {:>14} {:>9} {:>10} {:>11}",
+        "{:>7} {:>9} {:>12} {:>9} {:>14} {:>9} {:>10} {:>11}",
         "trials", "engine", "robot-steps", "wall_s", "robot-steps/s", "upload_s", "compute_s", "readback_s"
     );
     for &n in &sizes {
@@ -443,7 +459,7 @@ fn bench_command(a: BenchArgs) -> Result<()> {
                 format!("{:>9} {:>10} {:>11}", "-", "-", "-")
             };
             println!(
-                "{:>7} {:>6} {:>12.4e} {:>9.4} {:>14.4e} {}",
+                "{:>7} {:>9} {:>12.4e} {:>9.4} {:>14.4e} {}",
                 r.trials,
                 r.engine,
                 r.robot_steps as f64,
@@ -452,8 +468,9 @@ fn bench_command(a: BenchArgs) -> Result<()> {
                 gpu_split
             );
         }
-        if rows.len() == 2 {
-            println!("{:>7} gpu/cpu rate ratio {:.3}", n, rows[1].rate() / rows[0].rate());
+        // Ratios of rates measured side by side, against the first engine (simd, or the GPU alone).
+        for r in &rows[1..] {
+            println!("{:>7} {}/{} rate ratio {:.3}", n, r.engine, rows[0].engine, r.rate() / rows[0].rate());
         }
     }
     Ok(())
@@ -476,7 +493,7 @@ fn bench_schemes(
     }
     let costs = scheme_costs(20_000_000);
     println!(
-        "per scheme, f32, one thread; robot-steps/s on the CPU engine, {trials} trials, alpha 0.2, best of {repeat}"
+        "per scheme, f32, one thread; robot-steps/s on the simd CPU engine, {trials} trials, alpha 0.2, best of {repeat}"
     );
     println!(
         "{:>7} {:>13} {:>12} {:>15} {:>14} {:>16}",
@@ -486,7 +503,7 @@ fn bench_schemes(
         println!("wrote {}", write_cost_plot(dir, &costs)?.display());
     }
     for c in costs {
-        let row = bench(&Engine::Cpu, &bench_experiment(trials, c.scheme), precision, opts, repeat)?;
+        let row = bench(&Engine::Cpu(CpuEngine::Simd), &bench_experiment(trials, c.scheme), precision, opts, repeat)?;
         let threads = opts.threads.unwrap_or_else(rayon::current_num_threads);
         println!(
             "{:>7} {:>13.2} {:>12.2} {:>15} {:>14.4e} {:>16.1}",

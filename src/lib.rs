@@ -4,7 +4,7 @@
 //!
 //! The folders depend downwards only: `model` on nothing, `engine` on `model`, `spec` on both,
 //! `report` on `model` and `spec`, `run` on all of them; the commands (`cli`, `bench`, `trace`,
-//! `validate`) sit on top.
+//! `validate`) sit on top; `simd` (the run-time choice of instruction set) serves any of them.
 
 pub mod bench;
 pub mod cli;
@@ -13,6 +13,7 @@ pub mod error;
 pub mod model;
 pub mod report;
 pub mod run;
+pub mod simd;
 pub mod spec;
 pub mod trace;
 pub mod validate;

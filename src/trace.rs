@@ -1,6 +1,6 @@
 //! `swarmplc trace`: one trial of one (α, scheme) cell, every robot at every step.
 
-use crate::engine::cpu::{ideal_twin, lossy_run, Neighbors, Observer};
+use crate::engine::reference::{ideal_twin, lossy_run, Neighbors, Observer};
 use crate::error::InputError;
 use crate::model::params::Consts;
 use crate::model::plan::{Cell, Plan};

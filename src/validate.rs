@@ -1,8 +1,8 @@
 //! `swarmplc validate`: the GPU engine held to the CPU f32 reference on the same trials, check
 //! by check (the tolerances of the GPU issue). The GPU tests run exactly these checks.
 
-use crate::engine::cpu::{self, LossyState};
 use crate::engine::gpu::{Gpu, StepState};
+use crate::engine::reference::{self, LossyState};
 use crate::error::InputError;
 use crate::model::conceal::{predict_after, LinkMemory};
 use crate::model::outcome::TrialResult;
@@ -54,7 +54,7 @@ pub fn validate(gpu: &Gpu, exp: &Experiment, trials: u64) -> Result<Validation> 
     let plan = exp.plan();
     let mut checks = vec![philox(gpu)?, schemes(gpu, &plan)?, one_step(gpu, &plan)?];
     let (g, _) = gpu.run_chunk(&plan, 0..trials)?;
-    let c = cpu::run_chunk(&plan, Precision::F32, 0..trials).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let c = reference::run_chunk(&plan, Precision::F32, 0..trials).map_err(|e| anyhow::anyhow!("{e}"))?;
     checks.push(draws(&g, &c));
     checks.push(early_steps(&g, &c));
     checks.push(curves(&plan, &g, &c));
@@ -186,7 +186,8 @@ fn one_step(gpu: &Gpu, plan: &Plan) -> Result<Check> {
         let one = Plan { cells: vec![Cell { point: 0, ..*cell }], ..plan.at_point(cell.point) };
         let (cell, swarm) = (&one.cells[0], &one.points[0].swarm);
         for s in STEP_STATES.into_iter().filter(|&s| s < swarm.steps) {
-            let CpuSteps { states, after, margins } = with_memory!(cell.scheme, f32, cpu_states(&one, cell, trials, s));
+            let CpuSteps { states, after, margins } =
+                with_memory!(cell.scheme, f32, cpu_states::<f32>(&one, cell, trials, s));
             let got = gpu.step_from(&one, 0, &states, s)?;
             for t in 0..trials as usize {
                 for i in 0..swarm.robots {

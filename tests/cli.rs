@@ -283,18 +283,25 @@ fn bench_reports_a_rate() {
     let o = swarmplc(dir.path(), &["bench", "--trials", "16,32", "--repeat", "1"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let out = stdout(&o);
-    // A row per batch size: 16 trials × 2 runs × 10 robots × 210 steps robot-steps.
-    let row = |trials: &str, steps: &str| {
-        out.lines().any(|l| {
+    // A row per batch size and CPU engine: 16 trials × 2 runs × 10 robots × 210 steps
+    // robot-steps; then the ratio of the two engines' rates.
+    let rate = |trials: &str, engine: &str, steps: &str| {
+        out.lines().find_map(|l| {
             let w: Vec<&str> = l.split_whitespace().collect();
-            w.len() >= 5
-                && w[0] == trials
-                && w[1] == "cpu"
-                && w[2] == steps
-                && w[4].parse::<f64>().is_ok_and(|r| r > 0.0)
+            (w.len() >= 5 && w[0] == trials && w[1] == engine && w[2] == steps).then(|| w[4].parse::<f64>().unwrap())
         })
     };
-    assert!(row("16", "6.7200e4") && row("32", "1.3440e5"), "{out}");
+    for (trials, steps) in [("16", "6.7200e4"), ("32", "1.3440e5")] {
+        let simd = rate(trials, "simd", steps).unwrap_or_else(|| panic!("no simd row for {trials}: {out}"));
+        let reference = rate(trials, "reference", steps).unwrap_or_else(|| panic!("no reference row: {out}"));
+        assert!(simd > 0.0 && reference > 0.0, "{out}");
+        let ratio = out
+            .lines()
+            .find_map(|l| l.strip_prefix(&format!("{trials:>7} reference/simd rate ratio ")))
+            .unwrap_or_else(|| panic!("no ratio line for {trials}: {out}"));
+        let ratio: f64 = ratio.parse().unwrap();
+        assert!((ratio - reference / simd).abs() < 2e-3 * ratio.max(1.0), "{ratio} against {reference}/{simd}");
+    }
 }
 
 #[test]

@@ -5,7 +5,7 @@ use nalgebra::{Matrix2, Matrix3, RowVector2, RowVector3, Vector2, Vector3};
 use rand::{rngs::StdRng, Rng, SeedableRng};
 use swarmplc::model::conceal::*;
 use swarmplc::model::params::{Consts, SwarmParams};
-use swarmplc::model::scheme::{predict_history, Scheme};
+use swarmplc::model::scheme::Scheme;
 
 const EPS: f64 = 1e-6;
 
@@ -120,13 +120,21 @@ fn eef_guards_fall_back_to_linear() {
 
 #[test]
 fn too_short_a_memory_holds() {
+    let k = k64();
+    fn lost<const S: u8>(h: [f64; 4], len: f64, k: &Consts<f64>) -> f64 {
+        History::<f64, S> { h, len }.advance(None, k)
+    }
+    const LINEAR: u8 = Scheme::Linear as u8;
+    const EEF: u8 = Scheme::Eef as u8;
+    const EEEF: u8 = Scheme::Eeef as u8;
+    const EE: u8 = Scheme::Ee as u8;
     let h = [0.0, 0.0, 1.0, 2.0];
-    assert_eq!(predict_history(Scheme::Linear, &h, 1, EPS), 2.0);
-    assert_eq!(predict_history(Scheme::Linear, &h, 2, EPS), 3.0);
+    assert_eq!(lost::<LINEAR>(h, 1.0, &k), 2.0);
+    assert_eq!(lost::<LINEAR>(h, 2.0, &k), 3.0);
     let h = [1.0, 2.0, 4.0, 8.0];
-    assert_eq!(predict_history(Scheme::Eef, &h, 3, EPS), 8.0);
-    assert_eq!(predict_history(Scheme::Eeef, &h, 3, EPS), 8.0);
-    assert_eq!(predict_history(Scheme::Ee, &[0.0, 0.0, 0.0, 0.5], 1, EPS), 0.5);
+    assert_eq!(lost::<EEF>(h, 3.0, &k), 8.0);
+    assert_eq!(lost::<EEEF>(h, 3.0, &k), 8.0);
+    assert_eq!(lost::<EE>([0.0, 0.0, 0.0, 0.5], 1.0, &k), 0.5);
 }
 
 #[test]

@@ -4,8 +4,8 @@
 
 mod common;
 
-use swarmplc::engine::cpu::{ideal_twin, run_chunk};
-use swarmplc::engine::Engine;
+use swarmplc::engine::reference::{ideal_twin, run_chunk};
+use swarmplc::engine::{CpuEngine, Engine};
 use swarmplc::model::outcome::TrialResult;
 use swarmplc::model::params::{Consts, Frame, SwarmParams};
 use swarmplc::model::plan::{Cell, Plan};
@@ -51,23 +51,28 @@ fn with_infinite_gains_a_robot_jumps_to_the_target() {
     let p = SwarmParams { gain_distance: 1e6, gain_angle: 1e6, ..SwarmParams::defaults(3) };
     let k = Consts::<f64>::new(&p);
     let h = 0.75f64.sqrt();
+    let moved = |r1: V2<f64>, r2: V2<f64>| {
+        let (delta, moves) = move_delta(r1, r2, &k);
+        assert!(moves, "a pair apart moves the robot");
+        delta
+    };
     let side = |r1: V2<f64>, t: V2<f64>, q: V2<f64>| t[0] * (q[1] - r1[1]) - t[1] * (q[0] - r1[0]);
     for (r1, r2) in [([1.0, -0.2], [0.4, 0.9]), ([-2.0, 0.5], [-1.0, -0.7]), ([3.0, 3.0], [4.0, 3.0])] {
         let t = vsub(r2, r1);
         let m = [(r1[0] + r2[0]) / 2.0, (r1[1] + r2[1]) / 2.0];
-        let got = move_delta(r1, r2, &k).unwrap();
+        let got = moved(r1, r2);
         assert!((vnorm(vsub(got, r1)) - vnorm(vsub(got, r2))).abs() < 1e-12, "on the bisector");
         assert!((vnorm(vsub(got, m)) - h).abs() < 1e-12, "height √3/2");
         assert!(side(r1, t, got) * side(r1, t, [0.0, 0.0]) > 0.0, "on the robot's side");
     }
     // A pair one spacing apart: the rotation by −60° about r1 (the side of the origin).
     let (r1, r2) = ([3.0, 3.0], [4.0, 3.0]);
-    let got = move_delta(r1, r2, &k).unwrap();
+    let got = moved(r1, r2);
     assert!(vnorm(vsub(got, [3.5, 3.0 - h])) < 1e-12, "{got:?}");
     // The robot on the line through the pair: (p_i − m)·ν = 0 keeps ν = (−t_y, t_x)/|t|.
-    let got = move_delta([0.0, 1.0], [0.0, -1.0], &k).unwrap();
+    let got = moved([0.0, 1.0], [0.0, -1.0]);
     assert!(vnorm(vsub(got, [h, 0.0])) < 1e-12, "{got:?}");
-    assert_eq!(move_delta([1.0, 1.0], [1.0, 1.0], &k), None, "|t| = 0: no move");
+    assert_eq!(move_delta([1.0, 1.0], [1.0, 1.0], &k), ([0.0; 2], false), "|t| = 0: no move");
 }
 
 #[test]
@@ -88,12 +93,13 @@ fn f32_and_f64_agree_early_in_a_lossy_run() {
 }
 
 /// `trials.csv` and `curves.csv` of the plan's trials as one run writes them.
+/// `trials.csv` and `curves.csv` of a run, as the run writes them.
 fn run_bytes(engine: &Engine, exp: &Experiment, opts: RunOptions) -> Vec<u8> {
     let (plan, layout) = (exp.plan(), Layout::of(exp));
     let mut bytes = Vec::new();
     write_header::<TrialRow, _>(&mut bytes, &layout.sweep).unwrap();
     let mut curves = Curves::new(&plan);
-    run_chunks(engine, &plan, 0, Precision::F32, &opts, |ts| {
+    run_chunks(engine, &plan, 0, exp.precision, &opts, |ts| {
         let rows: Vec<TrialRow> = ts
             .iter()
             .flat_map(|t| layout.cells.iter().zip(&t.cells).map(|(c, r)| TrialRow::new(t.trial, c, r, 0.05)))
@@ -105,6 +111,40 @@ fn run_bytes(engine: &Engine, exp: &Experiment, opts: RunOptions) -> Vec<u8> {
     .unwrap();
     write_table(&mut bytes, &layout.sweep, &curves.rows(&layout.cells)).unwrap();
     bytes
+}
+
+#[test]
+fn simd_and_reference_engines_write_the_same_bytes() {
+    // Every scheme, both frames and precisions, every channel and swarm feature, divergence
+    // (by the limit and by overflow), trial counts that leave a partial block, a sweep whose
+    // points change the twin, and the smallest and a large swarm.
+    let all = r#"schemes = ["zoh", "linear", "ee", "eee", "eef", "eeef", "ekf", "kf-cv"]"#;
+    let cases = [
+        format!("trials = 13\n{all}\n[swarm]\nsteps = 60\n[channel]\nalpha = [0.2, 0.7]\n"),
+        format!("trials = 11\n{all}\n[swarm]\nsteps = 60\nframe = \"global\"\n[channel]\nalpha = [0.5]\n"),
+        format!("trials = 9\nprecision = \"f64\"\n{all}\n[swarm]\nsteps = 60\n[channel]\nalpha = [0.3]\n"),
+        format!("trials = 7\nprecision = \"f64\"\n{all}\n[swarm]\nsteps = 40\nframe = \"global\"\n[channel]\nalpha = [0.6]\n"),
+        format!("trials = 9\n{all}\n[swarm]\nsteps = 80\n[channel]\nmodel = \"gilbert-elliott\"\nalpha = [0.3]\nburst = 4.0\n"),
+        format!("trials = 9\n{all}\n[swarm]\nsteps = 60\n[channel]\nalpha = [0.2]\nnoise = 0.05\n"),
+        format!("trials = 9\n{all}\n[swarm]\nsteps = 60\nconceal_horizon = 2\n[channel]\nalpha = [0.5]\n"),
+        format!("trials = 9\n{all}\n[swarm]\nsteps = 80\nrange = 1.5\n[channel]\nalpha = [0.4]\n"),
+        "trials = 10\nschemes = [\"zoh\", \"linear\", \"eef\", \"eeef\"]\n[channel]\nalpha = [0.9]\n".into(),
+        "trials = 6\nschemes = [\"linear\", \"eeef\"]\n[swarm]\ndiverge_limit = 1e9\n[channel]\nalpha = [0.95]\n".into(),
+        "trials = 5\nschemes = [\"ee\", \"ekf\"]\n[swarm]\nsteps = 30\n[channel]\nalpha = [0.3]\n[sweep]\nswarm.dt = [0.05, 0.2]\n".into(),
+        format!("trials = 5\n{all}\n[swarm]\nrobots = 3\nsteps = 50\n[channel]\nalpha = [0.5]\n"),
+        "trials = 3\nschemes = [\"eef\"]\n[swarm]\nrobots = 1024\ninit_side = 40.0\nsteps = 2\n[channel]\nalpha = [0.5]\n".into(),
+    ];
+    let (reference, simd) = (Engine::Cpu(CpuEngine::Reference), Engine::Cpu(CpuEngine::Simd));
+    let mut diverged = 0;
+    for text in &cases {
+        let exp = experiment(text);
+        let a = run_bytes(&reference, &exp, RunOptions::default());
+        let b = run_bytes(&simd, &exp, RunOptions::default());
+        assert!(a == b, "the engines differ on\n{text}");
+        let trials = run(&simd, &exp.plan(), 0..exp.trials);
+        diverged += trials.iter().flat_map(|t| &t.cells).filter(|c| c.diverge_step.is_some()).count();
+    }
+    assert!(diverged > 0, "the divergence cases diverge");
 }
 
 #[test]
@@ -127,7 +167,7 @@ fn judge_applies_the_divergence_rule() {
 fn a_step_that_turns_non_finite_is_discarded_and_the_cell_frozen_before_it() {
     // Global frame, two robots at ±3e38: robot 0's belief of robot 1 is p_1 − p_0 = inf at the
     // very first step, so the step is discarded and the cell freezes at step 0, its values there.
-    use swarmplc::engine::cpu::{lossy_run_from, LossyState, Neighbors, Observer};
+    use swarmplc::engine::reference::{lossy_run_from, LossyState, Neighbors, Observer};
     use swarmplc::model::conceal::History;
     let swarm = SwarmParams { frame: Frame::Global, steps: 6, ..SwarmParams::defaults(3) };
     let plan = Plan::single(swarm, Default::default(), vec![Cell::new(0.5, Scheme::Linear)], key_of(3), 0..1);

@@ -6,7 +6,7 @@ use common::swarmplc;
 
 use std::fs;
 
-use swarmplc::engine::cpu::run_chunk;
+use swarmplc::engine::reference::run_chunk;
 use swarmplc::model::outcome::TrialResult;
 use swarmplc::model::plan::{burst_thresholds, Plan};
 use swarmplc::model::real::Precision;

@@ -7,7 +7,7 @@ use common::{bin, gpu, swarmplc, trials_of};
 use std::fs;
 use std::path::Path;
 
-use swarmplc::engine::cpu;
+use swarmplc::engine::reference;
 use swarmplc::model::real::Precision;
 use swarmplc::model::rng;
 use swarmplc::model::scheme::Scheme;
@@ -67,7 +67,7 @@ fn the_agreement_checks_catch_disagreement() {
     // No GPU needed: CPU results against perturbed copies of themselves.
     let exp = experiment("trials = 40\nschemes = [\"zoh\", \"eef\"]\n[swarm]\nsteps = 40\n[channel]\nalpha = [0.3]\n");
     let plan = exp.plan();
-    let c = cpu::run_chunk(&plan, Precision::F32, 0..40).unwrap();
+    let c = reference::run_chunk(&plan, Precision::F32, 0..40).unwrap();
     assert!(draws(&c, &c).passed && early_steps(&c, &c).passed && curves(&plan, &c, &c).passed);
     let mut lost = c.clone();
     lost[3].cells[1].lost[7] += 1;

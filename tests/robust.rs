@@ -2,7 +2,7 @@
 //! histories and configurations, and the extreme swarms by name.
 
 use proptest::prelude::*;
-use swarmplc::engine::cpu::{ideal_twin, lossy_run, run_trial};
+use swarmplc::engine::reference::{ideal_twin, lossy_run, run_trial};
 use swarmplc::model::conceal::predict_after;
 use swarmplc::model::outcome::CellRun;
 use swarmplc::model::params::{Consts, Frame, SwarmParams};

@@ -1,7 +1,8 @@
 //! The engines: each turns a plan and a range of trial indices into `TrialResult`s, the same
 //! record whichever engine made it. `Engine` is the one interface the rest of the crate uses.
-pub mod cpu;
 pub mod gpu;
+pub mod lanes;
+pub mod reference;
 
 use crate::error::InputError;
 use crate::model::outcome::TrialResult;
@@ -53,6 +54,40 @@ pub fn check_stop() -> Result<(), Stopped> {
     }
 }
 
+/// Which CPU engine runs the trials: the same bytes either way.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum CpuEngine {
+    /// Trials in SIMD lanes, the instruction set chosen at run time (engine::lanes).
+    #[default]
+    Simd,
+    /// One trial at a time, the line-for-line twin of MODEL.md (engine::reference).
+    Reference,
+}
+
+impl CpuEngine {
+    pub fn name(self) -> &'static str {
+        match self {
+            CpuEngine::Simd => "simd",
+            CpuEngine::Reference => "reference",
+        }
+    }
+
+    /// The engine and how it computes here: "simd (avx2, 8 lanes in f32)", "reference".
+    pub fn describe(self, precision: Precision) -> String {
+        match self {
+            CpuEngine::Simd => {
+                let lanes = match precision {
+                    Precision::F32 => lanes::LANES_F32,
+                    Precision::F64 => lanes::LANES_F64,
+                };
+                format!("simd ({}, {lanes} lanes in {})", crate::simd::instruction_set(), precision.name())
+            }
+            CpuEngine::Reference => "reference".into(),
+        }
+    }
+}
+
 /// Which engine a run asks for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
@@ -73,7 +108,7 @@ pub const DEFAULT_GPU_MEMORY_MIB: u64 = 1024;
 
 /// The engine a run uses.
 pub enum Engine {
-    Cpu,
+    Cpu(CpuEngine),
     Gpu(Box<Gpu>),
 }
 
@@ -85,6 +120,8 @@ pub struct EngineRequest {
     pub gpu_unsupported: Option<&'static str>,
     pub adapter: Option<String>,
     pub precision: Precision,
+    /// The CPU engine, where the CPU runs the trials.
+    pub cpu: CpuEngine,
     pub quiet: bool,
 }
 
@@ -99,7 +136,7 @@ impl Engine {
             ))
         };
         match req.backend {
-            Backend::Cpu => Ok(Engine::Cpu),
+            Backend::Cpu => Ok(Engine::Cpu(req.cpu)),
             Backend::Gpu => {
                 if req.precision == Precision::F64 {
                     return Err(f32_only("--backend gpu with --precision f64"));
@@ -127,7 +164,7 @@ impl Engine {
                         if !req.quiet {
                             eprintln!("backend auto: using the CPU engine ({why})");
                         }
-                        return Ok(Engine::Cpu);
+                        return Ok(Engine::Cpu(req.cpu));
                     }
                 };
                 if !req.quiet {
@@ -140,7 +177,15 @@ impl Engine {
 
     pub fn name(&self) -> &'static str {
         match self {
-            Engine::Cpu => "cpu",
+            Engine::Cpu(_) => "cpu",
+            Engine::Gpu(_) => "gpu",
+        }
+    }
+
+    /// The engine in a word: simd, reference or gpu.
+    pub fn label(&self) -> &'static str {
+        match self {
+            Engine::Cpu(c) => c.name(),
             Engine::Gpu(_) => "gpu",
         }
     }
@@ -148,7 +193,7 @@ impl Engine {
     /// The device in words.
     pub fn device(&self) -> String {
         match self {
-            Engine::Cpu => cpu_name(),
+            Engine::Cpu(_) => cpu_name(),
             Engine::Gpu(g) => g.describe(),
         }
     }
@@ -156,7 +201,7 @@ impl Engine {
     /// Trials per chunk: `requested`, capped on the GPU by what fits `gpu_memory` bytes.
     pub fn chunk_size(&self, plan: &Plan, requested: Option<u64>, gpu_memory: u64) -> Result<u64> {
         match self {
-            Engine::Cpu => Ok(requested.unwrap_or(CPU_CHUNK)),
+            Engine::Cpu(_) => Ok(requested.unwrap_or(CPU_CHUNK)),
             Engine::Gpu(g) => {
                 let most = g.max_chunk(plan, gpu_memory)?;
                 Ok(requested.map_or(most, |r| r.min(most)))
@@ -172,7 +217,10 @@ impl Engine {
         range: Range<u64>,
     ) -> Result<(Vec<TrialResult>, GpuTiming)> {
         match self {
-            Engine::Cpu => Ok((cpu::run_chunk(plan, precision, range)?, GpuTiming::default())),
+            Engine::Cpu(CpuEngine::Simd) => Ok((lanes::run_chunk(plan, precision, range)?, GpuTiming::default())),
+            Engine::Cpu(CpuEngine::Reference) => {
+                Ok((reference::run_chunk(plan, precision, range)?, GpuTiming::default()))
+            }
             Engine::Gpu(g) => {
                 let trials = range.end - range.start;
                 let out = g.run_chunk(plan, range)?;

@@ -3,152 +3,163 @@
 //! `shaders/conceal.wgsl` mirrors this file name for name.
 //!
 //! A history h = [x(s−4), x(s−3), x(s−2), x(s−1)] holds its `len` newest samples right-aligned.
+//! Every function is written over `Num` (model::num): branches are selects, so a block of
+//! trials computes exactly what each trial would alone.
 //! Every prediction that is not finite (an overflow on a history near the float range) falls
 //! back to hold, so no scheme returns NaN or ±Inf from a finite history.
 
+use crate::model::num::Num;
 use crate::model::params::Consts;
 use crate::model::real::Real;
 use crate::model::scheme::{predict_history, with_memory, Scheme};
 
 #[inline(always)]
-fn finite_or_hold<R: Real>(pred: R, x2: R) -> R {
-    if pred.is_finite() {
-        pred
-    } else {
-        x2
-    }
+fn finite_or_hold<R: Real, T: Num<R>>(pred: T, x2: T) -> T {
+    T::select(pred.is_finite(), pred, x2)
 }
 
 /// Zero-order hold: x(s−1).
-#[inline]
-pub fn zoh<R: Real>(x2: R) -> R {
+#[inline(always)]
+pub fn zoh<R: Real, T: Num<R>>(x2: T) -> T {
     x2
 }
 
 /// Linear extrapolation: 2·x(s−1) − x(s−2).
-#[inline]
-pub fn linear<R: Real>(x1: R, x2: R) -> R {
+#[inline(always)]
+pub fn linear<R: Real, T: Num<R>>(x1: T, x2: T) -> T {
     finite_or_hold(x2 + x2 - x1, x2)
 }
 
 /// Exponential extrapolation. r = x2/x1 in (0, 1): approaching, eq. (9), x2·r.
 /// r in (1, 2): receding, the corrected (18), x2 + (x2 − x1)²/x1 (evaluated as d·(d/x1) so
-/// it cannot overflow where the answer does not). Otherwise hold.
-#[inline]
-pub fn ee<R: Real>(x1: R, x2: R, eps: R) -> R {
-    if x1.abs() < eps {
-        return x2;
-    }
+/// it cannot overflow where the answer does not). Otherwise, or when |x1| < ε, hold.
+#[inline(always)]
+pub fn ee<R: Real, T: Num<R>>(x1: T, x2: T, eps: T) -> T {
+    let (zero, one) = (T::zero(), T::c(1.0));
     let r = x2 / x1;
-    let one = R::one();
-    let pred = if r > R::zero() && r < one {
-        x2 * r
-    } else if r > one && r < R::c(2.0) {
-        let d = x2 - x1;
-        x2 + d * (d / x1)
-    } else {
-        x2
-    };
-    finite_or_hold(pred, x2)
+    let d = x2 - x1;
+    let approaching = zero.lt(r) & r.lt(one);
+    let receding = one.lt(r) & r.lt(T::c(2.0));
+    let pred = T::select(approaching, x2 * r, T::select(receding, x2 + d * (d / x1), x2));
+    T::select(x1.abs().lt(eps), x2, finite_or_hold(pred, x2))
 }
 
 /// Extended exponential extrapolation, (19)–(22): the ee prediction reflected about x2.
-#[inline]
-pub fn eee<R: Real>(x1: R, x2: R, eps: R) -> R {
+#[inline(always)]
+pub fn eee<R: Real, T: Num<R>>(x1: T, x2: T, eps: T) -> T {
     finite_or_hold(x2 + x2 - ee(x1, x2, eps), x2)
 }
 
 /// The exponential term of A·q^t + C·t + D through four samples: the next second difference
-/// b1·q, q = b1/b2 (second differences cancel C and D). None outside the model's domain:
-/// |b2| < ε (the samples are linear) or q ∉ (0, 1) (no B > 0 fits).
-#[inline]
-pub fn eef_correction<R: Real>(x0: R, x1: R, x2: R, x3: R, eps: R) -> Option<R> {
+/// b1·q, q = b1/b2 (second differences cancel C and D), and where it is in the model's
+/// domain: not when |b2| < ε (the samples are linear) or q ∉ (0, 1) (no B > 0 fits).
+#[inline(always)]
+pub fn eef_correction<R: Real, T: Num<R>>(x0: T, x1: T, x2: T, x3: T, eps: T) -> (T::Mask, T) {
     let b2 = x0 - x1 - x1 + x2;
-    if b2.abs() < eps {
-        return None;
-    }
     let b1 = x1 - x2 - x2 + x3;
     let q = b1 / b2;
-    (q > R::zero() && q < R::one()).then_some(b1 * q)
+    (!b2.abs().lt(eps) & T::zero().lt(q) & q.lt(T::c(1.0)), b1 * q)
 }
 
 /// Exponential plus first-degree polynomial: 2·x3 − x2 + b1·q; linear out of its domain.
-#[inline]
-pub fn eef<R: Real>(x0: R, x1: R, x2: R, x3: R, eps: R) -> R {
+#[inline(always)]
+pub fn eef<R: Real, T: Num<R>>(x0: T, x1: T, x2: T, x3: T, eps: T) -> T {
     let lin = linear(x2, x3);
-    match eef_correction(x0, x1, x2, x3, eps) {
-        Some(corr) => finite_or_hold(lin + corr, x3),
-        None => lin,
-    }
+    let (fits, corr) = eef_correction(x0, x1, x2, x3, eps);
+    T::select(fits, finite_or_hold(lin + corr, x3), lin)
 }
 
 /// eef reflected about x3; out of eef's domain it is eef's fallback (linear).
-#[inline]
-pub fn eeef<R: Real>(x0: R, x1: R, x2: R, x3: R, eps: R) -> R {
+#[inline(always)]
+pub fn eeef<R: Real, T: Num<R>>(x0: T, x1: T, x2: T, x3: T, eps: T) -> T {
     let lin = linear(x2, x3);
-    match eef_correction(x0, x1, x2, x3, eps) {
-        Some(corr) => finite_or_hold(x3 + x3 - finite_or_hold(lin + corr, x3), x3),
-        None => lin,
-    }
+    let (fits, corr) = eef_correction(x0, x1, x2, x3, eps);
+    T::select(fits, finite_or_hold(x3 + x3 - finite_or_hold(lin + corr, x3), x3), lin)
 }
 
 /// What one link coordinate remembers, and how it turns an arrival or a loss into a belief.
-pub trait LinkMemory<R: Real>: Copy + Send + Sync {
-    /// The first sample (step 0, when every packet arrives).
-    fn start(x: R, k: &Consts<R>) -> Self;
-    /// One step: the received value, or None when the packet was lost. Returns the belief.
-    fn advance(&mut self, received: Option<R>, k: &Consts<R>) -> R;
-    /// A lost packet past the conceal horizon: the last value again, extrapolating no further.
-    fn hold(&mut self) -> R;
+/// `T` is the run's float (the reference engine) or a block of trials' floats (the SIMD
+/// engine), so the same memory serves both.
+pub trait Memory<R: Real, T: Num<R>>: Copy + Send + Sync {
     /// Floats of this memory in the GPU engine's layout (the history's length is implied by
     /// the step there: min(s, 4)).
     const WORDS: usize;
-    /// Writes those floats, in the order `shaders/conceal.wgsl` reads them.
-    fn to_words(&self, out: &mut [R]);
+    /// The first sample (step 0, when every packet arrives, or back in range).
+    fn start(x: T, k: &Consts<R>) -> Self;
+    /// One step: `seen` where the packet arrived, a loss elsewhere. Returns the belief: what
+    /// arrived, or the scheme's estimate.
+    fn step(&mut self, seen: T, arrived: T::Mask, k: &Consts<R>) -> T;
+    /// A lost packet past the conceal horizon: the last value again, extrapolating no further.
+    fn hold(&mut self) -> T;
+    /// `a` where `m` holds, else `b`.
+    fn select(m: T::Mask, a: Self, b: Self) -> Self;
+    /// Writes the `WORDS` floats, in the order `shaders/conceal.wgsl` reads them.
+    fn to_words(&self, out: &mut [T]);
 }
+
+/// The reference engine's view of a memory: one float, an arrival or a loss.
+pub trait LinkMemory<R: Real>: Memory<R, R> {
+    /// One step: the received value, or None when the packet was lost. Returns the belief.
+    fn advance(&mut self, received: Option<R>, k: &Consts<R>) -> R {
+        self.step(received.unwrap_or_else(R::zero), received.is_some(), k)
+    }
+}
+
+impl<R: Real, M: Memory<R, R>> LinkMemory<R> for M {}
 
 /// The last four values of a link, received or estimated, for the history schemes; `S` is the
 /// scheme's code.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct History<R, const S: u8> {
-    pub h: [R; 4],
-    pub len: u8,
+pub struct History<T, const S: u8> {
+    pub h: [T; 4],
+    /// How many of `h` are samples, 1 to 4 (a float, so that a block of trials holds one each).
+    pub len: T,
 }
 
-impl<R: Real, const S: u8> History<R, S> {
+impl<T: Copy, const S: u8> History<T, S> {
     #[inline(always)]
-    fn push(&mut self, x: R) {
+    fn push<R: Real>(&mut self, x: T)
+    where
+        T: Num<R>,
+    {
         self.h = [self.h[1], self.h[2], self.h[3], x];
-        if self.len < 4 {
-            self.len += 1;
-        }
+        self.len = (self.len + T::c(1.0)).min(T::c(4.0));
     }
 }
 
-impl<R: Real, const S: u8> LinkMemory<R> for History<R, S> {
+impl<R: Real, T: Num<R> + Send + Sync, const S: u8> Memory<R, T> for History<T, S> {
+    const WORDS: usize = 4;
+
     #[inline(always)]
-    fn start(x: R, _k: &Consts<R>) -> Self {
-        History { h: [R::zero(), R::zero(), R::zero(), x], len: 1 }
+    fn start(x: T, _k: &Consts<R>) -> Self {
+        let z = T::zero();
+        History { h: [z, z, z, x], len: T::c(1.0) }
     }
 
     #[inline(always)]
-    fn advance(&mut self, received: Option<R>, k: &Consts<R>) -> R {
-        let x = match received {
-            Some(x) => x,
-            None => predict_history(Scheme::from_code(S), &self.h, self.len as usize, k.eps),
-        };
+    fn step(&mut self, seen: T, arrived: T::Mask, k: &Consts<R>) -> T {
+        let scheme = Scheme::from_code(S);
+        // A scheme that needs more samples than the memory holds returns the last value.
+        let enough = T::c(scheme.needs() as f64).le(self.len);
+        let estimate = T::select(enough, predict_history(scheme, &self.h, T::splat(k.eps)), self.h[3]);
+        let x = T::select(arrived, seen, estimate);
         self.push(x);
         x
     }
 
-    fn hold(&mut self) -> R {
+    #[inline(always)]
+    fn hold(&mut self) -> T {
         let x = self.h[3];
         self.push(x);
         x
     }
 
-    const WORDS: usize = 4;
-    fn to_words(&self, out: &mut [R]) {
+    #[inline(always)]
+    fn select(m: T::Mask, a: Self, b: Self) -> Self {
+        History { h: std::array::from_fn(|i| T::select(m, a.h[i], b.h[i])), len: T::select(m, a.len, b.len) }
+    }
+
+    fn to_words(&self, out: &mut [T]) {
         out[..4].copy_from_slice(&self.h);
     }
 }
@@ -156,39 +167,44 @@ impl<R: Real, const S: u8> LinkMemory<R> for History<R, S> {
 /// The EKF of MODEL.md §3 on x(s+1) = c + β(x(s) − c): state [x, c, β] and the upper
 /// triangle of its covariance P = [p00 p01 p02; p11 p12; p22].
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Ekf<R> {
-    pub z: [R; 3],
-    pub p: [R; 6],
+pub struct Ekf<T> {
+    pub z: [T; 3],
+    pub p: [T; 6],
 }
 
-impl<R: Real> Filter<R> for Ekf<R> {
+impl<R: Real, T: Num<R> + Send + Sync> Filter<R, T> for Ekf<T> {
     const WORDS: usize = 9;
-    fn first(x: R, k: &Consts<R>) -> Self {
-        let z = R::zero();
-        Ekf { z: [x, x, k.ekf_beta0], p: [k.ekf_p0[0], z, z, k.ekf_p0[1], z, k.ekf_p0[2]] }
+    #[inline(always)]
+    fn first(x: T, k: &Consts<R>) -> Self {
+        let z = T::zero();
+        let p0 = k.ekf_p0.map(T::splat);
+        Ekf { z: [x, x, T::splat(k.ekf_beta0)], p: [p0[0], z, z, p0[1], z, p0[2]] }
     }
 
     /// x ← c + β(x − c); P ← F P Fᵀ + Q with F = [[β, 1 − β, x − c], e₁, e₂].
+    #[inline(always)]
     fn predict(&mut self, k: &Consts<R>) {
         let [x, c, b] = self.z;
         let [p00, p01, p02, p11, p12, p22] = self.p;
+        let q = k.ekf_q.map(T::splat);
         let g = x - c;
-        let f = [b, R::one() - b, g];
+        let f = [b, T::c(1.0) - b, g];
         let v0 = p00 * f[0] + p01 * f[1] + p02 * f[2];
         let v1 = p01 * f[0] + p11 * f[1] + p12 * f[2];
         let v2 = p02 * f[0] + p12 * f[1] + p22 * f[2];
         self.z[0] = c + b * g;
-        self.p = [f[0] * v0 + f[1] * v1 + f[2] * v2 + k.ekf_q[0], v1, v2, p11 + k.ekf_q[1], p12, p22 + k.ekf_q[2]];
+        self.p = [f[0] * v0 + f[1] * v1 + f[2] * v2 + q[0], v1, v2, p11 + q[1], p12, p22 + q[2]];
     }
 
     /// Measurement y of x (H = [1, 0, 0]); β clamped to [0, 1] afterwards.
-    fn update(&mut self, y: R, k: &Consts<R>) {
+    #[inline(always)]
+    fn update(&mut self, y: T, k: &Consts<R>) {
         let [p00, p01, p02, p11, p12, p22] = self.p;
-        let s = p00 + k.ekf_r;
+        let s = p00 + T::splat(k.ekf_r);
         let kg = [p00 / s, p01 / s, p02 / s];
         let innov = y - self.z[0];
         self.z = [self.z[0] + kg[0] * innov, self.z[1] + kg[1] * innov, self.z[2] + kg[2] * innov];
-        self.z[2] = self.z[2].max(R::zero()).min(R::one());
+        self.z[2] = self.z[2].max(T::zero()).min(T::c(1.0));
         self.p = [
             p00 - kg[0] * p00,
             p01 - kg[0] * p01,
@@ -199,10 +215,16 @@ impl<R: Real> Filter<R> for Ekf<R> {
         ];
     }
 
-    fn estimate(&self) -> R {
+    #[inline(always)]
+    fn estimate(&self) -> T {
         self.z[0]
     }
-    fn to_words(&self, out: &mut [R]) {
+    #[inline(always)]
+    fn zip(self, o: Self, f: impl Fn(T, T) -> T) -> Self {
+        Ekf { z: std::array::from_fn(|i| f(self.z[i], o.z[i])), p: std::array::from_fn(|i| f(self.p[i], o.p[i])) }
+    }
+    #[inline(always)]
+    fn to_words(&self, out: &mut [T]) {
         out[..3].copy_from_slice(&self.z);
         out[3..9].copy_from_slice(&self.p);
     }
@@ -210,97 +232,117 @@ impl<R: Real> Filter<R> for Ekf<R> {
 
 /// Constant-velocity Kalman predictor: state [x, v], P = [p00 p01; p11].
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct KfCv<R> {
-    pub z: [R; 2],
-    pub p: [R; 3],
+pub struct KfCv<T> {
+    pub z: [T; 2],
+    pub p: [T; 3],
 }
 
-impl<R: Real> Filter<R> for KfCv<R> {
+impl<R: Real, T: Num<R> + Send + Sync> Filter<R, T> for KfCv<T> {
     const WORDS: usize = 5;
-    fn first(x: R, k: &Consts<R>) -> Self {
-        KfCv { z: [x, R::zero()], p: [k.kfcv_p0[0], R::zero(), k.kfcv_p0[1]] }
+    #[inline(always)]
+    fn first(x: T, k: &Consts<R>) -> Self {
+        KfCv { z: [x, T::zero()], p: [T::splat(k.kfcv_p0[0]), T::zero(), T::splat(k.kfcv_p0[1])] }
     }
 
     /// F = [[1, 1], [0, 1]], Q = q·[[1/3, 1/2], [1/2, 1]].
+    #[inline(always)]
     fn predict(&mut self, k: &Consts<R>) {
         let [p00, p01, p11] = self.p;
-        let q = k.kfcv_q;
+        let q = T::splat(k.kfcv_q);
         self.z[0] = self.z[0] + self.z[1];
-        self.p = [p00 + p01 + p01 + p11 + q * R::c(1.0 / 3.0), p01 + p11 + q * R::c(0.5), p11 + q];
+        self.p = [p00 + p01 + p01 + p11 + q * T::c(1.0 / 3.0), p01 + p11 + q * T::c(0.5), p11 + q];
     }
 
-    fn update(&mut self, y: R, k: &Consts<R>) {
+    #[inline(always)]
+    fn update(&mut self, y: T, k: &Consts<R>) {
         let [p00, p01, p11] = self.p;
-        let s = p00 + k.kfcv_r;
+        let s = p00 + T::splat(k.kfcv_r);
         let kg = [p00 / s, p01 / s];
         let innov = y - self.z[0];
         self.z = [self.z[0] + kg[0] * innov, self.z[1] + kg[1] * innov];
         self.p = [p00 - kg[0] * p00, p01 - kg[0] * p01, p11 - kg[1] * p01];
     }
 
-    fn estimate(&self) -> R {
+    #[inline(always)]
+    fn estimate(&self) -> T {
         self.z[0]
     }
-    fn to_words(&self, out: &mut [R]) {
+    #[inline(always)]
+    fn zip(self, o: Self, f: impl Fn(T, T) -> T) -> Self {
+        KfCv { z: std::array::from_fn(|i| f(self.z[i], o.z[i])), p: std::array::from_fn(|i| f(self.p[i], o.p[i])) }
+    }
+    #[inline(always)]
+    fn to_words(&self, out: &mut [T]) {
         out[..2].copy_from_slice(&self.z);
         out[2..5].copy_from_slice(&self.p);
     }
 }
 
 /// A Kalman-type link memory: it predicts every step and updates on every arrival.
-pub trait Filter<R: Real>: Copy + Send + Sync {
+pub trait Filter<R: Real, T: Num<R>>: Copy + Send + Sync {
     const WORDS: usize;
-    fn first(x: R, k: &Consts<R>) -> Self;
+    fn first(x: T, k: &Consts<R>) -> Self;
     fn predict(&mut self, k: &Consts<R>);
-    fn update(&mut self, y: R, k: &Consts<R>);
-    fn estimate(&self) -> R;
-    /// State then covariance, as `LinkMemory::to_words`.
-    fn to_words(&self, out: &mut [R]);
+    fn update(&mut self, y: T, k: &Consts<R>);
+    fn estimate(&self) -> T;
+    /// The filter whose every float is f of the two filters' floats.
+    fn zip(self, o: Self, f: impl Fn(T, T) -> T) -> Self;
+    /// State then covariance, as `Memory::to_words`.
+    fn to_words(&self, out: &mut [T]);
 
-    fn is_finite(&self) -> bool {
-        let mut w = [R::zero(); 9];
+    /// Where every float of the state is finite.
+    #[inline(always)]
+    fn finite(&self) -> T::Mask {
+        let mut w = [T::zero(); 9];
         self.to_words(&mut w);
-        w.iter().all(|v| v.is_finite())
+        w.iter().fold(T::mask(true), |m, v| m & v.is_finite())
+    }
+
+    /// `a` where `m` holds, else `b`.
+    #[inline(always)]
+    fn choose(m: T::Mask, a: Self, b: Self) -> Self {
+        a.zip(b, |x, y| T::select(m, x, y))
     }
 }
 
 /// Predicts every step, updates on every arrival. A state driven out of the float range
 /// (histories near ±f32::MAX) restarts from the last finite value instead of going NaN.
-fn filter_advance<R: Real, F: Filter<R>>(f: &mut F, received: Option<R>, k: &Consts<R>) -> R {
+#[inline(always)]
+fn filter_step<R: Real, T: Num<R>, F: Filter<R, T>>(f: &mut F, seen: T, arrived: T::Mask, k: &Consts<R>) -> T {
     let last = f.estimate();
-    f.predict(k);
-    if !f.is_finite() {
-        *f = F::first(last, k);
-    }
-    let prior = f.estimate();
-    match received {
-        Some(y) => {
-            f.update(y, k);
-            if !f.is_finite() {
-                *f = F::first(y, k);
-            }
-            y
-        }
-        None => prior,
-    }
+    let mut predicted = *f;
+    predicted.predict(k);
+    let predicted = F::choose(predicted.finite(), predicted, F::first(last, k));
+    let mut updated = predicted;
+    updated.update(seen, k);
+    let updated = F::choose(updated.finite(), updated, F::first(seen, k));
+    *f = F::choose(arrived, updated, predicted);
+    T::select(arrived, seen, predicted.estimate())
 }
 
-/// The link memory of a filter type (a blanket impl would overlap `History`'s).
+/// The memory of a filter type (a blanket impl would overlap `History`'s).
 macro_rules! filter_memory {
     ($t:ident) => {
-        impl<R: Real> LinkMemory<R> for $t<R> {
-            fn start(x: R, k: &Consts<R>) -> Self {
-                <Self as Filter<R>>::first(x, k)
+        impl<R: Real, T: Num<R> + Send + Sync> Memory<R, T> for $t<T> {
+            const WORDS: usize = <Self as Filter<R, T>>::WORDS;
+            #[inline(always)]
+            fn start(x: T, k: &Consts<R>) -> Self {
+                <Self as Filter<R, T>>::first(x, k)
             }
-            fn advance(&mut self, received: Option<R>, k: &Consts<R>) -> R {
-                filter_advance(self, received, k)
+            #[inline(always)]
+            fn step(&mut self, seen: T, arrived: T::Mask, k: &Consts<R>) -> T {
+                filter_step(self, seen, arrived, k)
             }
             /// The current estimate, without predicting further.
-            fn hold(&mut self) -> R {
+            #[inline(always)]
+            fn hold(&mut self) -> T {
                 self.estimate()
             }
-            const WORDS: usize = <Self as Filter<R>>::WORDS;
-            fn to_words(&self, out: &mut [R]) {
+            #[inline(always)]
+            fn select(m: T::Mask, a: Self, b: Self) -> Self {
+                <Self as Filter<R, T>>::choose(m, a, b)
+            }
+            fn to_words(&self, out: &mut [T]) {
                 Filter::to_words(self, out)
             }
         }
@@ -320,5 +362,5 @@ pub fn predict_after<R: Real>(scheme: Scheme, samples: &[R], k: &Consts<R>) -> R
         m.advance(None, k)
     }
     assert!(!samples.is_empty(), "predict_after needs a sample");
-    with_memory!(scheme, R, run(samples, k))
+    with_memory!(scheme, R, run::<R>(samples, k))
 }

@@ -1,5 +1,5 @@
 //! Divergence (MODEL.md §6): what a transition s → s + 1 of a live cell means. The CPU engine
-//! (`engine::cpu::lossy_run_from`) and the GPU's `reduce_metrics` (`judge` in
+//! (`engine::reference::lossy_run_from`, `engine::lanes` per lane) and the GPU's `reduce_metrics` (`judge` in
 //! shaders/kernels.wgsl) apply the same rule.
 //!
 //! MODEL.md freezes a cell "at its step-s values" when a value turns non-finite; those values

@@ -9,9 +9,13 @@
 //! | §4 randomness | `rng` (mirrored by `shaders/rng.wgsl`), `start` (initial positions) |
 //! | §5 what a trial reports | `outcome` |
 //! | §6 divergence | `diverge` (mirrored by `judge` in `shaders/kernels.wgsl`) |
+//!
+//! The formulas of `step` and `conceal` are written once over `num::Num`: on one float for the
+//! reference engine, on a block of trials' floats for the SIMD engine.
 
 pub mod conceal;
 pub mod diverge;
+pub mod num;
 pub mod outcome;
 pub mod params;
 pub mod plan;

@@ -18,6 +18,20 @@ pub struct CellRun {
     pub diverge_step: Option<usize>,
 }
 
+impl CellRun {
+    /// A run of `steps` steps before its first: room for every series, no packet yet.
+    pub fn starting(steps: usize) -> CellRun {
+        CellRun {
+            l: Vec::with_capacity(steps + 1),
+            est_err_sum: vec![0.0; steps + 1],
+            lost: vec![0; steps + 1],
+            form_err: Vec::with_capacity(steps + 1),
+            packets: 0,
+            diverge_step: None,
+        }
+    }
+}
+
 /// A trial: its index in the experiment and one run per cell, in plan order.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TrialResult {

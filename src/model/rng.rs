@@ -17,22 +17,25 @@ pub const NOISE_STREAM_C3: u32 = 0x0200_0000;
 /// Attempts per robot before an initial configuration is refused as too dense.
 pub const MAX_PLACEMENT_ATTEMPTS: u32 = 1000;
 
+/// One Philox round on W counters at once: word w of lane l is c[w][l] (the layout that
+/// lets the SIMD engine draw for a block of trials in vector instructions).
 #[inline(always)]
-fn mulhilo(a: u32, b: u32) -> (u32, u32) {
-    let p = a as u64 * b as u64;
-    ((p >> 32) as u32, p as u32)
+fn philox_round<const W: usize>(c: [[u32; W]; 4], k: [u32; 2]) -> [[u32; W]; 4] {
+    let mut out = [[0u32; W]; 4];
+    for l in 0..W {
+        let p0 = PHILOX_M0 as u64 * c[0][l] as u64;
+        let p1 = PHILOX_M1 as u64 * c[2][l] as u64;
+        out[0][l] = (p1 >> 32) as u32 ^ c[1][l] ^ k[0];
+        out[1][l] = p1 as u32;
+        out[2][l] = (p0 >> 32) as u32 ^ c[3][l] ^ k[1];
+        out[3][l] = p0 as u32;
+    }
+    out
 }
 
+/// Philox4x32 with 10 rounds on W counters (lanes) under one key.
 #[inline(always)]
-fn philox_round(c: [u32; 4], k: [u32; 2]) -> [u32; 4] {
-    let (hi0, lo0) = mulhilo(PHILOX_M0, c[0]);
-    let (hi1, lo1) = mulhilo(PHILOX_M1, c[2]);
-    [hi1 ^ c[1] ^ k[0], lo1, hi0 ^ c[3] ^ k[1], lo0]
-}
-
-/// Philox4x32 with 10 rounds.
-#[inline]
-pub fn philox4x32_10(counter: [u32; 4], key: [u32; 2]) -> [u32; 4] {
+pub fn philox4x32_10_lanes<const W: usize>(counter: [[u32; W]; 4], key: [u32; 2]) -> [[u32; W]; 4] {
     let mut c = counter;
     let mut k = key;
     for round in 0..10 {
@@ -42,6 +45,12 @@ pub fn philox4x32_10(counter: [u32; 4], key: [u32; 2]) -> [u32; 4] {
         c = philox_round(c, k);
     }
     c
+}
+
+/// Philox4x32 with 10 rounds.
+#[inline]
+pub fn philox4x32_10(counter: [u32; 4], key: [u32; 2]) -> [u32; 4] {
+    philox4x32_10_lanes(counter.map(|w| [w]), key).map(|[w]| w)
 }
 
 /// key = [seed mod 2³², seed div 2³²].
@@ -71,6 +80,18 @@ pub fn loss_threshold(alpha: f64) -> u32 {
 #[inline(always)]
 pub fn loss_words(key: [u32; 2], trial: u32, step: u32, receiver: u32, group: u32) -> [u32; 4] {
     philox4x32_10([trial, step, receiver, group], key)
+}
+
+/// `loss_words` for a block of trials, one per lane.
+#[inline(always)]
+pub fn loss_words_lanes<const W: usize>(
+    key: [u32; 2],
+    trials: [u32; W],
+    step: u32,
+    receiver: u32,
+    group: u32,
+) -> [[u32; W]; 4] {
+    philox4x32_10_lanes([trials, [step; W], [receiver; W], [group; W]], key)
 }
 
 /// Whether packet j → i at step s of trial t is lost at the given threshold.

@@ -6,6 +6,7 @@
 //! `with_memory!`, which runs a generic function monomorphised for the scheme's memory.
 
 use crate::model::conceal::{ee, eee, eeef, eef, linear, zoh, LinkMemory};
+use crate::model::num::Num;
 use crate::model::real::Real;
 use std::fmt;
 use std::str::FromStr;
@@ -55,27 +56,25 @@ macro_rules! schemes {
             }
         }
 
-        /// The prediction of a history scheme from h (oldest first, `len` newest valid).
-        #[inline]
-        pub fn predict_history<R: Real>(scheme: Scheme, h: &[R; 4], len: usize, eps: R) -> R {
-            if len < scheme.needs() {
-                return h[3];
-            }
+        /// The prediction of a history scheme from a full enough h (oldest first).
+        #[inline(always)]
+        pub fn predict_history<R: Real, T: Num<R>>(scheme: Scheme, h: &[T; 4], eps: T) -> T {
             match scheme {
                 $(Scheme::$hv => ($predict)(h, eps),)*
                 $(Scheme::$fv => unreachable!("{} keeps its own state", $fname),)*
             }
         }
 
-        /// Calls `$f::<$r, M>($args)` with M the link memory of `$scheme`: one monomorphised
-        /// copy per scheme, so an engine's inner loop has no dispatch.
+        /// Calls `$f::<$g.., M>($args)` with M the memory of `$scheme` on numbers `$t` (the
+        /// run's float, or a block of them): one monomorphised copy per scheme, so an engine's
+        /// inner loop has no dispatch.
         macro_rules! with_memory {
-            ($d scheme:expr, $d r:ty, $d f:ident($d ($d arg:expr),* $d (,)?)) => {{
+            ($d scheme:expr, $d t:ty, $d f:ident :: < $d ($d g:tt),* > ($d ($d arg:expr),* $d (,)?)) => {{
                 use $d crate::model::conceal::{Ekf, History, KfCv};
                 use $d crate::model::scheme::Scheme;
                 match $d scheme {
-                    $(Scheme::$hv => $d f::<$d r, History<$d r, { Scheme::$hv as u8 }>>($d ($d arg),*),)*
-                    $(Scheme::$fv => $d f::<$d r, $filter<$d r>>($d ($d arg),*),)*
+                    $(Scheme::$hv => $d f::<$d ($d g,)* History<$d t, { Scheme::$hv as u8 }>>($d ($d arg),*),)*
+                    $(Scheme::$fv => $d f::<$d ($d g,)* $filter<$d t>>($d ($d arg),*),)*
                 }
             }};
         }
@@ -87,18 +86,18 @@ schemes! {
     $
     history {
         /// Zero-order hold: the last value.
-        Zoh = 0, "zoh", needs 1, |h: &[R; 4], _eps| zoh(h[3]), wgsl "zoh(h[3])";
+        Zoh = 0, "zoh", needs 1, |h: &[T; 4], _eps: T| zoh(h[3]), wgsl "zoh(h[3])";
         /// Linear extrapolation.
-        Linear = 1, "linear", needs 2, |h: &[R; 4], _eps| linear(h[2], h[3]), wgsl "linear(h[2], h[3])";
+        Linear = 1, "linear", needs 2, |h: &[T; 4], _eps: T| linear(h[2], h[3]), wgsl "linear(h[2], h[3])";
         /// Exponential extrapolation (eq. (9) and the corrected (18)).
-        Ee = 2, "ee", needs 2, |h: &[R; 4], eps| ee(h[2], h[3], eps), wgsl "ee(h[2], h[3], eps)";
+        Ee = 2, "ee", needs 2, |h: &[T; 4], eps: T| ee(h[2], h[3], eps), wgsl "ee(h[2], h[3], eps)";
         /// Extended exponential extrapolation: `ee` reflected about the last value.
-        Eee = 3, "eee", needs 2, |h: &[R; 4], eps| eee(h[2], h[3], eps), wgsl "eee(h[2], h[3], eps)";
+        Eee = 3, "eee", needs 2, |h: &[T; 4], eps: T| eee(h[2], h[3], eps), wgsl "eee(h[2], h[3], eps)";
         /// Exponential plus first-degree polynomial.
-        Eef = 4, "eef", needs 4, |h: &[R; 4], eps| eef(h[0], h[1], h[2], h[3], eps),
+        Eef = 4, "eef", needs 4, |h: &[T; 4], eps: T| eef(h[0], h[1], h[2], h[3], eps),
             wgsl "eef(h[0], h[1], h[2], h[3], eps)";
         /// `eef` reflected about the last value.
-        Eeef = 5, "eeef", needs 4, |h: &[R; 4], eps| eeef(h[0], h[1], h[2], h[3], eps),
+        Eeef = 5, "eeef", needs 4, |h: &[T; 4], eps: T| eeef(h[0], h[1], h[2], h[3], eps),
             wgsl "eeef(h[0], h[1], h[2], h[3], eps)";
     }
     filters {
@@ -125,7 +124,7 @@ impl Scheme {
         fn words<R: Real, M: LinkMemory<R>>() -> usize {
             M::WORDS
         }
-        with_memory!(self, f32, words())
+        with_memory!(self, f32, words::<f32>())
     }
 
     /// The largest memory of any scheme, in floats.

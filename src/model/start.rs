@@ -9,7 +9,20 @@ use crate::model::step::{vdot, vsub, V2};
 
 /// Initial positions of trial `trial`: robot i's attempt m draws from its own counter.
 pub fn initial_positions<R: Real>(key: [u32; 2], trial: u32, n: usize, k: &Consts<R>) -> Result<Vec<V2<R>>, TooDense> {
-    let mut pos: Vec<V2<R>> = Vec::with_capacity(n);
+    let mut pos = Vec::with_capacity(n);
+    place(key, trial, n, k, &mut pos)?;
+    Ok(pos)
+}
+
+/// `initial_positions` into `pos` (cleared first), so an engine can reuse one buffer.
+pub fn place<R: Real>(
+    key: [u32; 2],
+    trial: u32,
+    n: usize,
+    k: &Consts<R>,
+    pos: &mut Vec<V2<R>>,
+) -> Result<(), TooDense> {
+    pos.clear();
     for i in 0..n {
         let placed = (0..MAX_PLACEMENT_ATTEMPTS).find_map(|m| {
             let (wx, wy) = placement_words(key, trial, i as u32, m);
@@ -25,7 +38,7 @@ pub fn initial_positions<R: Real>(key: [u32; 2], trial: u32, n: usize, k: &Const
             None => return Err(TooDense { trial, robot: i }),
         }
     }
-    Ok(pos)
+    Ok(())
 }
 
 /// An initial configuration that could not be placed.

@@ -1,49 +1,76 @@
 //! The geometry of one step and the metrics of a swarm (MODEL.md §2, §5).
-//! `shaders/step.wgsl` mirrors this file function for function, in the same order.
+//! `shaders/step.wgsl` mirrors the geometry (`nearest` to `l_alpha`) function for function, in
+//! the same order; `received` and `in_range` belong to the receive step, `robot_step` in
+//! `shaders/kernels.wgsl`.
 //!
 //! Every robot computes in coordinates relative to itself: a believed neighbor is the vector
 //! r_j = ĉ_j − p_i. All formulas of §2 subtract p_i before they use ĉ_j, so this is the same
 //! model in exact arithmetic; in floats it avoids rounding p_i in and out again, and it makes a
 //! lossless run bit-identical to the ideal twin in both frames.
 
-use crate::model::params::Consts;
+use crate::model::num::Num;
+use crate::model::params::{Consts, Frame};
 use crate::model::real::Real;
 
-pub type V2<R> = [R; 2];
+pub type V2<T> = [T; 2];
 
 #[inline(always)]
-pub fn vadd<R: Real>(a: V2<R>, b: V2<R>) -> V2<R> {
+pub fn vadd<R: Real, T: Num<R>>(a: V2<T>, b: V2<T>) -> V2<T> {
     [a[0] + b[0], a[1] + b[1]]
 }
 
 #[inline(always)]
-pub fn vsub<R: Real>(a: V2<R>, b: V2<R>) -> V2<R> {
+pub fn vsub<R: Real, T: Num<R>>(a: V2<T>, b: V2<T>) -> V2<T> {
     [a[0] - b[0], a[1] - b[1]]
 }
 
 #[inline(always)]
-pub fn vdot<R: Real>(a: V2<R>, b: V2<R>) -> R {
+pub fn vdot<R: Real, T: Num<R>>(a: V2<T>, b: V2<T>) -> T {
     a[0] * b[0] + a[1] * b[1]
 }
 
 #[inline(always)]
-pub fn vnorm<R: Real>(a: V2<R>) -> R {
+pub fn vnorm<R: Real, T: Num<R>>(a: V2<T>) -> T {
     (a[0] * a[0] + a[1] * a[1]).sqrt()
 }
 
-/// What one robot believes of every robot, relative to itself (entry `me` unused), as separate
-/// x and y columns.
-#[derive(Clone, Debug)]
-pub struct Beliefs<R> {
-    pub x: Vec<R>,
-    pub y: Vec<R>,
-    /// Robots in C_i this step (all of them without a communication range).
-    pub present: Vec<bool>,
+/// `a` where `m` holds, else `b`.
+#[inline(always)]
+pub fn vselect<R: Real, T: Num<R>>(m: T::Mask, a: V2<T>, b: V2<T>) -> V2<T> {
+    [T::select(m, a[0], b[0]), T::select(m, a[1], b[1])]
 }
 
-impl<R: Real> Beliefs<R> {
-    pub fn new(n: usize) -> Self {
-        Beliefs { x: vec![R::zero(); n], y: vec![R::zero(); n], present: vec![true; n] }
+/// What one robot believes of every robot, relative to itself (entry `me` unused), as separate
+/// x and y columns; `M` is the numbers' mask type.
+#[derive(Clone, Debug)]
+pub struct Beliefs<T, M> {
+    pub x: Vec<T>,
+    pub y: Vec<T>,
+    /// Robots in C_i this step (all of them without a communication range).
+    pub present: Vec<M>,
+}
+
+impl<T: Copy, M: Copy> Beliefs<T, M> {
+    pub fn new<R: Real>(n: usize) -> Self
+    where
+        T: Num<R, Mask = M>,
+    {
+        let mut b = Beliefs { x: Vec::new(), y: Vec::new(), present: Vec::new() };
+        b.reset(n);
+        b
+    }
+
+    /// Beliefs of n robots, all at the origin and present, in the buffers already held.
+    pub fn reset<R: Real>(&mut self, n: usize)
+    where
+        T: Num<R, Mask = M>,
+    {
+        for (v, x) in [(&mut self.x, T::zero()), (&mut self.y, T::zero())] {
+            v.clear();
+            v.resize(n, x);
+        }
+        self.present.clear();
+        self.present.resize(n, T::mask(true));
     }
 
     pub fn len(&self) -> usize {
@@ -55,152 +82,197 @@ impl<R: Real> Beliefs<R> {
     }
 
     #[inline(always)]
-    pub fn set(&mut self, j: usize, r: V2<R>) {
+    pub fn set(&mut self, j: usize, r: V2<T>) {
         self.x[j] = r[0];
         self.y[j] = r[1];
     }
 
     #[inline(always)]
-    pub fn get(&self, j: usize) -> V2<R> {
+    pub fn get(&self, j: usize) -> V2<T> {
         [self.x[j], self.y[j]]
     }
 
     /// |r_j|, or the largest float for a robot out of range (a strict `<` scan never picks it).
     #[inline(always)]
-    pub fn distance(&self, j: usize) -> R {
-        if self.present[j] {
-            vnorm(self.get(j))
-        } else {
-            R::max_value()
-        }
+    pub fn distance<R: Real>(&self, j: usize) -> T
+    where
+        T: Num<R, Mask = M>,
+    {
+        T::select(self.present[j], vnorm(self.get(j)), T::splat(R::max_value()))
+    }
+}
+
+/// Packet j → i before the channel: the truth p_j − p_i, and what j sends in the scheme's
+/// frame (the same in the relative frame, p_j in the global one).
+#[inline(always)]
+pub fn received<R: Real, T: Num<R>>(pos: &[V2<T>], i: usize, j: usize, frame: Frame) -> (V2<T>, V2<T>) {
+    let truth = vsub(pos[j], pos[i]);
+    match frame {
+        Frame::Relative => (truth, truth),
+        Frame::Global => (truth, pos[j]),
     }
 }
 
 /// Whether a robot at relative position `truth` is within communication range.
 #[inline(always)]
-pub fn in_range<R: Real>(truth: V2<R>, range: Option<R>) -> bool {
-    range.is_none_or(|r| vnorm(truth) <= r)
+pub fn in_range<R: Real, T: Num<R>>(truth: V2<T>, range: Option<R>) -> T::Mask {
+    range.map_or(T::mask(true), |r| vnorm(truth).le(T::splat(r)))
 }
 
-/// The neighbors a robot chose, and how clear the choice was: the smaller of the gaps between
-/// the best and second-best score of n1 and of n2 (a near tie when tiny).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Selection<R> {
-    pub n1: usize,
-    pub n2: usize,
-    pub margin: R,
+/// A scan for the smallest score: its robot, its belief, the runner-up's score, and whether
+/// any robot had a score below the largest float.
+#[derive(Clone, Copy, Debug)]
+pub struct Scan<T: Copy, I, M> {
+    pub at: I,
+    pub r: V2<T>,
+    pub best: T,
+    pub second: T,
+    pub found: M,
 }
 
-/// Index of the smallest score of robots 0..n, skipping `skip` (strict `<`, so ties go to the
-/// lower index), with its gap to the runner-up. The scan starts from the largest float.
+/// The smallest score of robots 0..n but `me` (strict `<`, so ties go to the lower index),
+/// from the largest float. Without `n1` the score is |r_j|: n1 is the nearest robot. With it,
+/// n1 is skipped and the score is the perimeter |r_j| + |r_j − r_n1|: n2.
 #[inline(always)]
-fn argmin_except<R: Real>(n: usize, skip: [usize; 2], score: impl Fn(usize) -> R) -> Option<(usize, R)> {
-    let (mut best, mut second) = (R::max_value(), R::max_value());
-    let mut at = None;
-    for j in 0..n {
-        if j == skip[0] || j == skip[1] {
+fn argmin_except<R: Real, T: Num<R>>(
+    b: &Beliefs<T, T::Mask>,
+    me: usize,
+    n1: Option<&Scan<T, T::Index, T::Mask>>,
+) -> Scan<T, T::Index, T::Mask> {
+    let max = T::splat(R::max_value());
+    let mut s = Scan { at: T::index(me), r: [T::zero(); 2], best: max, second: max, found: T::mask(false) };
+    for j in 0..b.len() {
+        if j == me {
             continue;
         }
-        let v = score(j);
-        if v < best {
-            second = best;
-            best = v;
-            at = Some(j);
-        } else if v < second {
-            second = v;
-        }
+        let (v, other) = match n1 {
+            None => (b.distance(j), T::mask(true)),
+            Some(n1) => (b.distance(j) + vnorm(vsub(b.get(j), n1.r)), !T::index_is(n1.at, j)),
+        };
+        let take = other & v.lt(s.best);
+        let runner_up = other & !take & v.lt(s.second);
+        s.second = T::select(take, s.best, T::select(runner_up, v, s.second));
+        s.best = T::select(take, v, s.best);
+        s.at = T::select_index(take, T::index(j), s.at);
+        s.r = vselect(take, b.get(j), s.r);
+        s.found = s.found | take;
     }
-    at.map(|j| (j, second - best))
+    s
 }
 
 /// n1: the nearest robot.
-#[inline]
-pub fn nearest<R: Real>(b: &Beliefs<R>, me: usize) -> Option<(usize, R)> {
-    argmin_except(b.len(), [me, me], |j| b.distance(j))
+#[inline(always)]
+pub fn nearest<R: Real, T: Num<R>>(b: &Beliefs<T, T::Mask>, me: usize) -> Scan<T, T::Index, T::Mask> {
+    argmin_except(b, me, None)
 }
 
 /// n2: the robot that closes the smallest perimeter |r_j| + |r_j − r_n1| with n1.
-#[inline]
-pub fn smallest_perimeter<R: Real>(b: &Beliefs<R>, me: usize, n1: usize) -> Option<(usize, R)> {
-    let r1 = b.get(n1);
-    argmin_except(b.len(), [me, n1], |j| b.distance(j) + vnorm(vsub(b.get(j), r1)))
+#[inline(always)]
+pub fn smallest_perimeter<R: Real, T: Num<R>>(
+    b: &Beliefs<T, T::Mask>,
+    me: usize,
+    n1: &Scan<T, T::Index, T::Mask>,
+) -> Scan<T, T::Index, T::Mask> {
+    argmin_except(b, me, Some(n1))
 }
 
-/// Step 3: the two neighbors of robot `me` from its beliefs; None with fewer than two robots
-/// in range.
-#[inline]
-pub fn select_neighbors<R: Real>(b: &Beliefs<R>, me: usize) -> Option<Selection<R>> {
-    let (n1, gap1) = nearest(b, me)?;
-    let (n2, gap2) = smallest_perimeter(b, me, n1)?;
-    Some(Selection { n1, n2, margin: gap1.min(gap2) })
+/// The neighbors a robot chose, their beliefs, and how clear the choice was: the smaller of
+/// the gaps between the best and second-best score of n1 and of n2 (a near tie when tiny).
+/// `found` fails with fewer than two robots in range.
+#[derive(Clone, Copy, Debug)]
+pub struct Selection<T: Copy, I, M> {
+    pub n1: I,
+    pub n2: I,
+    pub r1: V2<T>,
+    pub r2: V2<T>,
+    pub margin: T,
+    pub found: M,
+}
+
+/// Step 3: the two neighbors of robot `me` from its beliefs.
+#[inline(always)]
+pub fn select_neighbors<R: Real, T: Num<R>>(b: &Beliefs<T, T::Mask>, me: usize) -> Selection<T, T::Index, T::Mask> {
+    let first = nearest(b, me);
+    let second = smallest_perimeter(b, me, &first);
+    Selection {
+        n1: first.at,
+        n2: second.at,
+        r1: first.r,
+        r2: second.r,
+        margin: (first.second - first.best).min(second.second - second.best),
+        found: first.found & second.found,
+    }
 }
 
 /// Steps 4 and 5: the displacement of a robot at the origin whose neighbors are believed at
-/// r1 and r2; None when |t| = 0 (the robot does not move).
-#[inline]
-pub fn move_delta<R: Real>(r1: V2<R>, r2: V2<R>, k: &Consts<R>) -> Option<V2<R>> {
-    let half = R::c(0.5);
-    let third = R::c(1.0 / 3.0);
+/// r1 and r2, and whether it moves: not when |t| = 0.
+#[inline(always)]
+pub fn move_delta<R: Real, T: Num<R>>(r1: V2<T>, r2: V2<T>, k: &Consts<R>) -> (V2<T>, T::Mask) {
+    let half = T::c(0.5);
+    let third = T::c(1.0 / 3.0);
     let m = [(r1[0] + r2[0]) * half, (r1[1] + r2[1]) * half];
     let t = vsub(r2, r1);
     let tn = vnorm(t);
-    if tn == R::zero() {
-        return None;
-    }
-    let mut nu = [-t[1] / tn, t[0] / tn];
+    let nu = [-t[1] / tn, t[0] / tn];
     // p_i − m = −m; negate ν when it points away from p_i.
-    if -vdot(m, nu) < R::zero() {
-        nu = [-nu[0], -nu[1]];
-    }
-    let target = [m[0] + k.apex * nu[0], m[1] + k.apex * nu[1]];
+    let nu = vselect((-vdot(m, nu)).lt(T::zero()), [-nu[0], -nu[1]], nu);
+    let apex = T::splat(k.apex);
+    let target = [m[0] + apex * nu[0], m[1] + apex * nu[1]];
     let c = [(r1[0] + r2[0]) * third, (r1[1] + r2[1]) * third];
     let cn = vnorm(c);
-    let u = if cn == R::zero() { nu } else { [-c[0] / cn, -c[1] / cn] };
+    let u = vselect(cn.eq(T::zero()), nu, [-c[0] / cn, -c[1] / cn]);
     let e = target;
     let er_len = vdot(e, u);
     let er = [er_len * u[0], er_len * u[1]];
     let et = vsub(e, er);
-    Some([k.gain_radial * er[0] + k.gain_tangential * et[0], k.gain_radial * er[1] + k.gain_tangential * et[1]])
+    let (gr, gt) = (T::splat(k.gain_radial), T::splat(k.gain_tangential));
+    let moves = !tn.eq(T::zero());
+    (vselect(moves, [gr * er[0] + gt * et[0], gr * er[1] + gt * et[1]], [T::zero(); 2]), moves)
 }
 
-/// Robot i's displacement and neighbor choice from its beliefs: steps 3 to 5.
-#[inline]
-pub fn robot_update<R: Real>(b: &Beliefs<R>, i: usize, k: &Consts<R>) -> (V2<R>, Option<Selection<R>>) {
-    match select_neighbors(b, i) {
-        None => ([R::zero(); 2], None),
-        Some(sel) => (move_delta(b.get(sel.n1), b.get(sel.n2), k).unwrap_or([R::zero(); 2]), Some(sel)),
-    }
+/// Robot i's displacement and neighbor choice from its beliefs: steps 3 to 5. No move with
+/// fewer than two robots in range.
+#[inline(always)]
+pub fn robot_update<R: Real, T: Num<R>>(
+    b: &Beliefs<T, T::Mask>,
+    i: usize,
+    k: &Consts<R>,
+) -> (V2<T>, Selection<T, T::Index, T::Mask>) {
+    let sel = select_neighbors(b, i);
+    let (delta, _) = move_delta(sel.r1, sel.r2, k);
+    (vselect(sel.found, delta, [T::zero(); 2]), sel)
 }
 
 /// Robot i's share of form_err: the mean |dist − d_u| to its two nearest robots, found on
 /// squared distances (√ is monotone, so the same two result) with only their roots taken.
-#[inline]
-pub fn form_err_term<R: Real>(pos: &[V2<R>], i: usize, spacing: R) -> R {
-    let (mut a, mut b) = (R::max_value(), R::max_value());
+#[inline(always)]
+pub fn form_err_term<R: Real, T: Num<R>>(pos: &[V2<T>], i: usize, spacing: R) -> T {
+    let max = T::splat(R::max_value());
+    let (mut a, mut b) = (max, max);
     for (j, &q) in pos.iter().enumerate() {
         if j == i {
             continue;
         }
         let d = vsub(q, pos[i]);
         let d2 = vdot(d, d);
-        if d2 < a {
-            b = a;
-            a = d2;
-        } else if d2 < b {
-            b = d2;
-        }
+        let below_a = d2.lt(a);
+        b = T::select(below_a, a, T::select(d2.lt(b), d2, b));
+        a = T::select(below_a, d2, a);
     }
-    ((a.sqrt() - spacing).abs() + (b.sqrt() - spacing).abs()) * R::c(0.5)
+    let sp = T::splat(spacing);
+    ((a.sqrt() - sp).abs() + (b.sqrt() - sp).abs()) * T::c(0.5)
 }
 
 /// form_err: the robots' terms summed in robot order, over n.
-pub fn form_err<R: Real>(pos: &[V2<R>], spacing: R) -> R {
-    let total = (0..pos.len()).fold(R::zero(), |acc, i| acc + form_err_term(pos, i, spacing));
-    total / R::c(pos.len() as f64)
+#[inline(always)]
+pub fn form_err<R: Real, T: Num<R>>(pos: &[V2<T>], spacing: R) -> T {
+    let total = (0..pos.len()).fold(T::zero(), |acc, i| acc + form_err_term(pos, i, spacing));
+    total / T::c(pos.len() as f64)
 }
 
 /// l_α: the mean distance between the lossy and the ideal swarm, summed in robot order.
-pub fn l_alpha<R: Real>(lossy: &[V2<R>], ideal: &[V2<R>]) -> R {
-    let total = lossy.iter().zip(ideal).fold(R::zero(), |acc, (p, q)| acc + vnorm(vsub(*p, *q)));
-    total / R::c(lossy.len() as f64)
+#[inline(always)]
+pub fn l_alpha<R: Real, T: Num<R>>(lossy: &[V2<T>], ideal: &[V2<T>]) -> T {
+    let total = lossy.iter().zip(ideal).fold(T::zero(), |acc, (p, q)| acc + vnorm(vsub(*p, *q)));
+    total / T::c(lossy.len() as f64)
 }

@@ -36,5 +36,57 @@ pub fn png(svg: &str) -> Result<Vec<u8>> {
 /// The figure as PDF (text as outlines of the carried font).
 pub fn pdf(svg: &str) -> Result<Vec<u8>> {
     svg2pdf::to_pdf(&tree(svg)?, svg2pdf::ConversionOptions::default(), svg2pdf::PageOptions::default())
+        .map(sorted_resources)
         .map_err(|e| anyhow!("cannot convert a figure to PDF: {e}"))
+}
+
+/// svg2pdf 0.13 writes the entries of each resource dictionary (`/xo2 12 0 R` …) in the order
+/// of a `HashMap`, which changes from run to run. Sorting each run of such lines, outside
+/// streams, makes the same figure the same bytes; it moves no byte across an object
+/// boundary, so the cross-reference offsets stay right.
+fn sorted_resources(pdf: Vec<u8>) -> Vec<u8> {
+    let is_entry = |l: &[u8]| {
+        let t = l.trim_ascii_start();
+        t.len() < l.len()
+            && t.starts_with(b"/")
+            && t.ends_with(b" 0 R")
+            && t.iter().all(|&b| b.is_ascii_graphic() || b == b' ')
+    };
+    let mut lines: Vec<&[u8]> = pdf.split(|&b| b == b'\n').collect();
+    let (mut i, mut in_stream) = (0, false);
+    while i < lines.len() {
+        let l = lines[i];
+        if in_stream {
+            in_stream = l != b"endstream";
+        } else if l.ends_with(b"stream") {
+            in_stream = true;
+        } else if is_entry(l) {
+            let end = (i..lines.len()).find(|&j| !is_entry(lines[j])).unwrap_or(lines.len());
+            lines[i..end].sort_unstable();
+            i = end;
+            continue;
+        }
+        i += 1;
+    }
+    lines.join(&b'\n')
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_figure_is_the_same_pdf_every_time() {
+        // Many shapes of distinct opacity: many resource entries whose HashMap order varies.
+        let shapes: String = (0..24)
+            .map(|i| format!(r#"<rect x="{i}" y="{i}" width="10" height="10" fill-opacity="0.{i:02}"/>"#))
+            .collect();
+        let svg = format!(r#"<svg xmlns="http://www.w3.org/2000/svg" width="60" height="60">{shapes}</svg>"#);
+        let first = pdf(&svg).unwrap();
+        for _ in 0..8 {
+            assert!(pdf(&svg).unwrap() == first, "the same SVG gave another PDF");
+        }
+        let raw = svg2pdf::to_pdf(&tree(&svg).unwrap(), Default::default(), Default::default()).unwrap();
+        assert_eq!(raw.len(), first.len(), "sorting moves no byte in or out");
+    }
 }

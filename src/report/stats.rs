@@ -7,6 +7,7 @@
 //! holds a NaN, or when the result is not a finite number, so a table never receives one.
 
 use crate::model::rng;
+use crate::simd::simd_fn;
 use rayon::prelude::*;
 
 /// Counter word c3 of the bootstrap's random stream (the engines use 0x01… for placement).
@@ -137,6 +138,28 @@ pub fn bootstrap_ci(x: &[f64], resamples: usize, key: [u32; 2], stream: u32) -> 
     bootstrap(x, Statistic::Mean, resamples, key, stream)
 }
 
+simd_fn! {
+    /// Resample `b` of `x` into `sample` and its statistic. Counter [stream, b, g, ·] gives
+    /// the words of draws 4g..4g+3, 8 groups at a time (Philox in vector lanes).
+    fn resample(x: &[f64], statistic: Statistic, b: u32, key: [u32; 2], stream: u32, sample: &mut Vec<f64>) -> f64 {
+        const LANES: usize = 8;
+        let n = x.len();
+        sample.clear();
+        for g0 in (0..n.div_ceil(4)).step_by(LANES) {
+            let groups = std::array::from_fn(|l| (g0 + l) as u32);
+            let w = rng::philox4x32_10_lanes([[stream; LANES], [b; LANES], groups, [BOOTSTRAP_STREAM; LANES]], key);
+            for (l, g) in (g0..n.div_ceil(4)).take(LANES).enumerate() {
+                // A 32-bit word scaled to an index in 0..n (bias below 2⁻³² · n).
+                sample.extend(w[..(n - 4 * g).min(4)].iter().map(|word| x[((word[l] as u64 * n as u64) >> 32) as usize]));
+            }
+        }
+        match statistic {
+            Statistic::Mean => sample.iter().sum::<f64>() / n as f64,
+            Statistic::Iqm => middle_mean(sample),
+        }
+    }
+}
+
 /// 95 % percentile-bootstrap interval of `statistic` of `x` (see `bootstrap_ci`).
 pub fn bootstrap(x: &[f64], statistic: Statistic, resamples: usize, key: [u32; 2], stream: u32) -> Option<(f64, f64)> {
     let x = usable(x)?;
@@ -147,23 +170,7 @@ pub fn bootstrap(x: &[f64], statistic: Statistic, resamples: usize, key: [u32; 2
     // Resamples in parallel, collected in order: the interval does not depend on threads.
     let values: Vec<f64> = (0..resamples as u32)
         .into_par_iter()
-        .map_init(
-            || Vec::with_capacity(n),
-            |sample, b| {
-                sample.clear();
-                for g in 0..n.div_ceil(4) {
-                    let w = rng::philox4x32_10([stream, b, g as u32, BOOTSTRAP_STREAM], key);
-                    // A 32-bit word scaled to an index in 0..n (bias below 2⁻³² · n).
-                    sample.extend(
-                        w[..(n - 4 * g).min(4)].iter().map(|&word| x[((word as u64 * n as u64) >> 32) as usize]),
-                    );
-                }
-                match statistic {
-                    Statistic::Mean => sample.iter().sum::<f64>() / n as f64,
-                    Statistic::Iqm => middle_mean(sample),
-                }
-            },
-        )
+        .map_init(|| Vec::with_capacity(n), |sample, b| resample(x, statistic, b, key, stream, sample))
         .collect();
     let s = sorted(&values);
     Some((finite(quantile_sorted(&s, 0.025))?, finite(quantile_sorted(&s, 0.975))?))

@@ -14,6 +14,9 @@ pub const MANIFEST: &str = "manifest.json";
 pub struct EngineInfo {
     pub backend: String,
     pub device: String,
+    /// The CPU engine and its instruction set, on the CPU (absent before 0.3).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cpu_engine: Option<String>,
     pub threads: usize,
     pub chunk_trials: u64,
     pub gpu_upload_s: f64,

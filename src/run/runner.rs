@@ -4,7 +4,7 @@
 //! hash), so an interrupted run resumes to the same bytes, and a tampered one is refused.
 
 use crate::engine::gpu::GpuTiming;
-use crate::engine::{Engine, EngineRequest, Stopped, DEFAULT_GPU_MEMORY_MIB};
+use crate::engine::{CpuEngine, Engine, EngineRequest, Stopped, DEFAULT_GPU_MEMORY_MIB};
 use crate::error::InputError;
 use crate::model::outcome::TrialResult;
 use crate::model::params::CONVERGED_PER_SPACING;
@@ -44,6 +44,8 @@ pub struct RunOptions {
     pub gpu_memory: u64,
     /// Bootstrap resamples of the statistics.
     pub bootstrap: usize,
+    /// The CPU engine (results do not depend on it).
+    pub cpu_engine: CpuEngine,
 }
 
 impl Default for RunOptions {
@@ -55,6 +57,7 @@ impl Default for RunOptions {
             adapter: None,
             gpu_memory: DEFAULT_GPU_MEMORY_MIB << 20,
             bootstrap: DEFAULT_BOOTSTRAP,
+            cpu_engine: CpuEngine::default(),
         }
     }
 }
@@ -85,6 +88,10 @@ pub fn run_chunks(
         Ok(EngineInfo {
             backend: engine.name().into(),
             device: engine.device(),
+            cpu_engine: match engine {
+                Engine::Cpu(c) => Some(c.describe(precision)),
+                Engine::Gpu(_) => None,
+            },
             threads: rayon::current_num_threads(),
             chunk_trials: chunk,
             gpu_upload_s: timing.upload_s,
@@ -236,6 +243,7 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
         gpu_unsupported: exp.gpu_unsupported(),
         adapter: opts.adapter.clone(),
         precision: exp.precision,
+        cpu: opts.cpu_engine,
         quiet: opts.quiet,
     })?;
     let plan = shard_plan(exp, shard);

@@ -78,14 +78,24 @@ pub fn gpu_engine(test: &str) -> Option<Engine> {
     gpu(test).map(|g| Engine::Gpu(Box::new(g)))
 }
 
-/// Defines each test once per engine, as `cpu::NAME` and `gpu::NAME`, from one body that
-/// receives the engine: no backend can silently drop out of the suite.
+/// Defines each test once per engine, as `reference::NAME`, `simd::NAME` and `gpu::NAME`, from
+/// one body that receives the engine: no engine can silently drop out of the suite.
 #[macro_export]
 macro_rules! engine_tests {
     ($( $(#[$meta:meta])* fn $name:ident($engine:ident) $body:block )*) => {
-        mod cpu {
+        mod reference {
             use super::*;
-            $( $(#[$meta])* #[test] fn $name() { let $engine: &swarmplc::engine::Engine = &swarmplc::engine::Engine::Cpu; $body } )*
+            $( $(#[$meta])* #[test] fn $name() {
+                let $engine = &swarmplc::engine::Engine::Cpu(swarmplc::engine::CpuEngine::Reference);
+                $body
+            } )*
+        }
+        mod simd {
+            use super::*;
+            $( $(#[$meta])* #[test] fn $name() {
+                let $engine = &swarmplc::engine::Engine::Cpu(swarmplc::engine::CpuEngine::Simd);
+                $body
+            } )*
         }
         mod gpu {
             use super::*;

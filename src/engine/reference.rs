@@ -5,6 +5,7 @@ use crate::engine::{check_stop, TRIALS_DONE};
 use crate::error::InputError;
 use crate::model::conceal::LinkMemory;
 use crate::model::diverge::{judge, Transition};
+use crate::model::num::Num;
 use crate::model::outcome::{CellRun, TrialResult};
 use crate::model::params::{Consts, Frame};
 use crate::model::plan::{burst_thresholds, Cell, Plan, Point};
@@ -12,7 +13,7 @@ use crate::model::real::{Precision, Real};
 use crate::model::rng;
 use crate::model::scheme::with_memory;
 use crate::model::start::{initial_positions, TooDense};
-use crate::model::step::{form_err, in_range, l_alpha, robot_update, vadd, vnorm, vsub, Beliefs, V2};
+use crate::model::step::{form_err, in_range, l_alpha, received, robot_update, vadd, vnorm, vsub, Beliefs, V2};
 use rayon::prelude::*;
 use std::ops::Range;
 use std::sync::atomic::Ordering;
@@ -81,12 +82,26 @@ pub fn run_trial<R: Real>(plan: &Plan, consts: &[Consts<R>], trial: u64) -> Resu
 
 /// The lossless swarm of a point: positions at s = 0..S, flattened (S + 1)·n.
 pub fn ideal_twin<R: Real>(point: &Point, k: &Consts<R>, pos0: &[V2<R>]) -> Vec<V2<R>> {
+    let mut traj = Vec::new();
     let n = pos0.len();
-    let steps = point.swarm.steps;
-    let mut traj = Vec::with_capacity((steps + 1) * n);
+    ideal_twin_into(point.swarm.steps, k, pos0, &mut traj, &mut Beliefs::new(n), &mut vec![[R::zero(); 2]; n]);
+    traj
+}
+
+/// `ideal_twin` into `traj`, on one trial's floats or a block's (`engine::lanes`), with
+/// `rel` and `next` (n each) as scratch.
+#[inline(always)]
+pub fn ideal_twin_into<R: Real, T: Num<R>>(
+    steps: usize,
+    k: &Consts<R>,
+    pos0: &[V2<T>],
+    traj: &mut Vec<V2<T>>,
+    rel: &mut Beliefs<T, T::Mask>,
+    next: &mut [V2<T>],
+) {
+    let n = pos0.len();
+    traj.clear();
     traj.extend_from_slice(pos0);
-    let mut rel = Beliefs::new(n);
-    let mut next = vec![[R::zero(); 2]; n];
     for s in 0..steps {
         let cur = &traj[s * n..(s + 1) * n];
         for i in 0..n {
@@ -95,11 +110,10 @@ pub fn ideal_twin<R: Real>(point: &Point, k: &Consts<R>, pos0: &[V2<R>]) -> Vec<
                 rel.set(j, truth);
                 rel.present[j] = in_range(truth, k.range);
             }
-            next[i] = vadd(cur[i], robot_update(&rel, i, k).0);
+            next[i] = vadd(cur[i], robot_update(rel, i, k).0);
         }
-        traj.extend_from_slice(&next);
+        traj.extend_from_slice(next);
     }
-    traj
 }
 
 /// One cell's lossy run of trial t against its ideal twin.
@@ -112,7 +126,7 @@ pub fn lossy_run<R: Real>(
     ideal: &[V2<R>],
     obs: &mut impl Observer<R>,
 ) -> CellRun {
-    with_memory!(cell.scheme, R, lossy_run_with(plan, k, cell, t, pos0, ideal, obs))
+    with_memory!(cell.scheme, R, lossy_run_from::<R>(plan, k, cell, t, LossyState::new(pos0, k), ideal, obs))
 }
 
 /// What one step of a lossy run reports.
@@ -143,7 +157,7 @@ pub struct LossyState<R, M> {
     /// Gilbert–Elliott state of each link: Some(bad) once its chain has started.
     burst_state: Vec<Option<bool>>,
     next: Vec<V2<R>>,
-    rel: Beliefs<R>,
+    rel: Beliefs<R, bool>,
     words: Vec<u32>,
 }
 
@@ -189,11 +203,7 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
                 if j == i {
                     continue;
                 }
-                let truth = vsub(self.pos[j], me);
-                let mut seen = match frame {
-                    Frame::Relative => truth,
-                    Frame::Global => self.pos[j],
-                };
+                let (truth, mut seen) = received(&self.pos, i, j, frame);
                 if noise > 0.0 {
                     let (nx, ny) = rng::noise_pair(plan.key, t, s as u32, i as u32, j as u32);
                     seen = [seen[0] + R::c(noise * nx), seen[1] + R::c(noise * ny)];
@@ -258,8 +268,8 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
             err = err + robot_err;
             let (delta, sel) = robot_update(&self.rel, i, k);
             self.next[i] = vadd(me, delta);
-            self.neighbors[i] = sel.map(|x| (x.n1, x.n2));
-            self.margins[i] = sel.map_or(R::infinity(), |x| x.margin);
+            self.neighbors[i] = sel.found.then_some((sel.n1, sel.n2));
+            self.margins[i] = if sel.found { sel.margin } else { R::infinity() };
         }
         std::mem::swap(&mut self.pos, &mut self.next);
         StepCounts { err, lost: lost_count, drawn, finite }
@@ -276,18 +286,6 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
     }
 }
 
-fn lossy_run_with<R: Real, M: LinkMemory<R>>(
-    plan: &Plan,
-    k: &Consts<R>,
-    cell: &Cell,
-    t: u32,
-    pos0: &[V2<R>],
-    ideal: &[V2<R>],
-    obs: &mut impl Observer<R>,
-) -> CellRun {
-    lossy_run_from(plan, k, cell, t, LossyState::<R, M>::new(pos0, k), ideal, obs)
-}
-
 /// A lossy run of trial t from `state` at step 0 (its positions and memories), with the
 /// divergence rule of MODEL.md §6.
 pub fn lossy_run_from<R: Real, M: LinkMemory<R>>(
@@ -301,14 +299,7 @@ pub fn lossy_run_from<R: Real, M: LinkMemory<R>>(
 ) -> CellRun {
     let n = state.pos.len();
     let steps = plan.steps(cell);
-    let mut run = CellRun {
-        l: Vec::with_capacity(steps + 1),
-        est_err_sum: vec![0.0; steps + 1],
-        lost: vec![0; steps + 1],
-        form_err: Vec::with_capacity(steps + 1),
-        packets: 0,
-        diverge_step: None,
-    };
+    let mut run = CellRun::starting(steps);
     let (mut l, mut f) = (l_alpha(&state.pos, &ideal[..n]), form_err(&state.pos, k.spacing));
     run.l.push(l.f64());
     run.form_err.push(f.f64());
