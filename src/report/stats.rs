@@ -148,9 +148,11 @@ simd_fn! {
         for g0 in (0..n.div_ceil(4)).step_by(LANES) {
             let groups = std::array::from_fn(|l| (g0 + l) as u32);
             let w = rng::philox4x32_10_lanes([[stream; LANES], [b; LANES], groups, [BOOTSTRAP_STREAM; LANES]], key);
-            for (l, g) in (g0..n.div_ceil(4)).take(LANES).enumerate() {
+            // Draw 4g + c is word c of group g, lane g − g0.
+            for d in 0..(n - 4 * g0).min(4 * LANES) {
                 // A 32-bit word scaled to an index in 0..n (bias below 2⁻³² · n).
-                sample.extend(w[..(n - 4 * g).min(4)].iter().map(|word| x[((word[l] as u64 * n as u64) >> 32) as usize]));
+                let word = w[d % 4][d / 4] as u64;
+                sample.push(x[((word * n as u64) >> 32) as usize]);
             }
         }
         match statistic {
