@@ -381,7 +381,7 @@ pub enum BenchBackend {
 
 #[derive(Args)]
 pub struct BenchArgs {
-    /// Engines to time, side by side with both.
+    /// Engines to time, side by side: cpu (the simd and the reference engine), gpu, or both.
     #[arg(long, value_enum, default_value = "cpu")]
     backend: BenchBackend,
     /// Batch sizes, comma-separated.
@@ -399,7 +399,7 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 3)]
     repeat: usize,
     /// Instead: what each scheme costs (ns per concealment and per arrival, memory per
-    /// link) and its robot-steps per second on the CPU engine at the first --trials size.
+    /// link) and its robot-steps per second on the simd CPU engine at the first --trials size.
     #[arg(long)]
     schemes: bool,
     /// With --schemes: a result folder whose summary.csv gives each scheme's accuracy;
