@@ -1,7 +1,7 @@
 //! A block of W floats, one per trial, as a `model::num::Num`: every operation is the scalar
 //! operation on each lane (the same rounding, min and NaN rules), written as plain loops over
 //! arrays that the compiler turns into SIMD instructions of the instruction set the calling
-//! function was compiled for (see `block`'s `multiversion` targets).
+//! function was compiled for (`crate::simd`).
 
 use crate::model::num::Num;
 use crate::model::real::Real;
@@ -12,7 +12,8 @@ use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Lanes<R, const W: usize>(pub [R; W]);
 
-/// One condition per lane.
+/// One condition per lane: −1 (all bits set) or 0, an integer as wide as an f32, so that
+/// comparisons and selects stay in vector registers (`bool` lanes did not vectorise).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Mask<const W: usize>(pub [i32; W]);
 
