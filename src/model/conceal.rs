@@ -172,8 +172,11 @@ pub struct Ekf<T> {
     pub p: [T; 6],
 }
 
+/// Floats of the largest filter (the EKF): room enough for any filter's words.
+const MAX_FILTER_WORDS: usize = 9;
+
 impl<R: Real, T: Num<R> + Send + Sync> Filter<R, T> for Ekf<T> {
-    const WORDS: usize = 9;
+    const WORDS: usize = MAX_FILTER_WORDS;
     #[inline(always)]
     fn first(x: T, k: &Consts<R>) -> Self {
         let z = T::zero();
@@ -293,9 +296,9 @@ pub trait Filter<R: Real, T: Num<R>>: Copy + Send + Sync {
     /// Where every float of the state is finite.
     #[inline(always)]
     fn finite(&self) -> T::Mask {
-        let mut w = [T::zero(); 9];
-        self.to_words(&mut w);
-        w.iter().fold(T::mask(true), |m, v| m & v.is_finite())
+        let mut w = [T::zero(); MAX_FILTER_WORDS];
+        self.to_words(&mut w[..Self::WORDS]);
+        w[..Self::WORDS].iter().fold(T::mask(true), |m, v| m & v.is_finite())
     }
 
     /// `a` where `m` holds, else `b`.

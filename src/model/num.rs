@@ -43,11 +43,6 @@ pub trait Num<R: Real>:
     fn zero() -> Self {
         Self::splat(R::zero())
     }
-
-    #[inline(always)]
-    fn gt(self, o: Self) -> Self::Mask {
-        o.lt(self)
-    }
 }
 
 impl<R: Real> Num<R> for R {

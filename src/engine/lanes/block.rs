@@ -221,11 +221,6 @@ fn refill<T: Copy>(v: &mut Vec<T>, len: usize, x: T) {
     v.resize(len, x);
 }
 
-#[inline(always)]
-fn choose<const W: usize>(m: Mask<W>, a: Mask<W>, b: Mask<W>) -> Mask<W> {
-    (m & a) | (!m & b)
-}
-
 impl<R: Real, const W: usize, M: Memory<R, Lanes<R, W>>> State<'_, R, W, M> {
     fn reset(&mut self, pos0: &[V<R, W>]) {
         let n = pos0.len();
@@ -304,10 +299,10 @@ impl<R: Real, const W: usize, M: Memory<R, Lanes<R, W>>> State<'_, R, W, M> {
                         // The chain starts from its stationary law (bad with probability α).
                         Some((recover, fall)) => {
                             let (started, was_bad) = (self.burst_started[l], self.burst_bad[l]);
-                            let moved = choose(was_bad, !Mask::below(bits, recover), Mask::below(bits, fall));
-                            let bad = choose(started, moved, Mask::below(bits, cell.threshold));
+                            let moved = was_bad.choose(!Mask::below(bits, recover), Mask::below(bits, fall));
+                            let bad = started.choose(moved, Mask::below(bits, cell.threshold));
                             self.burst_started[l] = started | live;
-                            self.burst_bad[l] = choose(live, bad, was_bad);
+                            self.burst_bad[l] = live.choose(bad, was_bad);
                             live & bad
                         }
                     }
@@ -316,8 +311,7 @@ impl<R: Real, const W: usize, M: Memory<R, Lanes<R, W>>> State<'_, R, W, M> {
                     self.burst_started[l] = self.burst_started[l] & !(present & fresh);
                 }
                 if s > 0 {
-                    let d = live.count();
-                    drawn.iter_mut().zip(d).for_each(|(a, b)| *a += b);
+                    live.add_to(&mut drawn);
                 }
                 let past_horizon = match horizon {
                     None => none,
@@ -358,7 +352,7 @@ impl<R: Real, const W: usize, M: Memory<R, Lanes<R, W>>> State<'_, R, W, M> {
                 self.rel.set(j, vselect(present, r, self.rel.get(j)));
                 finite = finite & (!present | (r[0].is_finite() & r[1].is_finite()));
                 robot_err = robot_err + Lanes::select(lost, vnorm(vsub(r, truth)), zero);
-                lost_count.iter_mut().zip(lost.count()).for_each(|(a, b)| *a += b);
+                lost.add_to(&mut lost_count);
             }
             err = err + robot_err;
             let (delta, _) = robot_update(self.rel, i, k);

@@ -126,10 +126,18 @@ impl<const W: usize> Mask<W> {
         Mask(map(a, |x| -i32::from(x < b)))
     }
 
-    /// 1 where the mask holds, else 0: a per-lane count.
+    /// `a` where this mask holds, else `b`.
     #[inline(always)]
-    pub fn count(self) -> [u32; W] {
-        map(self.0, |m| (m & 1) as u32)
+    pub fn choose(self, a: Self, b: Self) -> Self {
+        (self & a) | (!self & b)
+    }
+
+    /// Counts the lanes where the mask holds, one count per lane.
+    #[inline(always)]
+    pub fn add_to(self, counts: &mut [u32; W]) {
+        for (c, m) in counts.iter_mut().zip(self.0) {
+            *c += (m & 1) as u32;
+        }
     }
 }
 
@@ -150,7 +158,7 @@ impl<R: Real, const W: usize> Num<R> for Lanes<R, W> {
     }
     #[inline(always)]
     fn mask(b: bool) -> Mask<W> {
-        Mask([-i32::from(b); W])
+        Mask::splat(b)
     }
     #[inline(always)]
     fn index(j: usize) -> Index<W> {
