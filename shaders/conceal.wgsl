@@ -205,7 +205,7 @@ fn filter_advance(scheme: u32, m: ptr<function, Mem>, received: bool, x: f32) ->
     return x;
 }
 
-// LinkMemory::advance: `len` is the history's valid length, min(s, 4) at step s.
+// LinkMemory::advance: `len` is the history's valid length (samples since the link started, at most 4).
 fn memory_advance(scheme: u32, m: ptr<function, Mem>, received: bool, x: f32, len: u32) -> f32 {
     if (scheme == SCHEME_EKF || scheme == SCHEME_KFCV) {
         return filter_advance(scheme, m, received, x);
@@ -221,3 +221,4 @@ fn memory_advance(scheme: u32, m: ptr<function, Mem>, received: bool, x: f32, le
     (*m).w[3] = v;
     return v;
 }
+

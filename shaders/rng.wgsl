@@ -20,16 +20,20 @@ fn philox_round(c: vec4<u32>, k: vec2<u32>) -> vec4<u32> {
     return vec4<u32>(p1.x ^ c.y ^ k.x, p1.y, p0.x ^ c.w ^ k.y, p0.y);
 }
 
+// The ten rounds written out: llvmpipe counts every loop iteration of an invocation against
+// one limit, and the swarm kernel draws ~1.25 Philox blocks per link and step.
 fn philox4x32_10(counter: vec4<u32>, key: vec2<u32>) -> vec4<u32> {
-    var c = counter;
-    var k = key;
-    for (var round = 0u; round < 10u; round++) {
-        if (round > 0u) {
-            k = k + vec2<u32>(PHILOX_W0, PHILOX_W1);
-        }
-        c = philox_round(c, k);
-    }
-    return c;
+    let w = vec2<u32>(PHILOX_W0, PHILOX_W1);
+    var c = philox_round(counter, key);
+    c = philox_round(c, key + w);
+    c = philox_round(c, key + 2u * w);
+    c = philox_round(c, key + 3u * w);
+    c = philox_round(c, key + 4u * w);
+    c = philox_round(c, key + 5u * w);
+    c = philox_round(c, key + 6u * w);
+    c = philox_round(c, key + 7u * w);
+    c = philox_round(c, key + 8u * w);
+    return philox_round(c, key + 9u * w);
 }
 
 fn bits24(w: u32) -> u32 {
@@ -51,4 +55,37 @@ fn loss_words(trial: u32, step: u32, receiver: u32, group: u32) -> vec4<u32> {
 fn placement_words(trial: u32, robot: u32, attempt: u32) -> vec2<u32> {
     let w = philox4x32_10(vec4<u32>(trial, INIT_STREAM_C1, robot, INIT_STREAM_C3 + attempt), run_key());
     return w.xy;
+}
+
+// model::rng::ln_u24: ln(a·2⁻²⁴) for 1 ≤ a ≤ 2²⁴, a = m·2ᵉ with m in [√½, √2).
+fn ln_u24(a: u32) -> f32 {
+    var e = firstLeadingBit(a);
+    var m = f32(a) * bitcast<f32>((127u - e) << 23u);
+    if (m >= SQRT_2) {
+        m = m * 0.5;
+        e = e + 1u;
+    }
+    let z = (m - 1.0) / (m + 1.0);
+    return 2.0 * z * ln_series(z * z) + f32(i32(e) - 24) * LN_2;
+}
+
+// model::rng::turn: (cos, sin) of 2π·b·2⁻²⁴, by quarter turns and series on [0, π/2).
+fn turn(b: u32) -> vec2<f32> {
+    let x = f32(b & 0x3fffffu) * TURN_STEP;
+    let x2 = x * x;
+    let c = cos_series(x2);
+    let s = x * sin_series(x2);
+    switch b >> 22u {
+        case 0u: { return vec2<f32>(c, s); }
+        case 1u: { return vec2<f32>(-s, c); }
+        case 2u: { return vec2<f32>(-c, -s); }
+        default: { return vec2<f32>(s, -c); }
+    }
+}
+
+// model::rng::noise_pair: two standard normals for packet j → i at step s of trial t.
+fn noise_pair(trial: u32, step: u32, receiver: u32, sender: u32) -> vec2<f32> {
+    let w = philox4x32_10(vec4<u32>(trial, step, receiver, NOISE_STREAM_C3 + sender), run_key());
+    let r = sqrt(-2.0 * ln_u24(bits24(w.x) + 1u));
+    return r * turn(bits24(w.y));
 }

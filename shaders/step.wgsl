@@ -1,7 +1,7 @@
-// The geometry of one step and the metrics of a swarm; mirrors src/model/step.rs function for
-// function, in the same order. Vector helpers spell out their arithmetic in the order the CPU
-// uses rather than calling the builtins (`dot` may fuse). Beliefs are read through
-// `belief(base, j)` and the present mask is all true (no range on the GPU yet).
+// The geometry of one step; mirrors src/model/step.rs function for function, in the same
+// order. Vector helpers spell out their arithmetic in the order the CPU uses rather than
+// calling the builtins (`dot` may fuse). A robot's beliefs are the private arrays `bel` and
+// `dist` of shaders/swarm.wgsl (model::step::Beliefs).
 
 fn vdot(a: vec2<f32>, b: vec2<f32>) -> f32 {
     return a.x * b.x + a.y * b.y;
@@ -11,14 +11,10 @@ fn vnorm(a: vec2<f32>) -> f32 {
     return sqrt(a.x * a.x + a.y * a.y);
 }
 
-// Beliefs of the robot being updated sit at rel[base + j·T].
-fn belief(base: u32, j: u32) -> vec2<f32> {
-    return rel[base + j * P.trials];
-}
-
-// Beliefs::distance.
-fn distance(base: u32, j: u32) -> f32 {
-    return vnorm(belief(base, j));
+// Beliefs::distance: |r_j|, the largest float for a robot out of range; computed once per
+// step where the belief is set (`dist` of shaders/swarm.wgsl), not in every scan.
+fn distance(j: u32) -> f32 {
+    return dist[j];
 }
 
 struct Selection {
@@ -37,25 +33,25 @@ struct Argmin {
 }
 
 // Beliefs::distance, plus with `perimeter` the distance to r1: the scores of the two scans.
-fn score(base: u32, j: u32, r1: vec2<f32>, perimeter: bool) -> f32 {
-    var v = distance(base, j);
+fn score(j: u32, r1: vec2<f32>, perimeter: bool) -> f32 {
+    var v = distance(j);
     if (perimeter) {
-        v = v + vnorm(belief(base, j) - r1);
+        v = v + vnorm(bel[j] - r1);
     }
     return v;
 }
 
 // The smallest score of robots 0..n, skipping `skip0` and `skip1` (strict <, so ties go to the
 // lower index), with its gap to the runner-up. The scan starts from the largest float.
-fn argmin_except(base: u32, skip0: u32, skip1: u32, r1: vec2<f32>, perimeter: bool) -> Argmin {
+fn argmin_except(skip0: u32, skip1: u32, r1: vec2<f32>, perimeter: bool) -> Argmin {
     var best = BIG;
     var second = BIG;
     var r = Argmin(0u, 0.0, false);
-    for (var j = 0u; j < P.n; j++) {
+    for (var j = 0u; j < N; j++) {
         if (j == skip0 || j == skip1) {
             continue;
         }
-        let v = score(base, j, r1, perimeter);
+        let v = score(j, r1, perimeter);
         if (v < best) {
             second = best;
             best = v;
@@ -70,22 +66,22 @@ fn argmin_except(base: u32, skip0: u32, skip1: u32, r1: vec2<f32>, perimeter: bo
 }
 
 // n1: the nearest robot.
-fn nearest(base: u32, me: u32) -> Argmin {
-    return argmin_except(base, me, me, vec2<f32>(0.0, 0.0), false);
+fn nearest(me: u32) -> Argmin {
+    return argmin_except(me, me, vec2<f32>(0.0, 0.0), false);
 }
 
 // n2: the robot that closes the smallest perimeter |r_j| + |r_j − r_n1| with n1.
-fn smallest_perimeter(base: u32, me: u32, n1: u32) -> Argmin {
-    return argmin_except(base, me, n1, belief(base, n1), true);
+fn smallest_perimeter(me: u32, n1: u32) -> Argmin {
+    return argmin_except(me, n1, bel[n1], true);
 }
 
-fn select_neighbors(base: u32, me: u32) -> Selection {
+fn select_neighbors(me: u32) -> Selection {
     var sel = Selection(0u, 0u, 0.0, false);
-    let a = nearest(base, me);
+    let a = nearest(me);
     if (!a.found) {
         return sel;
     }
-    let b = smallest_perimeter(base, me, a.at);
+    let b = smallest_perimeter(me, a.at);
     sel = Selection(a.at, b.at, min(a.gap, b.gap), b.found);
     return sel;
 }
@@ -120,36 +116,10 @@ fn move_delta(r1: vec2<f32>, r2: vec2<f32>) -> vec2<f32> {
     );
 }
 
-fn robot_update(base: u32, i: u32) -> vec2<f32> {
-    let sel = select_neighbors(base, i);
+fn robot_update(i: u32) -> vec2<f32> {
+    let sel = select_neighbors(i);
     if (!sel.found) {
         return vec2<f32>(0.0, 0.0);
     }
-    return move_delta(belief(base, sel.n1), belief(base, sel.n2));
-}
-
-// Robot i's share of form_err, on squared distances to the robots at position(run, j).
-fn form_err_term(b: u32, run: u32, i: u32, t: u32) -> f32 {
-    let pi = pos[pos_at(b, run, i, t)];
-    var a = BIG;
-    var c = BIG;
-    for (var j = 0u; j < P.n; j++) {
-        if (j == i) {
-            continue;
-        }
-        let d = pos[pos_at(b, run, j, t)] - pi;
-        let d2 = vdot(d, d);
-        if (d2 < a) {
-            c = a;
-            a = d2;
-        } else if (d2 < c) {
-            c = d2;
-        }
-    }
-    return (abs(sqrt(a) - P.spacing) + abs(sqrt(c) - P.spacing)) * 0.5;
-}
-
-// Robot i's share of l_α: |p_i − p_i^ideal|, summed in robot order by `reduce_metrics`.
-fn l_alpha_term(b: u32, run: u32, i: u32, t: u32) -> f32 {
-    return vnorm(pos[pos_at(b, run, i, t)] - pos[pos_at(b, 0u, i, t)]);
+    return move_delta(bel[sel.n1], bel[sel.n2]);
 }

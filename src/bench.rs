@@ -35,6 +35,8 @@ pub struct BenchRow {
     pub upload_s: f64,
     pub compute_s: f64,
     pub readback_s: f64,
+    /// The kernels' time by timestamp queries, where the adapter has them.
+    pub kernel_s: Option<f64>,
 }
 
 impl BenchRow {
@@ -69,6 +71,7 @@ pub fn bench(
             upload_s: info.gpu_upload_s,
             compute_s: info.gpu_compute_s,
             readback_s: info.gpu_readback_s,
+            kernel_s: info.gpu_kernel_s,
         };
         if best.as_ref().is_none_or(|b| row.best_s < b.best_s) {
             best = Some(row);

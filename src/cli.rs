@@ -423,7 +423,6 @@ fn bench_command(a: BenchArgs) -> Result<()> {
     if a.backend != BenchBackend::Cpu {
         let req = EngineRequest {
             backend: Backend::Gpu,
-            gpu_unsupported: None,
             adapter: opts.adapter.clone(),
             precision: a.precision,
             cpu: CpuEngine::default(),
@@ -444,9 +443,12 @@ fn bench_command(a: BenchArgs) -> Result<()> {
         a.precision.name(),
         a.repeat
     );
+    if let Some(Engine::Gpu(g)) = engines.iter().find(|e| matches!(e, Engine::Gpu(_))) {
+        println!("GPU {}: kernel_s by {}", g.describe(), g.timer());
+    }
     println!(
-        "{:>7} {:>9} {:>12} {:>9} {:>14} {:>9} {:>10} {:>11}",
-        "trials", "engine", "robot-steps", "wall_s", "robot-steps/s", "upload_s", "compute_s", "readback_s"
+        "{:>7} {:>9} {:>12} {:>9} {:>14} {:>9} {:>10} {:>11} {:>10}",
+        "trials", "engine", "robot-steps", "wall_s", "robot-steps/s", "upload_s", "compute_s", "readback_s", "kernel_s"
     );
     for &n in &sizes {
         let exp = bench_experiment(n, a.scheme);
@@ -454,9 +456,10 @@ fn bench_command(a: BenchArgs) -> Result<()> {
             engines.iter().map(|e| bench(e, &exp, a.precision, &opts, a.repeat)).collect::<Result<_>>()?;
         for r in &rows {
             let gpu_split = if r.engine == "gpu" {
-                format!("{:>9.4} {:>10.4} {:>11.4}", r.upload_s, r.compute_s, r.readback_s)
+                let kernel = r.kernel_s.map_or("-".to_string(), |k| format!("{k:.4}"));
+                format!("{:>9.4} {:>10.4} {:>11.4} {:>10}", r.upload_s, r.compute_s, r.readback_s, kernel)
             } else {
-                format!("{:>9} {:>10} {:>11}", "-", "-", "-")
+                format!("{:>9} {:>10} {:>11} {:>10}", "-", "-", "-", "-")
             };
             println!(
                 "{:>7} {:>9} {:>12.4e} {:>9.4} {:>14.4e} {}",

@@ -3,7 +3,6 @@
 
 use crate::engine::gpu::{Gpu, StepState};
 use crate::engine::reference::{self, LossyState};
-use crate::error::InputError;
 use crate::model::conceal::{predict_after, LinkMemory};
 use crate::model::outcome::TrialResult;
 use crate::model::params::Consts;
@@ -46,9 +45,6 @@ pub const NEAR_TIE: f64 = 1e-5;
 
 /// Runs every check on `trials` trials of `exp` (trial numbers 0 … trials − 1).
 pub fn validate(gpu: &Gpu, exp: &Experiment, trials: u64) -> Result<Validation> {
-    if let Some(what) = exp.gpu_unsupported() {
-        return Err(InputError::new(format!("validate: the GPU engine does not implement {what} yet")).into());
-    }
     let mut exp = exp.clone();
     exp.trials = trials;
     let plan = exp.plan();

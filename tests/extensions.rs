@@ -72,13 +72,34 @@ fn range_limits() {
     assert!((p - 0.3).abs() < 4.0 * (0.21 / packets as f64).sqrt(), "{p}");
 }
 
+/// The noise is computed from + − × ÷ √ alone (so the GPU can give the same bits); against
+/// Box–Muller with the library's ln, cos and sin it agrees to the precision of the float.
+#[test]
+fn sensor_noise_is_box_muller_to_the_float_precision() {
+    let key = key_of(11);
+    let (mut worst64, mut worst32) = (0f64, 0f64);
+    for k in 0..100_000u32 {
+        let w = rng::philox4x32_10([k, 3, 1, rng::NOISE_STREAM_C3 + 2], key);
+        let u1 = (rng::bits24(w[0]) as f64 + 1.0) / 16_777_216.0;
+        let (r, th) = ((-2.0 * u1.ln()).sqrt(), std::f64::consts::TAU * rng::uniform24(w[1]));
+        let want = (r * th.cos(), r * th.sin());
+        let got64 = rng::noise_pair::<f64>(key, k, 3, 1, 2);
+        let got32 = rng::noise_pair::<f32>(key, k, 3, 1, 2);
+        let scale = r.max(1.0);
+        worst64 = worst64.max((got64.0 - want.0).abs().max((got64.1 - want.1).abs()) / scale);
+        worst32 = worst32.max((got32.0 as f64 - want.0).abs().max((got32.1 as f64 - want.1).abs()) / scale);
+    }
+    assert!(worst64 < 1e-7, "f64 noise off Box–Muller by {worst64:e}");
+    assert!(worst32 < 2e-6, "f32 noise off Box–Muller by {worst32:e}");
+}
+
 #[test]
 fn sensor_noise_is_standard_normal_and_reaches_the_swarm() {
     let key = key_of(5);
     let n = 200_000;
     let (mut sx, mut sy, mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0);
     for k in 0..n {
-        let (x, y) = rng::noise_pair(key, k / 1000, k % 1000, 3, 7);
+        let (x, y) = rng::noise_pair::<f64>(key, k / 1000, k % 1000, 3, 7);
         (sx, sy, sxx, syy, sxy) = (sx + x, sy + y, sxx + x * x, syy + y * y, sxy + x * y);
     }
     let nf = n as f64;
@@ -180,23 +201,6 @@ fn bad_extension_settings_are_refused() {
         assert!(err.lines().next().unwrap_or("").contains(words), "{toml}: {err}");
         assert!(!dir.path().join("results").exists());
     }
-}
-
-#[test]
-fn the_gpu_engine_refuses_what_it_does_not_compute_and_auto_falls_back() {
-    let dir = tempfile::tempdir().unwrap();
-    fs::write(
-        dir.path().join("e.toml"),
-        "name = \"e\"\ntrials = 3\nschemes = [\"zoh\"]\n[swarm]\nsteps = 10\nrange = 3.0\n",
-    )
-    .unwrap();
-    let o = swarmplc(dir.path(), &["run", "e.toml", "--backend", "gpu", "--quiet"]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("does not implement swarm.range yet"));
-    let o = swarmplc(dir.path(), &["run", "e.toml", "--backend", "auto"]);
-    assert!(o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr)
-        .contains("using the CPU engine (the GPU engine does not implement swarm.range yet)"));
 }
 
 #[test]

@@ -93,12 +93,12 @@ fn gpu_chunks_do_not_change_a_result() {
     let mut parts = g.run_chunk(&plan, 0..5).unwrap().0;
     parts.extend(g.run_chunk(&plan, 5..12).unwrap().0);
     assert!(whole == parts, "trial results depend on the chunk");
-    // The budget caps the chunk. One trial here (3 runs, 10 robots, 2 cells, 41 steps, 9-word
-    // memories) needs positions 2·3·10·8 + beliefs 3·100·8 + links 2·100·2·9·4 + series
-    // 2·41·16 + per-robot terms 2·10·16 + states 2·16 (series and states twice, with their
-    // readback copies) = 20 288 bytes.
-    assert_eq!(g.max_chunk(&plan, 20_288 * 7).unwrap(), 7);
-    assert_eq!(g.max_chunk(&plan, 20_288 * 7 - 1).unwrap(), 6);
+    // The budget caps the chunk. One trial here (10 robots, 2 cells, 41 steps) needs its start
+    // 10·8 + the ideal twin 41·10·8 + series 2·2·41·16 + states 2·2·16 (series and states
+    // twice, with their readback copies) = 6048 bytes; the whole run is one window of steps, so
+    // nothing is saved between dispatches.
+    assert_eq!(g.max_chunk(&plan, 6048 * 7).unwrap(), 7);
+    assert_eq!(g.max_chunk(&plan, 6048 * 7 - 1).unwrap(), 6);
     assert!(g.max_chunk(&plan, 100).is_err(), "a budget below one trial is refused");
 }
 
@@ -110,9 +110,11 @@ fn run_with_the_gpu_backend_writes_what_the_cpu_backend_writes() {
     let dir = tempfile::tempdir().unwrap();
     fs::write(dir.path().join("small.toml"), SMALL).unwrap();
     for (backend, out) in [("cpu", "c"), ("gpu", "g"), ("gpu", "g2")] {
-        let mut args = vec!["run", "small.toml", "--quiet", "--trials", "60", "--backend", backend, "--out", out];
+        let mut args = vec!["run", "small.toml", "--quiet", "--trials", "150", "--backend", backend, "--out", out];
         if out == "g2" {
-            args.extend(["--gpu-memory", "1"]); // 1 MiB holds 24 of these trials: 3 chunks
+            // 1 MiB holds 62 of these trials (start 80 + ideal 61·80 + series 2·6·61·16 +
+            // states 2·6·16 = 16 864 bytes each): 3 chunks.
+            args.extend(["--gpu-memory", "1"]);
         }
         let o = swarmplc(dir.path(), &args);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -122,10 +124,10 @@ fn run_with_the_gpu_backend_writes_what_the_cpu_backend_writes() {
     assert_eq!(manifest["engine"]["backend"], "gpu");
     assert_ne!(manifest["engine"]["device"], "");
     let chunked: serde_json::Value = serde_json::from_str(&read("g2", "manifest.json")).unwrap();
-    assert_eq!(chunked["engine"]["chunk_trials"], 24, "1 MiB forces several chunks");
+    assert_eq!(chunked["engine"]["chunk_trials"], 62, "1 MiB forces several chunks");
     assert_eq!(read("g", "trials.csv"), read("g2", "trials.csv"), "chunking changed the GPU output");
     let (c, g) = (trials_of(&dir.path().join("c")), trials_of(&dir.path().join("g")));
-    assert_eq!(c.len(), 60 * 6);
+    assert_eq!(c.len(), 150 * 6);
     let mut close = 0;
     for (a, b) in c.iter().zip(&g) {
         assert_eq!(
@@ -157,7 +159,7 @@ fn bad_gpu_requests_are_refused() {
         assert!(!dir.path().join("results").exists());
     }
     // A budget below one trial is a fixable request: exit 2, naming what one trial needs.
-    fs::write(dir.path().join("big.toml"), "name = \"big\"\ntrials = 2\n[swarm]\nrobots = 300\nsteps = 5\n").unwrap();
+    fs::write(dir.path().join("big.toml"), "name = \"big\"\ntrials = 2\n[swarm]\nrobots = 600\nsteps = 200\n").unwrap();
     let o = swarmplc(dir.path(), &["run", "big.toml", "--quiet", "--backend", "gpu", "--gpu-memory", "1"]);
     assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(
@@ -257,4 +259,52 @@ fn a_divergent_run_is_the_same_bytes_on_both_engines() {
             "{f}"
         );
     }
+}
+
+/// Every shipped experiment (Gilbert–Elliott, sensor noise, the conceal horizon, a finite
+/// range, divergence at high α, parameter sweeps, the global frame) runs on the GPU engine to
+/// the CPU engine's bytes on lavapipe, at a few trials each.
+#[test]
+fn every_shipped_experiment_runs_on_the_gpu_to_the_cpu_bytes() {
+    let Some(_) = gpu("every_shipped_experiment_runs_on_the_gpu_to_the_cpu_bytes") else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let experiments = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments");
+    let mut names: Vec<_> = fs::read_dir(&experiments)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    names.sort();
+    assert!(names.len() >= 9, "{names:?}");
+    for path in names {
+        let stem = path.file_stem().unwrap().to_string_lossy().to_string();
+        for backend in ["cpu", "gpu"] {
+            let out = format!("{stem}-{backend}");
+            let file = path.to_str().unwrap();
+            let o =
+                swarmplc(dir.path(), &["run", file, "--quiet", "--trials", "6", "--backend", backend, "--out", &out]);
+            assert!(o.status.success(), "{stem} on {backend}: {}", String::from_utf8_lossy(&o.stderr));
+        }
+        for table in ["trials.csv", "curves.csv"] {
+            let read = |b: &str| fs::read(dir.path().join(format!("{stem}-{b}")).join(table)).unwrap();
+            assert!(read("cpu") == read("gpu"), "{stem}: the GPU's {table} differs from the CPU's");
+        }
+    }
+}
+
+/// A swarm of 70 robots does not fit llvmpipe's loop limit in one dispatch: the kernel runs
+/// it in windows of steps, saving every robot's position, link memories and flags between
+/// them (filters, Gilbert–Elliott chains, horizon counts, range freshness). The result is
+/// the reference engine's, exactly.
+#[test]
+fn a_run_in_windows_of_steps_is_the_reference_engines_run() {
+    let Some(g) = gpu("a_run_in_windows_of_steps_is_the_reference_engines_run") else { return };
+    let plan = experiment(
+        "trials = 3\nschemes = [\"eef\", \"ekf\"]\n[swarm]\nrobots = 70\nsteps = 210\nrange = 4.0\nconceal_horizon = 3\n[channel]\nmodel = \"gilbert-elliott\"\nburst = 3.0\nnoise = 0.01\nalpha = [0.3]\n",
+    )
+    .plan();
+    let (gpu_run, _) = g.run_chunk(&plan, 0..3).unwrap();
+    let cpu = reference::run_chunk(&plan, Precision::F32, 0..3).unwrap();
+    assert!(gpu_run == cpu, "the windowed GPU run differs from the reference engine");
+    assert!(cpu.iter().all(|t| t.cells.iter().all(|c| c.packets > 0)), "losses were drawn");
 }

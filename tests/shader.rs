@@ -1,27 +1,34 @@
 //! The WGSL program without a GPU: naga parses and validates the composed source, and its
 //! reflection of `struct Params` must match the Rust struct the host uploads, field by field.
 
-use swarmplc::engine::gpu::shader::{self, Params};
+use swarmplc::engine::gpu::shader::{self, Params, Shape};
+use swarmplc::model::scheme::Scheme;
 
-fn module() -> naga::Module {
-    naga::front::wgsl::parse_str(&shader::source())
-        .unwrap_or_else(|e| panic!("{}", e.emit_to_string(&shader::source())))
+fn module(shape: Shape) -> naga::Module {
+    let source = shader::source(shape);
+    naga::front::wgsl::parse_str(&source).unwrap_or_else(|e| panic!("{shape:?}: {}", e.emit_to_string(&source)))
 }
 
+/// Every scheme's program, for a small and a large swarm and one trial or several per workgroup.
 #[test]
 fn the_shader_source_is_valid_wgsl() {
-    let m = module();
-    naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
-        .validate(&m)
-        .unwrap_or_else(|e| panic!("{}", e.emit_to_string(&shader::source())));
-    for entry in ["advance", "philox_probe", "conceal_probe"] {
-        assert!(m.entry_points.iter().any(|e| e.name == entry), "entry point {entry}");
+    for scheme in Scheme::ALL {
+        for (robots, trials_per_group) in [(3, 1), (10, 8), (1024, 1)] {
+            let shape = Shape { robots, trials_per_group, scheme };
+            let m = module(shape);
+            naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
+                .validate(&m)
+                .unwrap_or_else(|e| panic!("{shape:?}: {}", e.emit_to_string(&shader::source(shape))));
+            for entry in ["swarm", "philox_probe", "conceal_probe"] {
+                assert!(m.entry_points.iter().any(|e| e.name == entry), "entry point {entry}");
+            }
+        }
     }
 }
 
 #[test]
 fn params_has_the_same_layout_in_rust_and_wgsl() {
-    let m = module();
+    let m = module(Shape { robots: 10, trials_per_group: 8, scheme: Scheme::Eef });
     let (_, ty) =
         m.types.iter().find(|(_, t)| t.name.as_deref() == Some("Params")).expect("struct Params in the shaders");
     let naga::TypeInner::Struct { members, span } = &ty.inner else { panic!("Params is not a struct") };

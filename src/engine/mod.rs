@@ -116,8 +116,6 @@ pub enum Engine {
 #[derive(Clone, Debug)]
 pub struct EngineRequest {
     pub backend: Backend,
-    /// What the experiment needs that the GPU engine lacks (Experiment::gpu_unsupported).
-    pub gpu_unsupported: Option<&'static str>,
     pub adapter: Option<String>,
     pub precision: Precision,
     /// The CPU engine, where the CPU runs the trials.
@@ -141,11 +139,6 @@ impl Engine {
                 if req.precision == Precision::F64 {
                     return Err(f32_only("--backend gpu with --precision f64"));
                 }
-                if let Some(what) = req.gpu_unsupported {
-                    return Err(InputError::new(format!(
-                        "--backend gpu: the GPU engine does not implement {what} yet; use --backend cpu or auto"
-                    )));
-                }
                 let g = Gpu::open(req.adapter.as_deref(), false)
                     .map_err(|e| InputError::new(format!("--backend gpu: {e}; use --backend cpu or auto")))?;
                 Ok(Engine::Gpu(Box::new(g)))
@@ -153,8 +146,6 @@ impl Engine {
             Backend::Auto => {
                 let choice = if req.precision == Precision::F64 {
                     Err("precision f64".to_string())
-                } else if let Some(what) = req.gpu_unsupported {
-                    Err(format!("the GPU engine does not implement {what} yet"))
                 } else {
                     Gpu::open(req.adapter.as_deref(), true).map_err(|e| e.to_string())
                 };

@@ -205,8 +205,8 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
                 }
                 let (truth, mut seen) = received(&self.pos, i, j, frame);
                 if noise > 0.0 {
-                    let (nx, ny) = rng::noise_pair(plan.key, t, s as u32, i as u32, j as u32);
-                    seen = [seen[0] + R::c(noise * nx), seen[1] + R::c(noise * ny)];
+                    let (nx, ny) = rng::noise_pair::<R>(plan.key, t, s as u32, i as u32, j as u32);
+                    seen = [seen[0] + R::c(noise) * nx, seen[1] + R::c(noise) * ny];
                 }
                 let l = i * n + j;
                 let present = in_range(truth, k.range);

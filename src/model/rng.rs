@@ -3,6 +3,8 @@
 //! Every random number of a trial is a pure function of (seed, counter), so any trial can be
 //! recomputed alone, on any backend, in any order. `shaders/rng.wgsl` mirrors this file.
 
+use crate::model::real::Real;
+
 pub const PHILOX_M0: u32 = 0xD251_1F53;
 pub const PHILOX_M1: u32 = 0xCD9E_8D57;
 pub const PHILOX_W0: u32 = 0x9E37_79B9;
@@ -121,10 +123,68 @@ pub fn kat_vectors() -> Vec<([u32; 4], [u32; 2], [u32; 4])> {
 }
 
 /// Gaussian noise (σ = 1) on the two coordinates of packet j → i at step s of trial t:
-/// Box–Muller on words 0 and 1 of counter [t, s, i, 0x02000000 + j], u₁ in (0, 1].
-pub fn noise_pair(key: [u32; 2], trial: u32, step: u32, receiver: u32, sender: u32) -> (f64, f64) {
+/// Box–Muller on words 0 and 1 of counter [t, s, i, 0x02000000 + j], u₁ = (bits + 1)·2⁻²⁴ in
+/// (0, 1], computed in R from + − × ÷ √ alone (`ln` and the turn by fixed polynomials), so the
+/// GPU computes the same bits in f32 (`noise_pair` in shaders/rng.wgsl, generated from these
+/// coefficients).
+#[inline(always)]
+pub fn noise_pair<R: Real>(key: [u32; 2], trial: u32, step: u32, receiver: u32, sender: u32) -> (R, R) {
     let w = philox4x32_10([trial, step, receiver, NOISE_STREAM_C3 + sender], key);
-    let u1 = (bits24(w[0]) as f64 + 1.0) * (1.0 / 16_777_216.0);
-    let (r, theta) = ((-2.0 * u1.ln()).sqrt(), std::f64::consts::TAU * uniform24(w[1]));
-    (r * theta.cos(), r * theta.sin())
+    let r = (R::c(-2.0) * ln_u24::<R>(bits24(w[0]) + 1)).sqrt();
+    let (c, s) = turn::<R>(bits24(w[1]));
+    (r * c, r * s)
+}
+
+/// Coefficients of ln m = 2z·Σ z²ᵏ/(2k + 1), z = (m − 1)/(m + 1), to z¹¹: for m in
+/// [√½, √2), |z| < 0.172 and the first term left out is below 1e−10 of ln m.
+pub const LN_SERIES: [f64; 6] = [1.0, 1.0 / 3.0, 1.0 / 5.0, 1.0 / 7.0, 1.0 / 9.0, 1.0 / 11.0];
+/// sin x = x·Σ (−1)ᵏ x²ᵏ/(2k + 1)! to x¹³ and cos x = Σ (−1)ᵏ x²ᵏ/(2k)! to x¹⁴, for x in
+/// [0, π/2): the first terms left out are below 7e−10.
+pub const SIN_SERIES: [f64; 7] =
+    [1.0, -1.0 / 6.0, 1.0 / 120.0, -1.0 / 5040.0, 1.0 / 362880.0, -1.0 / 39916800.0, 1.0 / 6227020800.0];
+pub const COS_SERIES: [f64; 8] = [
+    1.0,
+    -1.0 / 2.0,
+    1.0 / 24.0,
+    -1.0 / 720.0,
+    1.0 / 40320.0,
+    -1.0 / 3628800.0,
+    1.0 / 479001600.0,
+    -1.0 / 87178291200.0,
+];
+
+/// c₀ + x(c₁ + x(c₂ + …)), from the last coefficient down (the order the WGSL spells out).
+#[inline(always)]
+fn horner<R: Real>(c: &[f64], x: R) -> R {
+    let (last, rest) = c.split_last().expect("coefficients");
+    rest.iter().rev().fold(R::c(*last), |acc, &k| acc * x + R::c(k))
+}
+
+/// ln(a·2⁻²⁴) for 1 ≤ a ≤ 2²⁴: a = m·2ᵉ with m in [√½, √2) exact (so ln u stays accurate
+/// relative to itself as u → 1), ln m by `LN_SERIES`.
+#[inline(always)]
+fn ln_u24<R: Real>(a: u32) -> R {
+    let mut e = 31 - a.leading_zeros();
+    let mut m = R::c(a as f64) * R::c(f64::from(2u32.pow(e)).recip());
+    if m >= R::c(std::f64::consts::SQRT_2) {
+        m = m * R::c(0.5);
+        e += 1;
+    }
+    let z = (m - R::c(1.0)) / (m + R::c(1.0));
+    R::c(2.0) * z * horner(&LN_SERIES, z * z) + R::c(e as f64 - 24.0) * R::c(std::f64::consts::LN_2)
+}
+
+/// (cos, sin) of 2π·b·2⁻²⁴ for a 24-bit b: the quarter turn from the top two bits, the rest
+/// x in [0, π/2) by `SIN_SERIES` and `COS_SERIES`.
+#[inline(always)]
+fn turn<R: Real>(b: u32) -> (R, R) {
+    let x = R::c((b & 0x3F_FFFF) as f64) * R::c(std::f64::consts::TAU / 16_777_216.0);
+    let x2 = x * x;
+    let (c, s) = (horner(&COS_SERIES, x2), x * horner(&SIN_SERIES, x2));
+    match b >> 22 {
+        0 => (c, s),
+        1 => (-s, c),
+        2 => (-c, -s),
+        _ => (s, -c),
+    }
 }

@@ -22,11 +22,22 @@ pub struct EngineInfo {
     pub gpu_upload_s: f64,
     pub gpu_compute_s: f64,
     pub gpu_readback_s: f64,
+    /// On the GPU: how the kernels were timed (timestamp queries, or the wall clock where the
+    /// adapter has none), the kernels' seconds in all, and each chunk's compute seconds by
+    /// that timer.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gpu_timer: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gpu_kernel_s: Option<f64>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub gpu_chunk_s: Vec<f64>,
 }
 
 /// How the folder came about: a run (of the whole experiment or one shard), or a merge.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(untagged)]
+// One per manifest, so the size of the larger variant does not matter.
+#[allow(clippy::large_enum_variant)]
 pub enum Origin {
     Run {
         precision: String,

@@ -80,11 +80,17 @@ pub fn run_chunks(
     with_threads(opts.threads, || -> Result<EngineInfo> {
         let chunk = engine.chunk_size(plan, opts.chunk, opts.gpu_memory)?;
         let mut timing = GpuTiming::default();
+        let mut per_chunk = Vec::new();
         for range in chunks_from(plan, from, chunk) {
             let (trials, t) = engine.run_chunk(plan, precision, range)?;
+            per_chunk.push(t.kernel_s.unwrap_or(t.compute_s));
             timing += t;
             sink(&trials)?;
         }
+        let gpu = match engine {
+            Engine::Gpu(g) => Some(g),
+            Engine::Cpu(_) => None,
+        };
         Ok(EngineInfo {
             backend: engine.name().into(),
             device: engine.device(),
@@ -97,6 +103,9 @@ pub fn run_chunks(
             gpu_upload_s: timing.upload_s,
             gpu_compute_s: timing.compute_s,
             gpu_readback_s: timing.readback_s,
+            gpu_timer: gpu.map(|g| g.timer().to_string()),
+            gpu_kernel_s: timing.kernel_s,
+            gpu_chunk_s: if gpu.is_some() { per_chunk } else { Vec::new() },
         })
     })?
 }
@@ -240,7 +249,6 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
     let mut out = Staged::begin(target, force, resume)?;
     let engine = Engine::open(&EngineRequest {
         backend: exp.backend,
-        gpu_unsupported: exp.gpu_unsupported(),
         adapter: opts.adapter.clone(),
         precision: exp.precision,
         cpu: opts.cpu_engine,

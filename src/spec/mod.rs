@@ -271,23 +271,6 @@ impl Experiment {
         self.out.clone().unwrap_or_else(|| Path::new("results").join(&self.name))
     }
 
-    /// What the GPU engine does not compute yet, if some point of the experiment uses it.
-    pub fn gpu_unsupported(&self) -> Option<&'static str> {
-        self.points.iter().find_map(|p| {
-            if p.channel.model != ChannelModel::Bernoulli {
-                Some("channel.model = \"gilbert-elliott\"")
-            } else if p.channel.noise > 0.0 {
-                Some("channel.noise")
-            } else if p.swarm.conceal_horizon.is_some() {
-                Some("swarm.conceal_horizon")
-            } else if p.swarm.range.is_some() {
-                Some("swarm.range")
-            } else {
-                None
-            }
-        })
-    }
-
     /// What the engines run: the cells point × α × scheme (point-major, then α), every trial.
     pub fn plan(&self) -> Plan {
         let points = self.points.iter().map(|p| Point { swarm: p.swarm.clone(), channel: p.channel }).collect();

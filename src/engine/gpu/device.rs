@@ -1,13 +1,17 @@
 //! The device: adapters, opening one with explicit limits, the pipelines, and the plumbing of
 //! buffers, dispatches and readbacks that the runs and probes share.
 
-use super::run::advance_layout;
-use super::shader::{self, Params};
+use super::run::swarm_layout;
+use super::shader::{self, Params, Shape};
+use crate::error::InputError;
 use anyhow::{anyhow, bail, Context, Result};
+use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
 
-/// Invocations per workgroup of every entry point (`@workgroup_size(64)`).
+/// Invocations per workgroup of the probes (`@workgroup_size(64)`).
 pub const WORKGROUP: u32 = 64;
+/// Workgroup memory of the swarm kernel per invocation: two positions and two term vectors.
+const WORKGROUP_BYTES_PER_INVOCATION: u32 = 2 * 8 + 2 * 16;
 
 /// What `swarmplc adapters` prints of an adapter.
 #[derive(Clone, Debug, serde::Serialize)]
@@ -86,18 +90,25 @@ pub struct Gpu {
     pub(super) queue: wgpu::Queue,
     pub(super) info: wgpu::AdapterInfo,
     pub(super) limits: wgpu::Limits,
-    pub(super) advance: wgpu::ComputePipeline,
+    /// Swarm kernels by shape, compiled on first use (N and G are constants of the program).
+    swarm: Mutex<HashMap<Shape, wgpu::ComputePipeline>>,
+    layout: wgpu::PipelineLayout,
+    pub(super) layout_group: wgpu::BindGroupLayout,
+    /// Nanoseconds per timestamp tick, where the adapter has timestamp queries.
+    timestamp_period: Option<f64>,
     pub(super) philox: wgpu::ComputePipeline,
     pub(super) conceal: wgpu::ComputePipeline,
     pub(super) errors: Arc<Mutex<Vec<String>>>,
 }
 
-/// Host-side seconds of one chunk.
+/// Seconds of one chunk: host wall time of upload, compute (submission to completion) and
+/// readback, and the kernels' own time from timestamp queries where the adapter has them.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct GpuTiming {
     pub upload_s: f64,
     pub compute_s: f64,
     pub readback_s: f64,
+    pub kernel_s: Option<f64>,
 }
 
 impl std::ops::AddAssign for GpuTiming {
@@ -105,6 +116,32 @@ impl std::ops::AddAssign for GpuTiming {
         self.upload_s += o.upload_s;
         self.compute_s += o.compute_s;
         self.readback_s += o.readback_s;
+        self.kernel_s = match (self.kernel_s, o.kernel_s) {
+            (None, None) => None,
+            (a, b) => Some(a.unwrap_or(0.0) + b.unwrap_or(0.0)),
+        };
+    }
+}
+
+/// Timestamp queries around every pass of one submission.
+pub(super) struct Clock {
+    set: wgpu::QuerySet,
+    resolved: wgpu::Buffer,
+    count: u32,
+}
+
+impl Clock {
+    /// The writes of pass k: its start and end.
+    pub(super) fn writes(&self, k: u32) -> wgpu::ComputePassTimestampWrites<'_> {
+        wgpu::ComputePassTimestampWrites {
+            query_set: &self.set,
+            beginning_of_pass_write_index: Some(2 * k),
+            end_of_pass_write_index: Some(2 * k + 1),
+        }
+    }
+
+    pub(super) fn resolve(&self, enc: &mut wgpu::CommandEncoder) {
+        enc.resolve_query_set(&self.set, 0..self.count, &self.resolved, 0);
     }
 }
 
@@ -140,19 +177,22 @@ impl Gpu {
     fn with_adapter(adapter: &wgpu::Adapter) -> Result<Gpu, GpuUnavailable> {
         let info = adapter.get_info();
         let have = adapter.limits();
-        // Ask for exactly what the engine uses: large storage buffers, ten bindings.
+        // Ask for what the engine uses: large storage buffers, seven bindings, workgroups as
+        // large and workgroup memory as much as the adapter has (a swarm is one workgroup).
         let limits = wgpu::Limits {
             max_storage_buffer_binding_size: have.max_storage_buffer_binding_size,
             max_buffer_size: have.max_buffer_size,
             max_storage_buffers_per_shader_stage: 8.min(have.max_storage_buffers_per_shader_stage),
-            max_compute_workgroup_size_x: 64,
-            max_compute_invocations_per_workgroup: 64,
+            max_compute_workgroup_size_x: have.max_compute_workgroup_size_x,
+            max_compute_invocations_per_workgroup: have.max_compute_invocations_per_workgroup,
+            max_compute_workgroup_storage_size: have.max_compute_workgroup_storage_size,
             max_compute_workgroups_per_dimension: have.max_compute_workgroups_per_dimension,
             ..wgpu::Limits::downlevel_defaults()
         };
+        let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
         let desc = wgpu::DeviceDescriptor {
             label: Some("swarmplc"),
-            required_features: wgpu::Features::empty(),
+            required_features: if timestamps { wgpu::Features::TIMESTAMP_QUERY } else { wgpu::Features::empty() },
             required_limits: limits.clone(),
             memory_hints: wgpu::MemoryHints::Performance,
             ..Default::default()
@@ -162,25 +202,17 @@ impl Gpu {
         let errors = Arc::new(Mutex::new(Vec::new()));
         let sink = errors.clone();
         device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| sink.lock().unwrap().push(e.to_string())));
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("swarmplc shaders"),
-            source: wgpu::ShaderSource::Wgsl(shader::source().into()),
-        });
-        let layout = advance_layout(&device);
-        let pipeline = |entry: &str, layout: Option<&wgpu::PipelineLayout>| {
-            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(entry),
-                layout,
-                module: &module,
-                entry_point: Some(entry),
-                compilation_options: Default::default(),
-                cache: None,
-            })
-        };
+        // The probes live in the program of the smallest swarm.
+        let probes = Shape { robots: 3, trials_per_group: 1, scheme: crate::model::scheme::Scheme::Zoh };
+        let (layout, layout_group) = swarm_layout(&device);
+        let timestamp_period = timestamps.then(|| queue.get_timestamp_period() as f64);
         let gpu = Gpu {
-            advance: pipeline("advance", Some(&layout)),
-            philox: pipeline("philox_probe", None),
-            conceal: pipeline("conceal_probe", None),
+            philox: compute_pipeline(&device, probes, "philox_probe", None),
+            conceal: compute_pipeline(&device, probes, "conceal_probe", None),
+            swarm: Mutex::new(HashMap::new()),
+            layout,
+            layout_group,
+            timestamp_period,
             device,
             queue,
             info,
@@ -189,6 +221,85 @@ impl Gpu {
         };
         gpu.check().map_err(|e| GpuUnavailable::Device { name: gpu.info.name.clone(), reason: e.to_string() })?;
         Ok(gpu)
+    }
+
+    /// The swarm kernels for `shapes`, those not compiled yet compiled side by side (on
+    /// llvmpipe a program takes seconds to compile, and each scheme is its own).
+    pub(super) fn swarm_pipelines(&self, shapes: &[Shape]) -> Result<Vec<wgpu::ComputePipeline>> {
+        for &s in shapes {
+            self.check_shape(s)?;
+        }
+        let mut cache = self.swarm.lock().unwrap();
+        let mut missing: Vec<Shape> = shapes.iter().copied().filter(|s| !cache.contains_key(s)).collect();
+        missing.sort_by_key(|s| s.scheme);
+        missing.dedup();
+        let built: Vec<_> = std::thread::scope(|scope| {
+            let jobs: Vec<_> = missing
+                .iter()
+                .map(|&s| scope.spawn(move || (s, compute_pipeline(&self.device, s, "swarm", Some(&self.layout)))))
+                .collect();
+            jobs.into_iter().map(|j| j.join().expect("pipeline compilation")).collect()
+        });
+        cache.extend(built);
+        let out = shapes.iter().map(|s| cache[s].clone()).collect();
+        drop(cache);
+        self.check()?;
+        Ok(out)
+    }
+
+    /// Whether a swarm of this shape fits one workgroup of the adapter.
+    pub(super) fn check_shape(&self, shape: Shape) -> Result<(), InputError> {
+        let invocations = shape.robots * shape.trials_per_group;
+        let memory = invocations * WORKGROUP_BYTES_PER_INVOCATION;
+        let l = &self.limits;
+        if invocations > l.max_compute_invocations_per_workgroup.min(l.max_compute_workgroup_size_x)
+            || memory > l.max_compute_workgroup_storage_size
+        {
+            return Err(InputError::new(format!(
+                "robots = {}: the GPU engine holds a swarm in one workgroup, and {} allows at most {} invocations and {} bytes of workgroup memory ({} needed); use --backend cpu",
+                shape.robots,
+                self.info.name,
+                l.max_compute_invocations_per_workgroup.min(l.max_compute_workgroup_size_x),
+                l.max_compute_workgroup_storage_size,
+                memory
+            )));
+        }
+        Ok(())
+    }
+
+    /// Timestamp queries for `passes` passes, where the adapter has them.
+    pub(super) fn clock(&self, passes: u32) -> Option<Clock> {
+        self.timestamp_period?;
+        let count = 2 * passes;
+        let set = self.device.create_query_set(&wgpu::QuerySetDescriptor {
+            label: Some("kernel time"),
+            ty: wgpu::QueryType::Timestamp,
+            count,
+        });
+        let resolved = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("kernel time"),
+            size: 8 * count as u64,
+            usage: wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+            mapped_at_creation: false,
+        });
+        Some(Clock { set, resolved, count })
+    }
+
+    /// Seconds inside the passes a resolved clock timed.
+    pub(super) fn elapsed(&self, c: &Clock) -> Result<f64> {
+        let bytes = self.read(&c.resolved, 8 * c.count as u64)?;
+        let ticks: &[u64] = bytemuck::cast_slice(&bytes);
+        let total: u64 = ticks.chunks_exact(2).map(|p| p[1].saturating_sub(p[0])).sum();
+        Ok(total as f64 * self.timestamp_period.unwrap_or(0.0) * 1e-9)
+    }
+
+    /// How this device times its kernels.
+    pub fn timer(&self) -> &'static str {
+        if self.timestamp_period.is_some() {
+            "timestamp queries"
+        } else {
+            "wall clock (no timestamp queries on this adapter)"
+        }
     }
 
     /// "name (backend, type, driver)".
@@ -221,11 +332,6 @@ impl Gpu {
         let b = self.storage("params", std::mem::size_of::<Params>() as u64);
         self.queue.write_buffer(&b, 0, bytemuck::bytes_of(p));
         b
-    }
-
-    /// Invocations per row of a two-dimensional dispatch (shaders: `invocation`).
-    pub(super) fn dispatch_width(&self) -> u32 {
-        self.limits.max_compute_workgroups_per_dimension * WORKGROUP
     }
 
     /// Encodes one dispatch of `invocations` (rows of `dispatch_width`), with the bind group's
@@ -273,4 +379,25 @@ impl Gpu {
         staging.unmap();
         Ok(data)
     }
+}
+
+/// A pipeline of the program compiled for `shape`.
+fn compute_pipeline(
+    device: &wgpu::Device,
+    shape: Shape,
+    entry: &str,
+    layout: Option<&wgpu::PipelineLayout>,
+) -> wgpu::ComputePipeline {
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("swarmplc shaders"),
+        source: wgpu::ShaderSource::Wgsl(shader::source(shape).into()),
+    });
+    device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some(entry),
+        layout,
+        module: &module,
+        entry_point: Some(entry),
+        compilation_options: Default::default(),
+        cache: None,
+    })
 }

@@ -1,13 +1,15 @@
-//! Running a chunk of trials: the chunk's buffers, the dispatches of every step, and the
-//! readback into the CPU engine's `TrialResult`s.
+//! Running a chunk of trials: the chunk's buffers, the dispatches of the swarm kernel
+//! (shaders/swarm.wgsl: the ideal twin, then every cell, per window of steps), and the readback
+//! into the CPU engine's `TrialResult`s.
 
 use super::device::{Gpu, GpuTiming};
-use super::shader::{link_words, Params, PHASE_METRICS, PHASE_REDUCE, PHASE_STEP};
+use super::shader::{save_words, Params, Shape};
 use crate::engine::check_stop;
 use crate::error::InputError;
 use crate::model::outcome::{CellRun, TrialResult};
 use crate::model::params::Consts;
-use crate::model::plan::Plan;
+use crate::model::plan::{burst_thresholds, Plan};
+use crate::model::scheme::Scheme;
 use crate::model::start::{initial_positions, TooDense};
 use crate::model::step::V2;
 use anyhow::Result;
@@ -16,27 +18,55 @@ use std::ops::Range;
 use std::time::Instant;
 
 /// Trials per chunk at most: the host holds a chunk's per-step series while it folds them, so
-/// this bounds host memory too; 65 536 trials of 10 robots are 1.3 M invocations a dispatch.
-pub const MAX_CHUNK: u64 = 65_536;
-/// Steps encoded per submission, so a long run is not one command buffer.
-const STEPS_PER_SUBMIT: usize = 64;
+/// this bounds host memory too.
+pub const MAX_CHUNK: u64 = 262_144;
+/// Trials per workgroup: a warp's width on a hardware GPU, llvmpipe's vector width (8 lanes of
+/// f32 in 256 bits) on the CPU, fewer where a workgroup cannot hold that many swarms.
+const TRIALS_PER_GROUP_GPU: u32 = 32;
+const TRIALS_PER_GROUP_CPU: u32 = 8;
+/// llvmpipe ends every loop of an invocation after 65 535 iterations in all; a window of steps
+/// stays below this.
+const LLVMPIPE_LOOP_LIMIT: u64 = 65_535;
 
 impl Gpu {
-    /// Bytes of each chunk buffer per trial of the plan (pos, rel, links, series, robot,
-    /// state); a chunk of T trials needs T times each.
-    fn per_trial_bytes(plan: &Plan) -> [u64; 6] {
-        let (n, s1, c, lw) = (
-            plan.points[0].swarm.robots as u64,
-            plan.points[0].swarm.steps as u64 + 1,
-            plan.cells.len() as u64,
-            link_words(plan) as u64,
-        );
-        [2 * (c + 1) * n * 8, (c + 1) * n * n * 8, c * n * n * 2 * lw * 4, c * s1 * 16, c * n * 16, c * 16]
+    /// The shape the kernel runs swarms of `robots` robots with `scheme` in.
+    pub fn shape_of(&self, robots: usize, scheme: Scheme) -> Shape {
+        let n = robots as u32;
+        let want =
+            if self.info.device_type == wgpu::DeviceType::Cpu { TRIALS_PER_GROUP_CPU } else { TRIALS_PER_GROUP_GPU };
+        let most = self.limits.max_compute_invocations_per_workgroup.min(self.limits.max_compute_workgroup_size_x) / n;
+        Shape { robots: n, trials_per_group: want.min(most).max(1), scheme }
+    }
+
+    /// Steps one dispatch may take for swarms of n robots: all of them on a hardware GPU; on
+    /// llvmpipe as many as its loop limit allows. A step loops over the robots five times
+    /// (the receive step, both neighbor scans, the form_err term, the reduction), a dispatch
+    /// three more (loading, saving, the last reduction); measured, llvmpipe stops a little
+    /// earlier than that count (an exit test per loop counts too), so the budget is 6n + 16
+    /// per step and 4n + 256 per dispatch.
+    fn window(&self, n: usize, steps: usize) -> usize {
+        if self.info.device_type != wgpu::DeviceType::Cpu {
+            return steps + 1;
+        }
+        let n = n as u64;
+        (((LLVMPIPE_LOOP_LIMIT - 4 * n - 256) / (6 * n + 16)) as usize).clamp(1, steps + 1)
+    }
+
+    /// Bytes per trial of the plan's buffers (start, ideal, series, state, save), the series
+    /// and states counted twice (buffer and readback copy).
+    fn per_trial_bytes(&self, plan: &Plan) -> [u64; 5] {
+        let swarm = &plan.points[0].swarm;
+        let (n, s1, c) = (swarm.robots as u64, swarm.steps as u64 + 1, plan.cells.len() as u64);
+        let save = if self.window(swarm.robots, swarm.steps) <= swarm.steps {
+            (c + 1) * n * save_words(n as u32) as u64 * 4
+        } else {
+            0
+        };
+        [n * 8, s1 * n * 8, 2 * c * s1 * 16, 2 * c * 16, save]
     }
 
     /// The most trials one chunk of the plan may hold within the adapter's limits and
-    /// `budget` bytes of GPU memory (the series and states are counted twice: buffer and
-    /// readback copy).
+    /// `budget` bytes of GPU memory.
     pub fn max_chunk(&self, plan: &Plan, budget: u64) -> Result<u64> {
         (0..plan.points.len())
             .map(|p| self.max_point_chunk(&plan.at_point(p), budget))
@@ -45,87 +75,26 @@ impl Gpu {
 
     /// `max_chunk` of a plan of one point.
     fn max_point_chunk(&self, plan: &Plan, budget: u64) -> Result<u64> {
-        let per = Gpu::per_trial_bytes(plan);
+        let swarm = &plan.points[0].swarm;
+        self.check_shape(self.shape_of(swarm.robots, Scheme::Zoh))?;
+        let per = self.per_trial_bytes(plan);
         let binding = self.limits.max_storage_buffer_binding_size.min(self.limits.max_buffer_size);
-        let total: u64 = per.iter().sum::<u64>() + per[3] + per[5];
-        let mut t = (budget / total).min(binding / per.iter().max().unwrap()).min(MAX_CHUNK);
-        // Invocation indices are u32.
-        let invocations_per_trial = (plan.cells.len() as u64 + 1) * plan.points[0].swarm.robots as u64;
-        t = t.min(u32::MAX as u64 / invocations_per_trial);
+        let widest = per[1].max(per[2] / 2).max(per[4]);
+        let mut t = (budget / per.iter().sum::<u64>()).min(binding / widest).min(MAX_CHUNK);
+        // Word indices are u32: the ideal twin's (S + 1)·T·N and the save buffer's.
+        let words = (swarm.steps as u64 + 1) * swarm.robots as u64 * save_words(swarm.robots as u32) as u64;
+        t = t.min(u32::MAX as u64 / words.max(1) / (plan.cells.len() as u64 + 1));
         if t == 0 {
             return Err(InputError::new(format!(
                 "one trial needs {:.1} MiB of GPU memory ({} robots, {} steps, {} cells), more than the budget or the adapter's buffer limit: raise --gpu-memory or run fewer cells at once",
-                total as f64 / (1 << 20) as f64,
-                plan.points[0].swarm.robots,
-                plan.points[0].swarm.steps,
+                per.iter().sum::<u64>() as f64 / (1 << 20) as f64,
+                swarm.robots,
+                swarm.steps,
                 plan.cells.len()
             ))
             .into());
         }
         Ok(t)
-    }
-
-    /// The chunk's buffers.
-    fn chunk_buffers(&self, plan: &Plan, trials: u64) -> Chunk {
-        let per = Gpu::per_trial_bytes(plan);
-        let cell_words: Vec<[u32; 4]> =
-            plan.cells.iter().map(|c| [c.threshold, c.scheme.code() as u32, 0, 0]).collect();
-        let cells = self.storage("cells", 16 * cell_words.len() as u64);
-        self.queue.write_buffer(&cells, 0, bytemuck::cast_slice(&cell_words));
-        let b: Vec<wgpu::Buffer> = ["pos", "rel", "links", "series", "robot", "state"]
-            .iter()
-            .zip(per)
-            .map(|(name, bytes)| self.storage(name, bytes * trials))
-            .collect();
-        let [pos, rel, links, series, robot, state]: [wgpu::Buffer; 6] = b.try_into().expect("six buffers");
-        Chunk { cells, pos, rel, links, series, robot, state, per }
-    }
-
-    /// Encodes the dispatches `phases` (each a Params copy at its own dynamic offset).
-    fn encode(&self, ch: &Chunk, phases: &[(Params, u64)]) -> wgpu::CommandBuffer {
-        let size = std::mem::size_of::<Params>() as u64;
-        let stride = size.next_multiple_of(self.limits.min_storage_buffer_offset_alignment as u64);
-        let params = self.storage("phase params", stride * phases.len() as u64);
-        let mut bytes = vec![0u8; (stride * phases.len() as u64) as usize];
-        for (k, (p, _)) in phases.iter().enumerate() {
-            let at = (stride * k as u64) as usize;
-            bytes[at..at + size as usize].copy_from_slice(bytemuck::bytes_of(p));
-        }
-        self.queue.write_buffer(&params, 0, &bytes);
-        let group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("advance"),
-            layout: &self.advance.get_bind_group_layout(0),
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
-                        buffer: &params,
-                        offset: 0,
-                        size: std::num::NonZeroU64::new(size),
-                    }),
-                },
-                entry(1, &ch.cells),
-                entry(2, &ch.state),
-                entry(3, &ch.pos),
-                entry(4, &ch.rel),
-                entry(5, &ch.links),
-                entry(6, &ch.series),
-                entry(7, &ch.robot),
-            ],
-        });
-        let mut enc = self.device.create_command_encoder(&Default::default());
-        for (k, (_, invocations)) in phases.iter().enumerate() {
-            self.dispatch(&mut enc, &self.advance, &group, &[(stride * k as u64) as u32], *invocations);
-        }
-        enc.finish()
-    }
-
-    fn params(&self, plan: &Plan, first_trial: u64, trials: u64) -> Params {
-        let mut p = Params::new(plan);
-        p.trials = trials as u32;
-        p.trial_base = first_trial as u32;
-        p.dispatch_width = self.dispatch_width();
-        p
     }
 
     /// Runs trials `range` (at most `max_chunk` of them) and returns their results in order.
@@ -135,10 +104,8 @@ impl Gpu {
         }
         // One point at a time (its buffers and constants are its own), then each trial's cells
         // back in plan order.
-        let mut results: Vec<TrialResult> =
-            range.clone().map(|trial| TrialResult { trial, cells: Vec::new() }).collect();
-        let mut slots: Vec<Vec<Option<crate::model::outcome::CellRun>>> =
-            vec![vec![None; plan.cells.len()]; results.len()];
+        let mut slots: Vec<Vec<Option<CellRun>>> =
+            vec![vec![None; plan.cells.len()]; (range.end - range.start) as usize];
         let mut timing = GpuTiming::default();
         for p in 0..plan.points.len() {
             let (part, t) = self.run_point(&plan.at_point(p), range.clone())?;
@@ -150,10 +117,63 @@ impl Gpu {
                 }
             }
         }
-        for (r, slot) in results.iter_mut().zip(slots) {
-            r.cells = slot.into_iter().map(|c| c.expect("every cell has a point")).collect();
-        }
+        let results = range
+            .zip(slots)
+            .map(|(trial, slot)| TrialResult {
+                trial,
+                cells: slot.into_iter().map(|c| c.expect("every cell has a point")).collect(),
+            })
+            .collect();
         Ok((results, timing))
+    }
+
+    /// The chunk's buffers for `trials` trials of a plan of one point. The cell table lists
+    /// the cells by scheme (each scheme is its own program and dispatch).
+    fn chunk(&self, plan: &Plan, first_trial: u64, trials: u64) -> Chunk {
+        let swarm = &plan.points[0].swarm;
+        let shape = self.shape_of(swarm.robots, Scheme::Zoh);
+        let burst = plan.points[0].channel.burst;
+        let mut order: Vec<usize> = (0..plan.cells.len()).collect();
+        order.sort_by_key(|&c| plan.cells[c].scheme);
+        let cell_words: Vec<[u32; 4]> = order
+            .iter()
+            .map(|&index| {
+                let c = &plan.cells[index];
+                let (recover, fall) = burst.map_or((0, 0), |b| burst_thresholds(c.alpha, b));
+                [c.threshold, index as u32, recover, fall]
+            })
+            .collect();
+        let mut schemes: Vec<(Scheme, usize, usize)> = Vec::new();
+        for (k, &c) in order.iter().enumerate() {
+            match schemes.last_mut() {
+                Some((s, _, count)) if *s == plan.cells[c].scheme => *count += 1,
+                _ => schemes.push((plan.cells[c].scheme, k, 1)),
+            }
+        }
+        let cells = self.storage("cells", 16 * cell_words.len() as u64);
+        self.queue.write_buffer(&cells, 0, bytemuck::cast_slice(&cell_words));
+        let per = self.per_trial_bytes(plan);
+        let groups = trials.div_ceil(shape.trials_per_group as u64);
+        let runs = plan.cells.len() as u64 + 1;
+        let invocations = runs * groups * (shape.trials_per_group * shape.robots) as u64;
+        let mut p = Params::new(plan);
+        p.trials = trials as u32;
+        p.trial_base = first_trial as u32;
+        p.groups = groups as u32;
+        p.save_stride = invocations as u32;
+        p.dispatch_width = self.limits.max_compute_workgroups_per_dimension;
+        let save_bytes = if per[4] > 0 { invocations * save_words(shape.robots) as u64 * 4 } else { 0 };
+        Chunk {
+            shape,
+            schemes,
+            params: p,
+            cells,
+            state: self.storage("state", per[3] / 2 * trials),
+            start: self.storage("start", per[0] * trials),
+            ideal: self.storage("ideal", per[1] * trials),
+            series: self.storage("series", per[2] / 2 * trials),
+            save: self.storage("save", save_bytes),
+        }
     }
 
     /// `run_chunk` of a plan of one point.
@@ -161,58 +181,103 @@ impl Gpu {
         let mut timing = GpuTiming::default();
         let start = Instant::now();
         let trials = range.end - range.start;
-        let p = self.params(plan, range.start, trials);
-        let ch = self.chunk_buffers(plan, trials);
-        let (n, runs) = (plan.points[0].swarm.robots, plan.cells.len() + 1);
-        let k = Consts::<f32>::new(&plan.points[0].swarm);
+        let ch = self.chunk(plan, range.start, trials);
+        let swarm = &plan.points[0].swarm;
+        let k = Consts::<f32>::new(swarm);
         let starts: Vec<Vec<V2<f32>>> = range
             .clone()
             .into_par_iter()
-            .map(|t| initial_positions(plan.key, t as u32, n, &k))
+            .map(|t| initial_positions(plan.key, t as u32, swarm.robots, &k))
             .collect::<Result<_, TooDense>>()
             .map_err(|e| InputError::new(e.to_string()))?;
-        // Every run of a trial starts where its ideal twin does.
-        let mut pos = vec![[0f32; 2]; runs * n * trials as usize];
-        for (t, p0) in starts.iter().enumerate() {
-            for run in 0..runs {
-                for (i, xy) in p0.iter().enumerate() {
-                    pos[(run * n + i) * trials as usize + t] = *xy;
-                }
-            }
-        }
-        self.queue.write_buffer(&ch.pos, 0, bytemuck::cast_slice(&pos));
+        let flat: Vec<[f32; 2]> = starts.into_iter().flatten().collect();
+        self.queue.write_buffer(&ch.start, 0, bytemuck::cast_slice(&flat));
         timing.upload_s = start.elapsed().as_secs_f64();
 
         let start = Instant::now();
-        let lossy = trials * plan.cells.len() as u64;
-        let phase = |phase: u32, step: usize, invocations: u64| (Params { phase, step: step as u32, ..p }, invocations);
-        let measure = |m: usize| [phase(PHASE_METRICS, m, lossy * n as u64), phase(PHASE_REDUCE, m, lossy)];
-        let steps = plan.points[0].swarm.steps;
-        let mut phases = measure(0).to_vec();
-        for s in 0..steps {
-            phases.push(phase(PHASE_STEP, s, trials * (runs * n) as u64));
-            phases.extend(measure(s + 1));
-            if phases.len() >= 3 * STEPS_PER_SUBMIT || s + 1 == steps {
-                check_stop()?;
-                self.queue.submit([self.encode(&ch, &phases)]);
-                phases.clear();
+        let window = self.window(swarm.robots, swarm.steps);
+        let mut dispatches = Vec::new();
+        for first in (0..=swarm.steps).step_by(window) {
+            let end = (first + window).min(swarm.steps + 1);
+            // The twin runs in any program: the first scheme's.
+            dispatches.push((ch.schemes[0].0, ch.dispatch(0, 0, first, end)));
+            for &(scheme, at, count) in &ch.schemes {
+                dispatches.push((scheme, ch.dispatch(1 + at, count, first, end)));
             }
         }
-        self.wait()?;
+        check_stop()?;
+        timing += self.submit(&ch, &dispatches)?;
         timing.compute_s = start.elapsed().as_secs_f64();
 
         let start = Instant::now();
-        let series = self.read(&ch.series, ch.per[3] * trials)?;
-        let state = self.read(&ch.state, ch.per[5] * trials)?;
+        let series = self.read(&ch.series, ch.series.size())?;
+        let state = self.read(&ch.state, ch.state.size())?;
         let results = unpack(plan, range, bytemuck::cast_slice(&series), bytemuck::cast_slice(&state));
         timing.readback_s = start.elapsed().as_secs_f64();
         Ok((results, timing))
     }
 
+    /// Encodes and submits the dispatches, each in its own compute pass (so each sees the
+    /// last one's writes), timed by timestamp queries where the adapter has them; waits.
+    fn submit(&self, ch: &Chunk, dispatches: &[(Scheme, Params)]) -> Result<GpuTiming> {
+        let shapes: Vec<Shape> = dispatches.iter().map(|&(scheme, _)| Shape { scheme, ..ch.shape }).collect();
+        let pipelines = self.swarm_pipelines(&shapes)?;
+        let size = std::mem::size_of::<Params>() as u64;
+        let stride = size.next_multiple_of(self.limits.min_storage_buffer_offset_alignment as u64);
+        let params = self.storage("dispatch params", stride * dispatches.len() as u64);
+        let mut bytes = vec![0u8; (stride * dispatches.len() as u64) as usize];
+        for (k, (_, p)) in dispatches.iter().enumerate() {
+            let at = (stride * k as u64) as usize;
+            bytes[at..at + size as usize].copy_from_slice(bytemuck::bytes_of(p));
+        }
+        self.queue.write_buffer(&params, 0, &bytes);
+        let group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("swarm"),
+            layout: &self.layout_group,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                        buffer: &params,
+                        offset: 0,
+                        size: std::num::NonZeroU64::new(size),
+                    }),
+                },
+                entry(1, &ch.cells),
+                entry(2, &ch.state),
+                entry(3, &ch.start),
+                entry(4, &ch.ideal),
+                entry(5, &ch.series),
+                entry(6, &ch.save),
+            ],
+        });
+        let clock = self.clock(dispatches.len() as u32);
+        let mut enc = self.device.create_command_encoder(&Default::default());
+        for (k, ((_, p), pipeline)) in dispatches.iter().zip(&pipelines).enumerate() {
+            let writes = clock.as_ref().map(|c| c.writes(k as u32));
+            let mut pass =
+                enc.begin_compute_pass(&wgpu::ComputePassDescriptor { label: None, timestamp_writes: writes });
+            pass.set_pipeline(pipeline);
+            pass.set_bind_group(0, &group, &[(stride * k as u64) as u32]);
+            let row = p.dispatch_width;
+            pass.dispatch_workgroups(p.workgroups.min(row), p.workgroups.div_ceil(row), 1);
+        }
+        if let Some(c) = &clock {
+            c.resolve(&mut enc);
+        }
+        self.queue.submit([enc.finish()]);
+        self.wait()?;
+        let mut timing = GpuTiming::default();
+        if let Some(c) = &clock {
+            timing.kernel_s = Some(self.elapsed(c)?);
+        }
+        Ok(timing)
+    }
+
     /// One lossy step s → s + 1 of cell 0 of `plan` from given states (positions and link
-    /// memories, `LinkMemory::to_words` per link coordinate) of trials first_trial,
-    /// first_trial + 1, ... . Returns the positions after the step. Isolates one step of the
-    /// implementation from the chaos of whole runs.
+    /// memories, `Memory::to_words` per link coordinate, the history's length min(s, 4)) of
+    /// trials first_trial, first_trial + 1, ... . Returns the positions after the step.
+    /// Isolates one step of the implementation from the chaos of whole runs.
     pub fn step_from(
         &self,
         plan: &Plan,
@@ -222,33 +287,55 @@ impl Gpu {
     ) -> Result<Vec<Vec<V2<f32>>>> {
         let mut plan = plan.clone();
         plan.cells.truncate(1);
+        plan.points[0].swarm.steps = plan.points[0].swarm.steps.max(s + 1);
         let (n, t) = (plan.points[0].swarm.robots, states.len());
-        let lw = link_words(&plan);
-        let words = plan.cells[0].scheme.memory_words();
-        let p = self.params(&plan, first_trial as u64, t as u64);
-        let ch = self.chunk_buffers(&plan, t as u64);
-        // Run 1 (the cell) in buffer s % 2; run 0 (the ideal twin) is not read back.
-        let mut pos = vec![[0f32; 2]; 2 * 2 * n * t];
-        let mut links = vec![0f32; n * n * 2 * lw * t];
+        let mut ch = self.chunk(&plan, first_trial as u64, t as u64);
+        let wg = (ch.shape.trials_per_group * ch.shape.robots) as usize;
+        let (groups, words) = (ch.params.groups as usize, save_words(n as u32) as usize);
+        let stride = 2 * groups * wg;
+        ch.params.save_stride = stride as u32;
+        ch.save = self.storage("save", (stride * words * 4) as u64);
+        let memory = plan.cells[0].scheme.memory_words();
+        let link_words = 1 + 2 * Scheme::max_memory_words();
+        let mut save = vec![0u32; stride * words];
+        let len = s.min(4) as u32;
         for (ti, st) in states.iter().enumerate() {
+            // Run 1 (the cell), trial ti: invocation (groups + group)·WG + i·G + slot.
+            let per_group = ch.shape.trials_per_group as usize;
             for i in 0..n {
-                pos[(((s % 2) * 2 + 1) * n + i) * t + ti] = st.pos[i];
-            }
-            for lc in 0..n * n * 2 {
-                for f in 0..words {
-                    links[(lc * lw + f) * t + ti] = st.links[lc * words + f];
+                let g = (groups + ti / per_group) * wg + i * per_group + ti % per_group;
+                save[g] = st.pos[i][0].to_bits();
+                save[stride + g] = st.pos[i][1].to_bits();
+                for j in 0..n {
+                    let at = (4 + j * link_words) * stride + g;
+                    save[at] = len;
+                    for c in 0..2 {
+                        for f in 0..memory {
+                            let k = 1 + c * Scheme::max_memory_words() + f;
+                            save[at + k * stride] = st.links[((i * n + j) * 2 + c) * memory + f].to_bits();
+                        }
+                    }
                 }
             }
         }
-        self.queue.write_buffer(&ch.pos, 0, bytemuck::cast_slice(&pos));
-        self.queue.write_buffer(&ch.links, 0, bytemuck::cast_slice(&links));
-        let step = Params { phase: PHASE_STEP, step: s as u32, ..p };
-        self.queue.submit([self.encode(&ch, &[(step, 2 * (n * t) as u64)])]);
-        self.wait()?;
-        let bytes = self.read(&ch.pos, ch.per[0] * t as u64)?;
-        let all: &[[f32; 2]] = bytemuck::cast_slice(&bytes);
-        let b = (s + 1) % 2;
-        Ok((0..t).map(|ti| (0..n).map(|i| all[((b * 2 + 1) * n + i) * t + ti]).collect()).collect())
+        self.queue.write_buffer(&ch.save, 0, bytemuck::cast_slice(&save));
+        // At step 0 the kernel starts from `start` (and every link afresh).
+        let flat: Vec<[f32; 2]> = states.iter().flat_map(|st| st.pos.iter().copied()).collect();
+        self.queue.write_buffer(&ch.start, 0, bytemuck::cast_slice(&flat));
+        self.submit(&ch, &[(plan.cells[0].scheme, ch.dispatch(1, 1, s, s + 1))])?;
+        let bytes = self.read(&ch.save, (2 * stride * 4) as u64)?;
+        let words: &[u32] = bytemuck::cast_slice(&bytes);
+        let per_group = ch.shape.trials_per_group as usize;
+        Ok((0..t)
+            .map(|ti| {
+                (0..n)
+                    .map(|i| {
+                        let g = (groups + ti / per_group) * wg + i * per_group + ti % per_group;
+                        [f32::from_bits(words[g]), f32::from_bits(words[stride + g])]
+                    })
+                    .collect()
+            })
+            .collect())
     }
 }
 
@@ -256,54 +343,56 @@ pub(super) fn entry(binding: u32, buffer: &wgpu::Buffer) -> wgpu::BindGroupEntry
     wgpu::BindGroupEntry { binding, resource: buffer.as_entire_binding() }
 }
 
-/// The layout of `advance`: Params (read-only storage) at a dynamic offset (one copy per dispatch), the cell
-/// table, and the six chunk buffers.
-pub(super) fn advance_layout(device: &wgpu::Device) -> wgpu::PipelineLayout {
-    let storage = |binding: u32, read_only: bool| wgpu::BindGroupLayoutEntry {
+/// The layout of `swarm`: Params (read-only storage) at a dynamic offset (one copy per
+/// dispatch), the cell table and start positions (read-only), state, ideal, series and save.
+pub(super) fn swarm_layout(device: &wgpu::Device) -> (wgpu::PipelineLayout, wgpu::BindGroupLayout) {
+    let storage = |binding: u32, read_only: bool, has_dynamic_offset: bool| wgpu::BindGroupLayoutEntry {
         binding,
         visibility: wgpu::ShaderStages::COMPUTE,
         ty: wgpu::BindingType::Buffer {
             ty: wgpu::BufferBindingType::Storage { read_only },
-            has_dynamic_offset: false,
+            has_dynamic_offset,
             min_binding_size: None,
         },
         count: None,
     };
-    let mut entries = vec![
-        wgpu::BindGroupLayoutEntry {
-            binding: 0,
-            visibility: wgpu::ShaderStages::COMPUTE,
-            ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Storage { read_only: true },
-                has_dynamic_offset: true,
-                min_binding_size: std::num::NonZeroU64::new(std::mem::size_of::<Params>() as u64),
-            },
-            count: None,
-        },
-        storage(1, true),
-    ];
-    entries.extend((2..=7).map(|b| storage(b, false)));
+    let entries: Vec<_> = (0..=6).map(|b| storage(b, matches!(b, 0 | 1 | 3), b == 0)).collect();
     let bgl =
-        device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("advance"), entries: &entries });
-    device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-        label: Some("advance"),
+        device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("swarm"), entries: &entries });
+    let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some("swarm"),
         bind_group_layouts: &[Some(&bgl)],
         immediate_size: 0,
-    })
+    });
+    (layout, bgl)
 }
 
-/// The buffers of one chunk.
+/// The buffers of one chunk of one point, and its constants.
 struct Chunk {
+    shape: Shape,
+    /// (scheme, first entry in the cell table, entries) of each scheme of the plan.
+    schemes: Vec<(Scheme, usize, usize)>,
+    params: Params,
     cells: wgpu::Buffer,
-    pos: wgpu::Buffer,
-    rel: wgpu::Buffer,
-    links: wgpu::Buffer,
-    series: wgpu::Buffer,
-    robot: wgpu::Buffer,
-    /// Per cell and trial: (diverge step + 1 or 0 while live, frozen l_α bits, frozen form_err
-    /// bits, packets drawn).
     state: wgpu::Buffer,
-    per: [u64; 6],
+    start: wgpu::Buffer,
+    ideal: wgpu::Buffer,
+    series: wgpu::Buffer,
+    save: wgpu::Buffer,
+}
+
+impl Chunk {
+    /// The dispatch of steps first..end of runs run_base.. (`count` of them; 0: the ideal
+    /// twin, run 0).
+    fn dispatch(&self, run_base: usize, count: usize, first: usize, end: usize) -> Params {
+        Params {
+            run_base: run_base as u32,
+            workgroups: self.params.groups * count.max(1) as u32,
+            step: first as u32,
+            step_end: end as u32,
+            ..self.params
+        }
+    }
 }
 
 /// A lossy state handed to `Gpu::step_from`.

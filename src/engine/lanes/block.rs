@@ -276,9 +276,9 @@ impl<R: Real, const W: usize, M: Memory<R, Lanes<R, W>>> State<'_, R, W, M> {
                 let (truth, mut seen) = received(self.pos, i, j, frame);
                 if noise > 0.0 {
                     for (lane, &t) in trials.iter().enumerate() {
-                        let (nx, ny) = rng::noise_pair(plan.key, t, s as u32, i as u32, j as u32);
-                        seen[0].0[lane] = seen[0].0[lane] + R::c(noise * nx);
-                        seen[1].0[lane] = seen[1].0[lane] + R::c(noise * ny);
+                        let (nx, ny) = rng::noise_pair::<R>(plan.key, t, s as u32, i as u32, j as u32);
+                        seen[0].0[lane] = seen[0].0[lane] + R::c(noise) * nx;
+                        seen[1].0[lane] = seen[1].0[lane] + R::c(noise) * ny;
                     }
                 }
                 let l = i * n + j;
