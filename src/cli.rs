@@ -576,6 +576,12 @@ fn adapters() -> Result<()> {
             a.max_compute_workgroups_per_dimension,
             a.max_storage_buffers_per_shader_stage
         );
+        println!(
+            "  max_compute_invocations_per_workgroup {}, max_compute_workgroup_storage_size {} bytes, timestamp queries {}",
+            a.max_compute_invocations_per_workgroup,
+            a.max_compute_workgroup_storage_size,
+            if a.timestamp_query { "yes" } else { "no" }
+        );
     }
     Ok(())
 }

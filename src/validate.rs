@@ -1,7 +1,7 @@
 //! `swarmplc validate`: the GPU engine held to the CPU f32 reference on the same trials, check
 //! by check (the tolerances of the GPU issue). The GPU tests run exactly these checks.
 
-use crate::engine::gpu::{Gpu, StepState};
+use crate::engine::gpu::{Gpu, StepLink, StepState};
 use crate::engine::reference::{self, LossyState};
 use crate::model::conceal::{predict_after, LinkMemory};
 use crate::model::outcome::TrialResult;
@@ -166,7 +166,14 @@ fn cpu_states<R: Real, M: LinkMemory<R>>(plan: &Plan, cell: &Cell, trials: u32, 
         for (m, w) in st.links.iter().zip(words.chunks_exact_mut(M::WORDS)) {
             m.to_words(w);
         }
-        out.states.push(StepState { pos: f32s(&st.pos), links: words.iter().map(|w| w.f64() as f32).collect() });
+        let links = (0..n * n)
+            .map(|l| StepLink { samples: st.links[2 * l].samples().f64() as u32, ..StepLink::from(st.link_state(l)) })
+            .collect();
+        out.states.push(StepState {
+            pos: f32s(&st.pos),
+            memories: words.iter().map(|w| w.f64() as f32).collect(),
+            links,
+        });
         st.step(plan, &k, cell, t, s);
         out.after.push(f32s(&st.pos));
         out.margins.push(st.margins.iter().map(|m| m.f64() as f32).collect());

@@ -308,3 +308,19 @@ fn a_run_in_windows_of_steps_is_the_reference_engines_run() {
     assert!(gpu_run == cpu, "the windowed GPU run differs from the reference engine");
     assert!(cpu.iter().all(|t| t.cells.iter().all(|c| c.packets > 0)), "losses were drawn");
 }
+
+/// `validate` holds the GPU to the CPU check by check on the experiments with the channel and
+/// swarm extensions too: the one-step check loads each link's chain state, loss run and range
+/// freshness along with its memory.
+#[test]
+fn validate_passes_on_the_extensions() {
+    let Some(g) = gpu("validate_passes_on_the_extensions") else { return };
+    for name in ["bursty", "noise", "horizon", "range"] {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments").join(format!("{name}.toml"));
+        let v = validate(&g, &Experiment::load(&path, &[]).unwrap(), 16).unwrap();
+        assert_eq!(v.checks.len(), 7);
+        for c in &v.checks {
+            assert!(c.passed, "{name}: {}: {}", c.name, c.detail);
+        }
+    }
+}

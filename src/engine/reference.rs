@@ -140,6 +140,14 @@ pub struct StepCounts<R> {
     pub finite: bool,
 }
 
+/// `LossyState::link_state`.
+#[derive(Clone, Copy, Debug)]
+pub struct LinkState {
+    pub lost_run: u32,
+    pub fresh: bool,
+    pub burst: Option<bool>,
+}
+
 /// The lossy swarm of one cell between steps: positions and link memories. A run is a
 /// sequence of `step` calls; the GPU agreement tests load such a state into the GPU engine.
 #[derive(Clone)]
@@ -273,6 +281,13 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
         }
         std::mem::swap(&mut self.pos, &mut self.next);
         StepCounts { err, lost: lost_count, drawn, finite }
+    }
+
+    /// What link l = i·n + j carries besides its memory: the consecutive losses, whether it
+    /// is out of range since its last packet, its Gilbert–Elliott state (GPU agreement checks
+    /// load it with the memories).
+    pub fn link_state(&self, l: usize) -> LinkState {
+        LinkState { lost_run: self.lost_run[l], fresh: self.fresh[l], burst: self.burst_state[l] }
     }
 
     /// Positions before the last step.

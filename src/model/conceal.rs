@@ -95,6 +95,10 @@ pub trait Memory<R: Real, T: Num<R>>: Copy + Send + Sync {
     fn select(m: T::Mask, a: Self, b: Self) -> Self;
     /// Writes the `WORDS` floats, in the order `shaders/conceal.wgsl` reads them.
     fn to_words(&self, out: &mut [T]);
+    /// Samples a history holds (1 to 4); a filter's state does not count them (4).
+    fn samples(&self) -> T {
+        T::c(4.0)
+    }
 }
 
 /// The reference engine's view of a memory: one float, an arrival or a loss.
@@ -161,6 +165,10 @@ impl<R: Real, T: Num<R> + Send + Sync, const S: u8> Memory<R, T> for History<T, 
 
     fn to_words(&self, out: &mut [T]) {
         out[..4].copy_from_slice(&self.h);
+    }
+
+    fn samples(&self) -> T {
+        self.len
     }
 }
 

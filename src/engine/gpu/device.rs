@@ -25,6 +25,10 @@ pub struct AdapterSummary {
     pub max_buffer_size: u64,
     pub max_compute_workgroups_per_dimension: u32,
     pub max_storage_buffers_per_shader_stage: u32,
+    /// What bounds a swarm (one workgroup) and how kernels are timed.
+    pub max_compute_invocations_per_workgroup: u32,
+    pub max_compute_workgroup_storage_size: u32,
+    pub timestamp_query: bool,
 }
 
 fn summary(a: &wgpu::Adapter) -> AdapterSummary {
@@ -39,6 +43,9 @@ fn summary(a: &wgpu::Adapter) -> AdapterSummary {
         max_buffer_size: l.max_buffer_size,
         max_compute_workgroups_per_dimension: l.max_compute_workgroups_per_dimension,
         max_storage_buffers_per_shader_stage: l.max_storage_buffers_per_shader_stage,
+        max_compute_invocations_per_workgroup: l.max_compute_invocations_per_workgroup,
+        max_compute_workgroup_storage_size: l.max_compute_workgroup_storage_size,
+        timestamp_query: a.features().contains(wgpu::Features::TIMESTAMP_QUERY),
     }
 }
 

@@ -14,4 +14,4 @@ mod run;
 pub mod shader;
 
 pub use device::{list_adapters, AdapterSummary, Gpu, GpuTiming, GpuUnavailable};
-pub use run::{StepState, MAX_CHUNK};
+pub use run::{StepLink, StepState, MAX_CHUNK};

@@ -5,6 +5,7 @@
 use super::device::{Gpu, GpuTiming};
 use super::shader::{save_words, Params, Shape};
 use crate::engine::check_stop;
+use crate::engine::reference::LinkState;
 use crate::error::InputError;
 use crate::model::outcome::{CellRun, TrialResult};
 use crate::model::params::Consts;
@@ -81,9 +82,11 @@ impl Gpu {
         let binding = self.limits.max_storage_buffer_binding_size.min(self.limits.max_buffer_size);
         let widest = per[1].max(per[2] / 2).max(per[4]);
         let mut t = (budget / per.iter().sum::<u64>()).min(binding / widest).min(MAX_CHUNK);
-        // Word indices are u32: the ideal twin's (S + 1)·T·N and the save buffer's.
-        let words = (swarm.steps as u64 + 1) * swarm.robots as u64 * save_words(swarm.robots as u32) as u64;
-        t = t.min(u32::MAX as u64 / words.max(1) / (plan.cells.len() as u64 + 1));
+        // Indices are u32: the ideal twin's (S + 1)·N per trial, the series' C·(S + 1), the
+        // saved words' (C + 1)·N·save_words.
+        let (n, s1, c) = (swarm.robots as u64, swarm.steps as u64 + 1, plan.cells.len() as u64);
+        let saved = if per[4] > 0 { (c + 1) * n * save_words(n as u32) as u64 } else { 0 };
+        t = t.min(u32::MAX as u64 / (s1 * n).max(c * s1).max(saved));
         if t == 0 {
             return Err(InputError::new(format!(
                 "one trial needs {:.1} MiB of GPU memory ({} robots, {} steps, {} cells), more than the budget or the adapter's buffer limit: raise --gpu-memory or run fewer cells at once",
@@ -274,9 +277,9 @@ impl Gpu {
         Ok(timing)
     }
 
-    /// One lossy step s → s + 1 of cell 0 of `plan` from given states (positions and link
-    /// memories, `Memory::to_words` per link coordinate, the history's length min(s, 4)) of
-    /// trials first_trial, first_trial + 1, ... . Returns the positions after the step.
+    /// One lossy step s → s + 1 of cell 0 of `plan` from given states (positions, link
+    /// memories in `Memory::to_words` order, and the links' flags) of trials first_trial,
+    /// first_trial + 1, ... . Returns the positions after the step.
     /// Isolates one step of the implementation from the chaos of whole runs.
     pub fn step_from(
         &self,
@@ -298,7 +301,6 @@ impl Gpu {
         let memory = plan.cells[0].scheme.memory_words();
         let link_words = 1 + 2 * Scheme::max_memory_words();
         let mut save = vec![0u32; stride * words];
-        let len = s.min(4) as u32;
         for (ti, st) in states.iter().enumerate() {
             // Run 1 (the cell), trial ti: invocation (groups + group)·WG + i·G + slot.
             let per_group = ch.shape.trials_per_group as usize;
@@ -308,11 +310,11 @@ impl Gpu {
                 save[stride + g] = st.pos[i][1].to_bits();
                 for j in 0..n {
                     let at = (4 + j * link_words) * stride + g;
-                    save[at] = len;
+                    save[at] = st.links[i * n + j].flags();
                     for c in 0..2 {
                         for f in 0..memory {
                             let k = 1 + c * Scheme::max_memory_words() + f;
-                            save[at + k * stride] = st.links[((i * n + j) * 2 + c) * memory + f].to_bits();
+                            save[at + k * stride] = st.memories[((i * n + j) * 2 + c) * memory + f].to_bits();
                         }
                     }
                 }
@@ -400,7 +402,37 @@ impl Chunk {
 pub struct StepState {
     pub pos: Vec<V2<f32>>,
     /// n·n·2 link coordinates, each `Scheme::memory_words` floats.
-    pub links: Vec<f32>,
+    pub memories: Vec<f32>,
+    /// n·n links, (i·n + j).
+    pub links: Vec<StepLink>,
+}
+
+/// What a link carries besides its memory (`engine::reference::LinkState`, and the history's
+/// sample count).
+#[derive(Clone, Copy, Debug)]
+pub struct StepLink {
+    pub samples: u32,
+    pub lost_run: u32,
+    pub fresh: bool,
+    pub burst: Option<bool>,
+}
+
+impl From<LinkState> for StepLink {
+    fn from(l: LinkState) -> StepLink {
+        StepLink { samples: 0, lost_run: l.lost_run, fresh: l.fresh, burst: l.burst }
+    }
+}
+
+impl StepLink {
+    /// The link's flags word of shaders/swarm.wgsl: samples, FRESH, chain state, losses.
+    fn flags(&self) -> u32 {
+        let burst = match self.burst {
+            None => 0,
+            Some(false) => 1,
+            Some(true) => 2,
+        };
+        self.samples.min(4) | (u32::from(self.fresh) << 3) | (burst << 4) | (self.lost_run << 8)
+    }
 }
 
 /// The readback as `TrialResult`s, in the CPU engine's shape.
