@@ -324,3 +324,30 @@ fn validate_passes_on_the_extensions() {
         }
     }
 }
+
+/// The GPU engine's results equal the reference engine's in the global frame, for the smallest
+/// swarm, and where extrapolation overflows f32 (the discarded step of MODEL.md §6) rather than
+/// crossing the divergence limit.
+#[test]
+fn the_gpu_run_is_the_reference_run_in_the_global_frame_at_overflow_and_for_three_robots() {
+    let Some(g) = gpu("the_gpu_run_is_the_reference_run_in_the_global_frame_at_overflow_and_for_three_robots") else {
+        return;
+    };
+    let all = r#"schemes = ["zoh", "linear", "ee", "eee", "eef", "eeef", "ekf", "kf-cv"]"#;
+    let cases = [
+        format!("trials = 5\n{all}\n[swarm]\nsteps = 60\nframe = \"global\"\n[channel]\nalpha = [0.5]\n"),
+        "trials = 6\nschemes = [\"linear\", \"eeef\"]\n[swarm]\ndiverge_limit = 1e9\n[channel]\nalpha = [0.95]\n"
+            .into(),
+        format!("trials = 5\n{all}\n[swarm]\nrobots = 3\nsteps = 50\n[channel]\nalpha = [0.5]\n"),
+    ];
+    let mut diverged = 0;
+    for text in &cases {
+        let plan = experiment(text).plan();
+        let trials = plan.trials.clone();
+        let (gpu_run, _) = g.run_chunk(&plan, trials.clone()).unwrap();
+        let cpu = reference::run_chunk(&plan, Precision::F32, trials).unwrap();
+        assert!(gpu_run == cpu, "the engines differ on\n{text}");
+        diverged += cpu.iter().flat_map(|t| &t.cells).filter(|c| c.diverge_step.is_some()).count();
+    }
+    assert!(diverged > 0, "the overflow case diverges");
+}
