@@ -147,8 +147,9 @@ fn conceal(k: u32, received: bool, x: f32, len: u32, hold: bool) -> f32 {
 }
 
 // engine::reference::LossyState::step for robot i of trial `trial` at step s: its beliefs,
-// link memories and flags, and its new position; `counts` gets what the step reports.
-fn lossy_step(cell: Cell, base: u32, i: u32, me: vec2<f32>, trial: u32, s: u32, counts: ptr<function, Counts>) -> vec2<f32> {
+// link memories and flags, and its new position; `counts` gets what the step reports, `near`
+// the scan of form_err at step s (the step sees every p_j − p_i anyway: one loop less).
+fn lossy_step(cell: Cell, base: u32, i: u32, me: vec2<f32>, trial: u32, s: u32, counts: ptr<function, Counts>, near: ptr<function, Nearest>) -> vec2<f32> {
     let draws = s > 0u && cell.threshold > 0u;
     // A run that never loses a packet believes what it receives: its memories cannot matter.
     let remembers = cell.threshold > 0u;
@@ -165,6 +166,7 @@ fn lossy_step(cell: Cell, base: u32, i: u32, me: vec2<f32>, trial: u32, s: u32, 
         }
         let pj = wpos[base + j * G];
         let truth = pj - me;
+        nearer(near, vdot(truth, truth));
         var seen = truth;
         if (P.frame == FRAME_GLOBAL) {
             seen = pj;
@@ -223,25 +225,38 @@ fn lossy_step(cell: Cell, base: u32, i: u32, me: vec2<f32>, trial: u32, s: u32, 
     return me + robot_update(i);
 }
 
-// Robot i's share of form_err on the positions at wpos[base..]: squared distances to find the
-// two nearest, their roots only (model::step::form_err_term).
+// The two smallest squared distances of a scan (model::step::form_err_term's).
+struct Nearest {
+    a: f32,
+    c: f32,
+}
+
+fn nearer(n: ptr<function, Nearest>, d2: f32) {
+    if (d2 < (*n).a) {
+        (*n).c = (*n).a;
+        (*n).a = d2;
+    } else if (d2 < (*n).c) {
+        (*n).c = d2;
+    }
+}
+
+// Robot i's share of form_err from its two nearest squared distances: their roots only.
+fn form_term(n: Nearest) -> f32 {
+    return (abs(sqrt(n.a) - P.spacing) + abs(sqrt(n.c) - P.spacing)) * 0.5;
+}
+
+// Robot i's share of form_err on the positions at wpos[base..] (model::step::form_err_term),
+// for the last state, which no step follows; `lossy_step` finds it during the step.
 fn form_err_term(base: u32, i: u32, me: vec2<f32>) -> f32 {
-    var a = BIG;
-    var c = BIG;
+    var near = Nearest(BIG, BIG);
     for (var j = 0u; j < N; j++) {
         if (j == i) {
             continue;
         }
         let d = wpos[base + j * G] - me;
-        let d2 = vdot(d, d);
-        if (d2 < a) {
-            c = a;
-            a = d2;
-        } else if (d2 < c) {
-            c = d2;
-        }
+        nearer(&near, vdot(d, d));
     }
-    return (abs(sqrt(a) - P.spacing) + abs(sqrt(c) - P.spacing)) * 0.5;
+    return form_term(near);
 }
 
 const TRANSITION_LIVE: u32 = 0u;
@@ -348,26 +363,37 @@ fn swarm(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index)
     for (var s = P.step; s < P.step_end; s++) {
         let cur = s % 2u;
         let base = cur * WG + slot;
+        var next = me;
         if (run == 0u) {
             if (live) {
                 ideal[(s * P.trials + t) * N + i] = me;
+            }
+            if (s < P.steps) {
+                next = ideal_step(base, i, me);
             }
         } else {
             var q = me;
             if (live) {
                 q = ideal[(s * P.trials + t) * N + i];
             }
-            wterm[cur * WG + lid] = vec4<f32>(vnorm(me - q), form_err_term(base, i, me), counts.err, pack_counts(counts));
+            // The terms of state s: its l_α and form_err shares, and what the step into it
+            // reported.
+            let into = counts;
+            var form: f32;
+            if (s < P.steps) {
+                var near = Nearest(BIG, BIG);
+                next = lossy_step(cell, base, i, me, trial, s, &counts, &near);
+                form = form_term(near);
+            } else {
+                form = form_err_term(base, i, me);
+            }
+            wterm[cur * WG + lid] = vec4<f32>(vnorm(me - q), form, into.err, pack_counts(into));
             if (s > P.step && i == 0u && live) {
                 settle(s - 1u, (1u - cur) * WG + slot, cell.index, t, &st);
             }
         }
         if (s < P.steps) {
-            if (run == 0u) {
-                me = ideal_step(base, i, me);
-            } else {
-                me = lossy_step(cell, base, i, me, trial, s, &counts);
-            }
+            me = next;
             wpos[(1u - cur) * WG + lid] = me;
         }
         workgroupBarrier();

@@ -351,3 +351,19 @@ fn the_gpu_run_is_the_reference_run_in_the_global_frame_at_overflow_and_for_thre
     }
     assert!(diverged > 0, "the overflow case diverges");
 }
+
+/// A dispatch of more than 65 535 workgroups folds into rows: 262 144 trials of two cells of
+/// one scheme are 65 536 workgroups of 8 trials on llvmpipe (32 on a hardware GPU: then no
+/// fold). The results are the reference engine's.
+#[test]
+fn a_dispatch_beyond_65535_workgroups_folds_into_rows() {
+    let Some(g) = gpu("a_dispatch_beyond_65535_workgroups_folds_into_rows") else { return };
+    let plan = experiment(
+        "trials = 262144\nschemes = [\"zoh\"]\n[swarm]\nrobots = 3\nsteps = 2\n[channel]\nalpha = [0.2, 0.5]\n",
+    )
+    .plan();
+    assert_eq!(g.max_chunk(&plan, 1 << 30).unwrap(), 262_144, "one chunk");
+    let (gpu_run, _) = g.run_chunk(&plan, 0..262_144).unwrap();
+    let cpu = reference::run_chunk(&plan, Precision::F32, 0..262_144).unwrap();
+    assert!(gpu_run == cpu, "the folded dispatch differs from the reference engine");
+}
