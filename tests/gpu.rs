@@ -8,6 +8,7 @@ use std::fs;
 use std::path::Path;
 
 use swarmplc::engine::reference;
+use swarmplc::model::outcome::TrialResult;
 use swarmplc::model::real::Precision;
 use swarmplc::model::rng;
 use swarmplc::model::scheme::Scheme;
@@ -16,6 +17,15 @@ use swarmplc::validate::{curves, draws, early_steps, validate};
 
 fn experiment(text: &str) -> Experiment {
     Experiment::parse(text, "test", "test").unwrap()
+}
+
+/// Every trial of the plan on the GPU and on the reference engine (f32), in one chunk each.
+fn both_engines(
+    g: &swarmplc::engine::gpu::Gpu,
+    plan: &swarmplc::model::plan::Plan,
+) -> (Vec<TrialResult>, Vec<TrialResult>) {
+    let (gpu_run, _) = g.run_chunk(plan, plan.trials.clone()).unwrap();
+    (gpu_run, reference::run_chunk(plan, Precision::F32, plan.trials.clone()).unwrap())
 }
 
 #[test]
@@ -303,8 +313,7 @@ fn a_run_in_windows_of_steps_is_the_reference_engines_run() {
         "trials = 3\nschemes = [\"eef\", \"ekf\"]\n[swarm]\nrobots = 70\nsteps = 210\nrange = 4.0\nconceal_horizon = 3\n[channel]\nmodel = \"gilbert-elliott\"\nburst = 3.0\nnoise = 0.01\nalpha = [0.3]\n",
     )
     .plan();
-    let (gpu_run, _) = g.run_chunk(&plan, 0..3).unwrap();
-    let cpu = reference::run_chunk(&plan, Precision::F32, 0..3).unwrap();
+    let (gpu_run, cpu) = both_engines(&g, &plan);
     assert!(gpu_run == cpu, "the windowed GPU run differs from the reference engine");
     assert!(cpu.iter().all(|t| t.cells.iter().all(|c| c.packets > 0)), "losses were drawn");
 }
@@ -343,9 +352,7 @@ fn the_gpu_run_is_the_reference_run_in_the_global_frame_at_overflow_and_for_thre
     let mut diverged = 0;
     for text in &cases {
         let plan = experiment(text).plan();
-        let trials = plan.trials.clone();
-        let (gpu_run, _) = g.run_chunk(&plan, trials.clone()).unwrap();
-        let cpu = reference::run_chunk(&plan, Precision::F32, trials).unwrap();
+        let (gpu_run, cpu) = both_engines(&g, &plan);
         assert!(gpu_run == cpu, "the engines differ on\n{text}");
         diverged += cpu.iter().flat_map(|t| &t.cells).filter(|c| c.diverge_step.is_some()).count();
     }
@@ -363,7 +370,6 @@ fn a_dispatch_beyond_65535_workgroups_folds_into_rows() {
     )
     .plan();
     assert_eq!(g.max_chunk(&plan, 1 << 30).unwrap(), 262_144, "one chunk");
-    let (gpu_run, _) = g.run_chunk(&plan, 0..262_144).unwrap();
-    let cpu = reference::run_chunk(&plan, Precision::F32, 0..262_144).unwrap();
+    let (gpu_run, cpu) = both_engines(&g, &plan);
     assert!(gpu_run == cpu, "the folded dispatch differs from the reference engine");
 }

@@ -3,7 +3,7 @@
 //! into the CPU engine's `TrialResult`s.
 
 use super::device::{Gpu, GpuTiming};
-use super::shader::{save_words, Params, Shape};
+use super::shader::{link_save_words, save_words, Params, Shape};
 use crate::engine::check_stop;
 use crate::engine::reference::LinkState;
 use crate::error::InputError;
@@ -293,23 +293,23 @@ impl Gpu {
         plan.points[0].swarm.steps = plan.points[0].swarm.steps.max(s + 1);
         let (n, t) = (plan.points[0].swarm.robots, states.len());
         let mut ch = self.chunk(&plan, first_trial as u64, t as u64);
-        let wg = (ch.shape.trials_per_group * ch.shape.robots) as usize;
-        let (groups, words) = (ch.params.groups as usize, save_words(n as u32) as usize);
-        let stride = 2 * groups * wg;
-        ch.params.save_stride = stride as u32;
-        ch.save = self.storage("save", (stride * words * 4) as u64);
+        // The chunk's save stride counts the twin's and the cell's invocations; its buffer is
+        // only allocated where a run needs windows, so this one is.
+        let stride = ch.params.save_stride as usize;
+        ch.save = self.storage("save", (stride * save_words(n as u32) as usize * 4) as u64);
+        let (groups, per_group) = (ch.params.groups as usize, ch.shape.trials_per_group as usize);
+        // Run 1 (the cell), trial ti, robot i: invocation (groups + group)·WG + i·G + slot.
+        let invocation =
+            |ti: usize, i: usize| (groups + ti / per_group) * per_group * n + i * per_group + ti % per_group;
         let memory = plan.cells[0].scheme.memory_words();
-        let link_words = 1 + 2 * Scheme::max_memory_words();
-        let mut save = vec![0u32; stride * words];
+        let mut save = vec![0u32; stride * save_words(n as u32) as usize];
         for (ti, st) in states.iter().enumerate() {
-            // Run 1 (the cell), trial ti: invocation (groups + group)·WG + i·G + slot.
-            let per_group = ch.shape.trials_per_group as usize;
             for i in 0..n {
-                let g = (groups + ti / per_group) * wg + i * per_group + ti % per_group;
+                let g = invocation(ti, i);
                 save[g] = st.pos[i][0].to_bits();
                 save[stride + g] = st.pos[i][1].to_bits();
                 for j in 0..n {
-                    let at = (4 + j * link_words) * stride + g;
+                    let at = (4 + j * link_save_words()) * stride + g;
                     save[at] = st.links[i * n + j].flags();
                     for c in 0..2 {
                         for f in 0..memory {
@@ -327,12 +327,11 @@ impl Gpu {
         self.submit(&ch, &[(plan.cells[0].scheme, ch.dispatch(1, 1, s, s + 1))])?;
         let bytes = self.read(&ch.save, (2 * stride * 4) as u64)?;
         let words: &[u32] = bytemuck::cast_slice(&bytes);
-        let per_group = ch.shape.trials_per_group as usize;
         Ok((0..t)
             .map(|ti| {
                 (0..n)
                     .map(|i| {
-                        let g = (groups + ti / per_group) * wg + i * per_group + ti % per_group;
+                        let g = invocation(ti, i);
                         [f32::from_bits(words[g]), f32::from_bits(words[stride + g])]
                     })
                     .collect()

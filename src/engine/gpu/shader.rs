@@ -146,7 +146,13 @@ pub struct Shape {
 /// Words `save` holds per invocation: position, the pending counts, then per link its flags
 /// and both coordinates' memories.
 pub fn save_words(robots: u32) -> u32 {
-    4 + robots * (1 + 2 * Scheme::max_memory_words() as u32)
+    4 + robots * link_save_words() as u32
+}
+
+/// Words `save` holds per link of an invocation: its flags, then coordinate c's memory word f
+/// at 1 + c·MEM_WORDS + f.
+pub fn link_save_words() -> usize {
+    1 + 2 * Scheme::max_memory_words()
 }
 
 /// The header: scheme codes and everything derived from the scheme registry, the algorithm's
@@ -246,7 +252,7 @@ fn save_code() -> String {
             let _ = writeln!(store, "        save[at + {k}u * d] = bitcast<u32>(mem[2u * j + {c}u].w[{f}]);");
         }
     }
-    format!("const LINK_WORDS: u32 = {}u;\n{load}    }}\n    return me;\n}}\n{store}    }}\n}}\n", 1 + 2 * words)
+    format!("const LINK_WORDS: u32 = {}u;\n{load}    }}\n    return me;\n}}\n{store}    }}\n}}\n", link_save_words())
 }
 
 /// The whole WGSL source.
