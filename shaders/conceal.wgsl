@@ -48,6 +48,9 @@ fn eef_correction(x0: f32, x1: f32, x2: f32, x3: f32, eps: f32) -> vec2<f32> {
         return vec2<f32>(0.0, 0.0);
     }
     let b1 = x1 - x2 - x2 + x3;
+    if (abs(b1) < eps) {
+        return vec2<f32>(0.0, 0.0);
+    }
     let q = b1 / b2;
     if (q > 0.0 && q < 1.0) {
         return vec2<f32>(1.0, b1 * q);

@@ -7,8 +7,16 @@ fn vdot(a: vec2<f32>, b: vec2<f32>) -> f32 {
     return a.x * b.x + a.y * b.y;
 }
 
+// |a| without overflow for finite a: rescaled by max(|x|, |y|) only where the squares overflow.
 fn vnorm(a: vec2<f32>) -> f32 {
-    return sqrt(a.x * a.x + a.y * a.y);
+    let n = sqrt(a.x * a.x + a.y * a.y);
+    let m = max(abs(a.x), abs(a.y));
+    if (is_finite(n) || !is_finite(m)) {
+        return n;
+    }
+    let x = a.x / m;
+    let y = a.y / m;
+    return m * sqrt(x * x + y * y);
 }
 
 // Beliefs::distance: |r_j|, the largest float for a robot out of range; computed once per

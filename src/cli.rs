@@ -10,6 +10,7 @@ use crate::model::params::{Consts, SwarmParams};
 use crate::model::real::{fmt_num, Precision, Real};
 use crate::model::scheme::Scheme;
 use crate::report::summary::DEFAULT_BOOTSTRAP;
+use crate::report::{Centre, ReportOptions};
 use crate::run::output::write_atomic;
 use crate::run::runner::{run_experiment, with_threads, RunOptions, RunRequest};
 use crate::run::shard::Shard;
@@ -172,9 +173,8 @@ pub struct RunArgs {
     /// Worker threads, 1 to 4 × the cores. Default: every core. Results do not depend on it.
     #[arg(long)]
     threads: Option<usize>,
-    /// Bootstrap resamples of the confidence intervals in summary.csv and pairs.csv.
-    #[arg(long, default_value_t = DEFAULT_BOOTSTRAP)]
-    bootstrap: usize,
+    #[command(flatten)]
+    stats: StatsArgs,
     /// Trials per chunk, at least 1. Default: 256 on the CPU, what fits --gpu-memory on the GPU.
     /// Results do not depend on it.
     #[arg(long)]
@@ -206,7 +206,7 @@ fn run(a: RunArgs) -> Result<()> {
         chunk: a.chunk,
         threads,
         quiet: a.quiet,
-        bootstrap: a.bootstrap,
+        report: a.stats.options(),
         cpu_engine: a.engine,
         ..a.gpu.options()?
     };
@@ -532,13 +532,12 @@ pub struct MergeArgs {
     /// Replace an existing output folder (only a swarmplc result, or an empty folder).
     #[arg(long)]
     force: bool,
-    /// Bootstrap resamples of the confidence intervals.
-    #[arg(long, default_value_t = DEFAULT_BOOTSTRAP)]
-    bootstrap: usize,
+    #[command(flatten)]
+    stats: StatsArgs,
 }
 
 fn merge(a: MergeArgs) -> Result<()> {
-    let done = crate::run::merge::merge(&a.dirs, &a.out, a.force, a.bootstrap)?;
+    let done = crate::run::merge::merge(&a.dirs, &a.out, a.force, a.stats.options())?;
     eprintln!("merged {} shards into {}; open {}", a.dirs.len(), done.display(), done.join("report.html").display());
     Ok(())
 }
@@ -547,13 +546,29 @@ fn merge(a: MergeArgs) -> Result<()> {
 pub struct ReportArgs {
     /// A finished result folder.
     dir: PathBuf,
-    /// Bootstrap resamples of the confidence intervals.
+    #[command(flatten)]
+    stats: StatsArgs,
+}
+
+/// How the statistics and figures are made (run, merge, report).
+#[derive(Args)]
+pub struct StatsArgs {
+    /// Bootstrap resamples of the intervals in summary.csv and pairs.csv (0: none).
     #[arg(long, default_value_t = DEFAULT_BOOTSTRAP)]
     bootstrap: usize,
+    /// The centre the α and sweep figures draw, with its bootstrap interval.
+    #[arg(long, value_enum, default_value_t = Centre::Iqm)]
+    centre: Centre,
+}
+
+impl StatsArgs {
+    fn options(&self) -> ReportOptions {
+        ReportOptions { bootstrap: self.bootstrap, centre: self.centre }
+    }
 }
 
 fn report(a: ReportArgs) -> Result<()> {
-    crate::run::rebuild::rebuild(&a.dir, a.bootstrap)?;
+    crate::run::rebuild::rebuild(&a.dir, a.stats.options())?;
     eprintln!(
         "rebuilt the statistics, figures and report of {}; open {}",
         a.dir.display(),

@@ -30,10 +30,18 @@ fn texts(svg: &str) -> Vec<String> {
 
 /// What a run of SMALL writes: its tables, state and page, and five figures in three formats.
 fn small_files() -> Vec<String> {
-    let mut v: Vec<String> =
-        ["accumulators.json", "curves.csv", "manifest.json", "pairs.csv", "report.html", "summary.csv", "trials.csv"]
-            .map(String::from)
-            .to_vec();
+    let mut v: Vec<String> = [
+        "accumulators.json",
+        "claims.csv",
+        "curves.csv",
+        "manifest.json",
+        "pairs.csv",
+        "report.html",
+        "summary.csv",
+        "trials.csv",
+    ]
+    .map(String::from)
+    .to_vec();
     for fig in ["fig_est_err_vs_alpha", "fig_improvement", "fig_l_alpha", "fig_l_mean_vs_alpha", "fig_profile"] {
         v.extend(["pdf", "png", "svg"].map(|ext| format!("{fig}.{ext}")));
     }
@@ -208,6 +216,25 @@ fn predict_prints_the_errata_values() {
     assert_eq!(lines[0], "zoh\t2");
     assert_eq!(lines[1], "linear\t3");
     assert_eq!(lines[4], "eef\t2", "eef holds with only two samples");
+}
+
+#[test]
+fn eef_and_eeef_extrapolate_linearly_where_b1_is_below_eps() {
+    // The history after a linear estimate: b1 = x1 − 2·x2 + x3 is 0 in exact arithmetic and
+    // rounding noise here (MODEL.md §3, erratum of 2026-12-16). Both schemes give the linear
+    // 2·x3 − x2 = 19.010024483963425 in either precision.
+    let dir = tempfile::tempdir().unwrap();
+    let h = ["-3.3852598759614283", "-6.929445054298529", "1.7170447917887888", "10.363534637876107"];
+    for precision in ["f64", "f32"] {
+        for scheme in ["eef", "eeef"] {
+            let mut args = vec!["predict", "--scheme", scheme, "--precision", precision, "--"];
+            args.extend(h);
+            let o = swarmplc(dir.path(), &args);
+            assert!(o.status.success(), "{}", stderr(&o));
+            let v: f64 = stdout(&o).trim().split('\t').nth(1).unwrap().parse().unwrap();
+            assert!((v - 19.010024483963425).abs() < 2e-5, "{scheme} in {precision}: {v}");
+        }
+    }
 }
 
 #[test]

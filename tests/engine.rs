@@ -148,6 +148,57 @@ fn simd_and_reference_engines_write_the_same_bytes() {
 }
 
 #[test]
+fn norms_do_not_overflow_for_finite_vectors_and_keep_their_bits_elsewhere() {
+    // A 3-4-5 triangle at 1e30 (its squares overflow f32) and near f32::MAX / 2.
+    assert_eq!(vnorm::<f32, f32>([3e30, -4e30]), 5e30);
+    assert_eq!(vnorm::<f32, f32>([0.0, 1e38]), 1e38);
+    assert!((vnorm::<f32, f32>([1.5e38, 1.5e38]) / (1.5e38 * 2f32.sqrt()) - 1.0).abs() < 1e-6);
+    // Below the overflow it is √(x² + y²) to the bit.
+    for (x, y) in [(3.0f32, 4.0f32), (0.1, -0.7), (1e19, 1e18), (-2.5e-3, 7.25)] {
+        assert_eq!(vnorm::<f32, f32>([x, y]).to_bits(), (x * x + y * y).sqrt().to_bits());
+    }
+    assert!(!vnorm::<f32, f32>([f32::INFINITY, 1.0]).is_finite());
+    assert!(vnorm::<f32, f32>([f32::NAN, 1.0]).is_nan());
+}
+
+#[test]
+fn lengths_are_in_d_u_whatever_the_spacing() {
+    // Every scheme at both of the paper's α, on both CPU engines in f64: a swarm of spacing d_u
+    // reports what the same swarm at spacing 1 does (MODEL.md §5). Scaling by a power of two is
+    // exact, so 2 and 0.5 give the same bits; 3 and 0.7 move every rounding, which the lossy
+    // dynamics amplify over 210 steps to ~1e−9: held to 1e−7 relative (1e−10 d_u absolute
+    // for values that are rounding noise, a formed lattice).
+    let base = "trials = 12\n[channel]\nalpha = [0.2, 0.5]\n";
+    let plan_at = |spacing: f64| experiment(&format!("{base}[swarm]\nspacing = {spacing}\n")).plan();
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-7 * b.abs().max(1e-3);
+    for cpu in [CpuEngine::Reference, CpuEngine::Simd] {
+        let engine = Engine::Cpu(cpu);
+        let unit = engine.run_chunk(&plan_at(1.0), Precision::F64, 0..12).unwrap().0;
+        for spacing in [2.0, 0.5, 3.0, 0.7] {
+            let got = engine.run_chunk(&plan_at(spacing), Precision::F64, 0..12).unwrap().0;
+            for (t, u) in got.iter().zip(&unit) {
+                for (c, (a, b)) in t.cells.iter().zip(&u.cells).enumerate() {
+                    let at = format!("{cpu:?}, spacing {spacing}, trial {}, cell {c}", t.trial);
+                    let (sa, sb) = (a.summary(0.05), b.summary(0.05));
+                    assert!(close(sa.l_mean, sb.l_mean), "{at}: l_mean {} vs {}", sa.l_mean, sb.l_mean);
+                    assert!(
+                        close(sa.form_err_final, sb.form_err_final),
+                        "{at}: form_err {} vs {}",
+                        sa.form_err_final,
+                        sb.form_err_final
+                    );
+                    assert!(close(sa.est_err_mean.unwrap(), sb.est_err_mean.unwrap()), "{at}: est_err");
+                    assert_eq!((sa.converge_step, sa.diverge_step), (sb.converge_step, sb.diverge_step), "{at}");
+                    if spacing == 2.0 || spacing == 0.5 {
+                        assert_eq!(a, b, "{at}: a power of two scales exactly");
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
 fn judge_applies_the_divergence_rule() {
     use swarmplc::model::diverge::{judge, Transition};
     assert_eq!(judge(true, 1.0f32, 5.0, 0.1, 100.0), Transition::Live);
@@ -309,6 +360,19 @@ engine_tests! {
         for (a, b) in run(engine, &alone, 0..12).iter().zip(&all) {
             assert_eq!(a.cells[0], b.cells[0], "trial {}", a.trial);
         }
+    }
+
+    fn a_finite_belief_never_freezes_a_cell_in_f32(engine) {
+        // Seed 2015, trial 148, linear at α = 0.8: a link lost for long holds a belief near
+        // 1e19 d_u, whose squared error overflows f32 (MODEL.md §5). The swarm stays near its
+        // twin (l_α ≈ 2), and f64 carries on: the f32 cell must not freeze either.
+        let plan = experiment("trials = 149\nseed = 2015\nschemes = [\"linear\"]\n[channel]\nalpha = [0.8]\n").plan();
+        let wide = &run_chunk(&plan, Precision::F64, 148..149).unwrap()[0].cells[0];
+        assert_eq!(wide.diverge_step, None);
+        let narrow = &run(engine, &plan, 148..149)[0].cells[0];
+        assert_eq!(narrow.diverge_step, None, "l_α {:?}", &narrow.l[narrow.l.len() - 5..]);
+        assert!(narrow.l.iter().all(|&l| l < 10.0), "the swarm stays near its twin");
+        assert!(narrow.est_err_sum.iter().any(|&e| e > 1e18), "the overflowing belief is still there");
     }
 
     fn a_sweep_point_runs_as_its_own_experiment(engine) {

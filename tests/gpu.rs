@@ -54,6 +54,12 @@ fn wgsl_schemes_give_the_errata_values() {
     let got = g.predict_after(&plan, &[(Scheme::Ee, vec![0.8, 1.28]), (Scheme::Eef, (0..4).map(x).collect())]).unwrap();
     assert!((got[0] - 1.568).abs() < 2e-6, "{}", got[0]);
     assert!((got[1] + 0.43985).abs() < 2e-6, "{}", got[1]);
+    // |b1| < ε is outside eef's domain (MODEL.md §3): linear, 2·x3 − x2, on both schemes.
+    let h: Vec<f32> =
+        [-3.3852598759614283f64, -6.929445054298529, 1.7170447917887888, 10.363534637876107].map(|x| x as f32).to_vec();
+    let lin = h[3] + h[3] - h[2];
+    let got = g.predict_after(&plan, &[(Scheme::Eef, h.clone()), (Scheme::Eeef, h)]).unwrap();
+    assert_eq!(got, [lin, lin]);
 }
 
 #[test]

@@ -6,7 +6,12 @@ use common::{pairs_of, summary_of, swarmplc, trials_of};
 
 use std::fs;
 use swarmplc::model::scheme::Scheme;
-use swarmplc::report::stats::{bootstrap_ci, holm, iqm, mean, median, sd, wilcoxon_p};
+use swarmplc::report::claims::{claims, Verdict};
+use swarmplc::report::stats::{
+    bootstrap_ci, hodges_lehmann, holm, iqm, mean, median, sd, signed_rank, wilcoxon_p, Stream,
+};
+use swarmplc::report::summary::{Column, Stats};
+use swarmplc::spec::Experiment;
 
 fn fixtures() -> serde_json::Value {
     serde_json::from_str(include_str!("data/stats_fixtures.json")).unwrap()
@@ -24,7 +29,7 @@ fn floats(v: &serde_json::Value) -> Vec<f64> {
 fn summaries_and_wilcoxon_match_scipy() {
     let f = fixtures();
     let cases = f["cases"].as_array().unwrap();
-    assert_eq!(cases.len(), 7);
+    assert_eq!(cases.len(), 11);
     for c in cases {
         let x = floats(&c["x"]);
         for (name, got) in [("median", median(&x)), ("iqm", iqm(&x)), ("mean", mean(&x)), ("sd", sd(&x))] {
@@ -33,6 +38,31 @@ fn summaries_and_wilcoxon_match_scipy() {
         }
         let (got, want) = (wilcoxon_p(&x).unwrap(), c["wilcoxon_p"].as_f64().unwrap());
         assert!(close(got, want, 1e-9), "wilcoxon of {x:?}: {got} vs {want}");
+    }
+}
+
+#[test]
+fn signed_ranks_and_hodges_lehmann_match_scipy_and_brute_force() {
+    for c in fixtures()["cases"].as_array().unwrap() {
+        let x = floats(&c["x"]);
+        let t = signed_rank(&x).unwrap();
+        let w_plus = c["w_plus"].as_f64().unwrap();
+        assert!(close(t.w_plus, w_plus, 1e-12), "W+ of {x:?}: {} vs {w_plus}", t.w_plus);
+        // W+ + W- is the rank sum n'(n' + 1)/2 of the nonzero differences.
+        let nz = x.iter().filter(|v| **v != 0.0).count() as f64;
+        assert_eq!(t.w_plus + t.w_minus, nz * (nz + 1.0) / 2.0);
+        assert!(close(t.rank_biserial(), (t.w_plus - t.w_minus) / (t.w_plus + t.w_minus), 1e-15));
+        let (hl, ci) = hodges_lehmann(&x).unwrap();
+        let want = c["hl"].as_f64().unwrap();
+        assert!(close(hl, want, 1e-12), "HL of {x:?}: {hl} vs {want}");
+        match (ci, c["hl_ci"].as_array()) {
+            (Some((lo, hi)), Some(w)) => {
+                assert_eq!((lo, hi), (w[0].as_f64().unwrap(), w[1].as_f64().unwrap()), "HL interval of {x:?}");
+                assert!(lo <= hl && hl <= hi);
+            }
+            (None, None) => {}
+            (got, want) => panic!("HL interval of {x:?}: {got:?} vs {want:?}"),
+        }
     }
 }
 
@@ -56,9 +86,13 @@ fn bootstrap_interval_is_seeded_and_about_the_normal_interval() {
     // mean ± 1.96·sd/√n.
     let x: Vec<f64> = (0..400).map(|i| ((i * 7919) % 400) as f64 / 400.0).collect();
     let key = swarmplc::model::rng::key_of(3);
-    let (lo, hi) = bootstrap_ci(&x, 2000, key, 0).unwrap();
-    assert_eq!(bootstrap_ci(&x, 2000, key, 0), Some((lo, hi)), "same seed, same interval");
-    assert_ne!(bootstrap_ci(&x, 2000, key, 1), Some((lo, hi)), "another stream, another interval");
+    let (lo, hi) = bootstrap_ci(&x, 2000, key, Stream { kind: 0, id: 0 }).unwrap();
+    assert_eq!(bootstrap_ci(&x, 2000, key, Stream { kind: 0, id: 0 }), Some((lo, hi)), "same seed, same interval");
+    assert_ne!(
+        bootstrap_ci(&x, 2000, key, Stream { kind: 0, id: 1 }),
+        Some((lo, hi)),
+        "another stream, another interval"
+    );
     let (m, s) = (mean(&x).unwrap(), sd(&x).unwrap());
     let half = 1.96 * s / 20.0;
     assert!(lo < m && m < hi);
@@ -104,7 +138,7 @@ fn report_tables_agree_with_trials_csv() {
             (d.iter().filter(|&&v| v < 0.0).count() as u64, d.iter().filter(|&&v| v == 0.0).count() as u64);
         assert_eq!((r.wins, r.ties), (wins, ties));
         assert_eq!(r.wins + r.ties + r.losses, 60);
-        assert!(close(r.prob_improvement.unwrap(), (wins as f64 + ties as f64 / 2.0) / 60.0, 1e-12));
+        assert!(close(r.p_better.unwrap(), (wins as f64 + ties as f64 / 2.0) / 60.0, 1e-12));
         if r.group.alpha == 0.0 {
             // Without loss every scheme is the ideal twin: all ties, no test.
             assert_eq!((r.mean_diff, r.p_wilcoxon, r.p_holm, ties), (Some(0.0), None, None, 60));
@@ -202,7 +236,7 @@ fn the_report_page_is_self_contained_and_states_the_paper_claims() {
     let verdicts = ["supported", "contradicted", "no significant difference", "descriptive"];
     assert!(rows.iter().all(|r| verdicts.contains(&r[3].as_str())), "{rows:?}");
     // The l_mean verdicts from pairs.csv: the six raw Wilcoxon p of the family, Holm-adjusted
-    // here, against 0.05, signed by the mean difference.
+    // here, against 0.05, in the direction of the test's own rank-biserial r (never the mean).
     let pairs = pairs_of(&out);
     for alpha in [0.2, 0.5] {
         let mut family = Vec::new();
@@ -212,7 +246,7 @@ fn the_report_page_is_self_contained_and_states_the_paper_claims() {
                     .iter()
                     .find(|r| r.group.alpha == alpha && [r.a, r.b].contains(&better) && [r.a, r.b].contains(&worse))
                     .unwrap();
-                let diff = if r.a == better { r.mean_diff.unwrap() } else { -r.mean_diff.unwrap() };
+                let diff = if r.a == better { r.rank_biserial.unwrap() } else { -r.rank_biserial.unwrap() };
                 family.push((better, worse, diff, r.p_wilcoxon.unwrap()));
             }
         }
@@ -231,6 +265,107 @@ fn the_report_page_is_self_contained_and_states_the_paper_claims() {
     }
     assert!(rows.iter().any(|r| r[0].starts_with("larger α hurts every scheme")));
     assert!(rows.iter().any(|r| r[0].starts_with("eeef forms the lattice faster than ekf (α = 0.5)")));
+    claims_follow_their_own_tests(&out, 80);
+}
+
+/// Every row of claims.csv against the signed-rank test recomputed from trials.csv (the test
+/// itself is held to scipy above): its p, its direction and its verdict; a convergence step
+/// that never came counts as 2S + 1.
+fn claims_follow_their_own_tests(out: &std::path::Path, steps: usize) {
+    let trials = trials_of(out);
+    let text = fs::read_to_string(out.join("claims.csv")).unwrap();
+    let mut rows = csv::Reader::from_reader(text.as_bytes());
+    let head = rows.headers().unwrap().clone();
+    let columns = "claim,point,alpha,metric,a,b,estimate,ci_low,ci_high,p_better,p,holm_p,verdict";
+    assert_eq!(head.iter().collect::<Vec<_>>().join(","), columns);
+    let mut checked = 0;
+    for r in rows.records() {
+        let r = r.unwrap();
+        let f = |c: &str| r[head.iter().position(|h| h == c).unwrap()].to_string();
+        if f("metric") == "cost" {
+            assert_eq!(f("verdict"), "descriptive");
+            continue;
+        }
+        // "ee" at the row's α, or "ee at alpha 0.2".
+        let side = |s: String| -> (Scheme, f64) {
+            match s.split_once(" at alpha ") {
+                Some((name, a)) => (name.parse().unwrap(), a.parse().unwrap()),
+                None => (s.parse().unwrap(), f("alpha").parse().unwrap()),
+            }
+        };
+        let value = |t: &swarmplc::report::tables::TrialRow| match f("metric").as_str() {
+            "l_mean" => t.summary.l_mean,
+            _ => t.summary.converge_step.map_or((2 * steps + 1) as f64, |s| s as f64),
+        };
+        let of = |(s, a): (Scheme, f64)| -> Vec<f64> {
+            trials.iter().filter(|t| t.cell.scheme == s && t.cell.alpha == a).map(value).collect()
+        };
+        let (a, b) = (of(side(f("a"))), of(side(f("b"))));
+        let d: Vec<f64> = a.iter().zip(&b).map(|(x, y)| x - y).collect();
+        let t = signed_rank(&d).unwrap();
+        assert!(close(f("p").parse().unwrap(), t.p, 1e-9), "{r:?}");
+        let holm_p: f64 = f("holm_p").parse().unwrap();
+        let want = match (holm_p < 0.05, t.w_plus < t.w_minus, t.w_plus > t.w_minus) {
+            (true, true, _) => "supported",
+            (true, _, true) => "contradicted",
+            _ => "no significant difference",
+        };
+        assert_eq!(f("verdict"), want, "{r:?}: W+ {} W- {}", t.w_plus, t.w_minus);
+        let (hl, ci) = hodges_lehmann(&d).unwrap();
+        assert_eq!(f("estimate").parse::<f64>().unwrap(), hl, "{r:?}");
+        if let Some((lo, hi)) = ci {
+            assert_eq!((f("ci_low").parse::<f64>().unwrap(), f("ci_high").parse::<f64>().unwrap()), (lo, hi));
+        }
+        let better =
+            d.iter().filter(|&&x| x < 0.0).count() as f64 + 0.5 * d.iter().filter(|&&x| x == 0.0).count() as f64;
+        assert!(close(f("p_better").parse().unwrap(), better / d.len() as f64, 1e-12), "{r:?}");
+        checked += 1;
+    }
+    assert_eq!(checked, 2 * (6 + 6) + 5, "every comparison of the claims checked");
+}
+
+#[test]
+fn a_verdict_takes_its_direction_from_the_ranks_not_the_mean() {
+    // The case, by hand: eef converges one step later than ekf in 30 of 40 trials and
+    // earlier in 6, but 2 ekf trials never converge; eef's l_mean is a little worse in most
+    // trials, but one ekf trial ran far away. Means say eef is better; the signed ranks say
+    // worse, and so must the verdicts.
+    let exp = Experiment::parse(
+        "name = \"v\"\ntrials = 40\nschemes = [\"eef\", \"ekf\"]\n[channel]\nalpha = [0.2]\n",
+        "v",
+        "v",
+    )
+    .unwrap();
+    let (mut eef, mut ekf) = (Column::default(), Column::default());
+    for t in 0..40 {
+        let base = 20.0 + (t % 7) as f64;
+        let (e, k) = match t {
+            0..30 => (base + 1.0, Some(base)),
+            30..36 => (base - 1.0, Some(base)),
+            36..38 => (base, Some(base)),
+            _ => (base, None),
+        };
+        eef.converge.push(Some(e));
+        ekf.converge.push(k);
+        let l = 0.1 + 0.001 * t as f64;
+        eef.l_mean.push(l + 0.002);
+        ekf.l_mean.push(if t == 5 { 50.0 } else { l });
+    }
+    let stats = Stats { summary: Vec::new(), pairs: Vec::new(), columns: vec![eef, ekf] };
+    let claims = claims(&exp, &stats);
+    let find = |what: &str| claims.iter().find(|c| c.claim.starts_with(what)).unwrap();
+    let closer = find("eef keeps the swarm closer to its lossless twin than ekf");
+    assert_eq!(closer.verdict, Verdict::Contradicted, "{}", closer.measured);
+    assert!(closer.rows[0].estimate.unwrap() > 0.0 && closer.measured.contains("mean −"), "{}", closer.measured);
+    let faster = find("eef forms the lattice faster than ekf");
+    assert_eq!(faster.verdict, Verdict::Contradicted, "{}", faster.measured);
+    assert!(faster.measured.contains("never converged: eef 0, ekf 2 of 40"), "{}", faster.measured);
+    // The 38 trials where both converged: +1 in 30, −1 in 6, 0 in 2.
+    assert!(
+        faster.measured.contains("mean over the 38 trials where both converged +0.632 steps"),
+        "{}",
+        faster.measured
+    );
 }
 
 #[test]
@@ -250,7 +385,7 @@ fn a_claim_says_the_same_whatever_else_the_experiment_holds() {
 
 mod any_input {
     use proptest::prelude::*;
-    use swarmplc::report::stats::{bootstrap_ci, holm, iqm, mean, median, sd, wilcoxon_p};
+    use swarmplc::report::stats::{bootstrap_ci, holm, iqm, mean, median, sd, wilcoxon_p, Stream};
 
     /// Values that break naive statistics: NaN, ±inf, signed zeros and many ties.
     fn hostile() -> impl Strategy<Value = f64> {
@@ -277,7 +412,7 @@ mod any_input {
             if let Some(p) = wilcoxon_p(&x) {
                 prop_assert!((0.0..=1.0).contains(&p));
             }
-            if let Some((lo, hi)) = bootstrap_ci(&x, 50, key, 0) {
+            if let Some((lo, hi)) = bootstrap_ci(&x, 50, key, Stream::default()) {
                 prop_assert!(lo.is_finite() && hi.is_finite() && lo <= hi);
             }
             // Finite inputs: the order statistics lie within the data.

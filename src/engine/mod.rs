@@ -200,25 +200,29 @@ impl Engine {
         }
     }
 
-    /// Runs trials `range` (no more than `chunk_size`).
+    /// Runs trials `range` (no more than `chunk_size`), lengths in d_u.
     pub fn run_chunk(
         &self,
         plan: &Plan,
         precision: Precision,
         range: Range<u64>,
     ) -> Result<(Vec<TrialResult>, GpuTiming)> {
-        match self {
-            Engine::Cpu(CpuEngine::Simd) => Ok((lanes::run_chunk(plan, precision, range)?, GpuTiming::default())),
-            Engine::Cpu(CpuEngine::Reference) => {
-                Ok((reference::run_chunk(plan, precision, range)?, GpuTiming::default()))
-            }
+        let (mut trials, timing) = match self {
+            Engine::Cpu(CpuEngine::Simd) => (lanes::run_chunk(plan, precision, range)?, GpuTiming::default()),
+            Engine::Cpu(CpuEngine::Reference) => (reference::run_chunk(plan, precision, range)?, GpuTiming::default()),
             Engine::Gpu(g) => {
                 let trials = range.end - range.start;
                 let out = g.run_chunk(plan, range)?;
                 TRIALS_DONE.fetch_add(trials, Ordering::Relaxed);
-                Ok(out)
+                out
+            }
+        };
+        for t in &mut trials {
+            for (run, cell) in t.cells.iter_mut().zip(&plan.cells) {
+                run.to_du(plan.point(cell).swarm.spacing);
             }
         }
+        Ok((trials, timing))
     }
 }
 

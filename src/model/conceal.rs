@@ -52,13 +52,15 @@ pub fn eee<R: Real, T: Num<R>>(x1: T, x2: T, eps: T) -> T {
 
 /// The exponential term of A·q^t + C·t + D through four samples: the next second difference
 /// b1·q, q = b1/b2 (second differences cancel C and D), and where it is in the model's
-/// domain: not when |b2| < ε (the samples are linear) or q ∉ (0, 1) (no B > 0 fits).
+/// domain: not when |b2| < ε (the samples are linear), |b1| < ε (after a linear estimate b1
+/// is 0 exactly and its computed value is rounding noise whose sign would pick the branch;
+/// MODEL.md §3, erratum of 2026-12-16) or q ∉ (0, 1) (no B > 0 fits).
 #[inline(always)]
 pub fn eef_correction<R: Real, T: Num<R>>(x0: T, x1: T, x2: T, x3: T, eps: T) -> (T::Mask, T) {
     let b2 = x0 - x1 - x1 + x2;
     let b1 = x1 - x2 - x2 + x3;
     let q = b1 / b2;
-    (!b2.abs().lt(eps) & T::zero().lt(q) & q.lt(T::c(1.0)), b1 * q)
+    (!b2.abs().lt(eps) & !b1.abs().lt(eps) & T::zero().lt(q) & q.lt(T::c(1.0)), b1 * q)
 }
 
 /// Exponential plus first-degree polynomial: 2·x3 − x2 + b1·q; linear out of its domain.

@@ -33,6 +33,8 @@ pub trait Num<R: Real>:
     fn select_index(m: Self::Mask, a: Self::Index, b: Self::Index) -> Self::Index;
     /// Where `i` is robot j.
     fn index_is(i: Self::Index, j: usize) -> Self::Mask;
+    /// Whether `m` holds anywhere: lets a rare case be skipped where no value needs it.
+    fn any(m: Self::Mask) -> bool;
 
     #[inline(always)]
     fn c(x: f64) -> Self {
@@ -112,5 +114,9 @@ impl<R: Real> Num<R> for R {
     #[inline(always)]
     fn index_is(i: usize, j: usize) -> bool {
         i == j
+    }
+    #[inline(always)]
+    fn any(m: bool) -> bool {
+        m
     }
 }

@@ -3,7 +3,9 @@
 /// One trial's lossy run of one cell, per step s = 0..S.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CellRun {
-    /// l_α(s): mean distance between the lossy and the ideal swarm.
+    /// l_α(s): mean distance between the lossy and the ideal swarm. Every length here is in
+    /// the swarm's units as an engine returns it, in d_u once `Engine::run_chunk` has passed
+    /// it through `to_du`.
     pub l: Vec<f64>,
     /// Sum over the packets lost at step s of |ĉ_ij − p_j|, and how many were lost.
     pub est_err_sum: Vec<f64>,
@@ -53,6 +55,17 @@ pub struct TrialSummary {
 }
 
 impl CellRun {
+    /// Its lengths (l_α, the estimation errors, form_err) in units of the spacing d_u
+    /// (MODEL.md §5), as the engines leave them in the swarm's own units. A spacing of 1
+    /// changes no bit.
+    pub fn to_du(&mut self, spacing: f64) {
+        if spacing != 1.0 {
+            for v in [&mut self.l, &mut self.est_err_sum, &mut self.form_err] {
+                v.iter_mut().for_each(|x| *x /= spacing);
+            }
+        }
+    }
+
     pub fn steps(&self) -> usize {
         self.l.len() - 1
     }

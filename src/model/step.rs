@@ -29,9 +29,20 @@ pub fn vdot<R: Real, T: Num<R>>(a: V2<T>, b: V2<T>) -> T {
     a[0] * b[0] + a[1] * b[1]
 }
 
+/// |a|, without overflow for finite a (MODEL.md §5): computed as √(x² + y²), and where that
+/// overflows (|a| beyond ~1.8e19 in f32, a belief of a link lost for long) rescaled by
+/// m = max(|x|, |y|) as hypot does, m·√((x/m)² + (y/m)²). The rescaled form runs only where a
+/// square overflowed, so every other norm keeps its bits.
 #[inline(always)]
 pub fn vnorm<R: Real, T: Num<R>>(a: V2<T>) -> T {
-    (a[0] * a[0] + a[1] * a[1]).sqrt()
+    let n = (a[0] * a[0] + a[1] * a[1]).sqrt();
+    let big = !n.is_finite();
+    if !T::any(big) {
+        return n;
+    }
+    let m = a[0].abs().max(a[1].abs());
+    let (x, y) = (a[0] / m, a[1] / m);
+    T::select(big & m.is_finite(), m * (x * x + y * y).sqrt(), n)
 }
 
 /// `a` where `m` holds, else `b`.

@@ -1,14 +1,17 @@
 //! The paper's claims set against the measurements. Each claim is a family of paired
 //! comparisons fixed by this table (not by what else the experiment holds): every comparison is
-//! a Wilcoxon signed-rank test on per-trial differences, Holm-adjusted within its family, and a
-//! verdict is "supported" or "contradicted" only where the adjusted p is below 0.05.
+//! a Wilcoxon signed-rank test on per-trial differences d = A − B, Holm-adjusted within its
+//! family. One estimand per claim: the verdict's direction is the test's own (the sign of
+//! W⁺ − W⁻, reported as the rank-biserial r), the effect is the Hodges–Lehmann estimate of d
+//! with its interval, and the mean of d is shown beside it as description only. A verdict is
+//! "supported" or "contradicted" only where the adjusted p is below 0.05.
 
 use crate::model::scheme::Scheme;
-use crate::report::stats::holm;
+use crate::report::stats::{holm, mean, SignedRank, Stream};
 use crate::report::summary::{compare, Column, PairStats, Stats};
-use crate::report::tables::Layout;
+use crate::report::tables::{ClaimRow, GroupKey, Layout};
+use crate::spec::sweep::SweepValue;
 use crate::spec::Experiment;
-use sha2::{Digest, Sha256};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Verdict {
@@ -29,12 +32,13 @@ impl Verdict {
     }
 }
 
-/// One row of the claims table.
+/// One row of the page's claims table and the rows of claims.csv behind it.
 pub struct Claim {
     pub claim: String,
     pub measured: String,
     pub statistic: String,
     pub verdict: Verdict,
+    pub rows: Vec<ClaimRow>,
 }
 
 /// A p-value as the page writes it.
@@ -48,11 +52,10 @@ pub fn p_words(p: f64) -> String {
     }
 }
 
-/// A signed value with its interval, as the page writes it.
-fn diff_words(s: &PairStats, unit: &str) -> String {
-    // Three significant digits of the largest of the three, the same decimals for all.
-    let top =
-        [s.mean_diff, s.ci.map(|c| c.0), s.ci.map(|c| c.1)].into_iter().flatten().fold(0.0f64, |a, x| a.max(x.abs()));
+/// A signed value with its interval, as the page writes it: three significant digits of the
+/// largest of the three, the same decimals for all.
+fn signed_words(x: Option<f64>, ci: Option<(f64, f64)>, unit: &str) -> String {
+    let top = [x, ci.map(|c| c.0), ci.map(|c| c.1)].into_iter().flatten().fold(0.0f64, |a, x| a.max(x.abs()));
     let decimals = if top > 0.0 { (2 - top.log10().floor() as i32).max(0) as usize } else { 0 };
     let v = |x: f64| {
         if top < 1e-3 && x != 0.0 {
@@ -61,70 +64,118 @@ fn diff_words(s: &PairStats, unit: &str) -> String {
             format!("{x:+.decimals$}").replace('-', "−")
         }
     };
-    match (s.mean_diff, s.ci) {
+    match (x, ci) {
         (Some(d), Some((lo, hi))) => format!("{}{unit} [{}, {}]", v(d), v(lo), v(hi)),
         (Some(d), None) => format!("{}{unit}", v(d)),
         _ => "no trials".into(),
     }
 }
 
-/// The verdict on "lower is better for A" from a mean difference A − B and its adjusted p.
-fn verdict(mean_diff: Option<f64>, p_holm: Option<f64>) -> Verdict {
-    match (mean_diff, p_holm) {
-        (Some(d), Some(p)) if p < 0.05 && d < 0.0 => Verdict::Supported,
-        (Some(d), Some(p)) if p < 0.05 && d > 0.0 => Verdict::Contradicted,
+/// The verdict on "A is better (lower)" from the test and its adjusted p: the direction is
+/// the test's own, W⁺ < W⁻ meaning the differences A − B lean negative.
+fn verdict(test: Option<SignedRank>, p_holm: Option<f64>) -> Verdict {
+    match (test, p_holm) {
+        (Some(t), Some(p)) if p < 0.05 && t.w_plus < t.w_minus => Verdict::Supported,
+        (Some(t), Some(p)) if p < 0.05 && t.w_plus > t.w_minus => Verdict::Contradicted,
         _ => Verdict::NoDifference,
     }
 }
 
-/// Bootstrap streams of the claims' intervals (counter word c0), apart from the tables':
-/// 0x0040_0000 to 0x007F_FFFF.
-const CLAIM_STREAMS: u32 = 0x0040_0000;
-
-/// The bootstrap stream of one comparison, from what it compares where (`id`), so that a claim's
-/// interval does not move when the experiment gains other cells.
-fn stream_of(id: &str) -> u32 {
-    let h = Sha256::digest(id.as_bytes());
-    CLAIM_STREAMS | (u32::from_le_bytes([h[0], h[1], h[2], h[3]]) & 0x003F_FFFF)
+/// One comparison of a family: what it compares, A's and B's per-trial values.
+struct Test<'a, T> {
+    label: T,
+    a: &'a [f64],
+    b: &'a [f64],
 }
 
-/// Tests a family of comparisons (what, A's values, B's values) and adjusts within it; `id`
-/// names the family (its claim and group).
-fn family<T: std::fmt::Debug>(
-    tests: Vec<(T, &[f64], &[f64])>,
-    resamples: usize,
-    key: [u32; 2],
-    id: &str,
-) -> Vec<(T, PairStats, Option<f64>)> {
-    let stats: Vec<(T, PairStats)> = tests
-        .into_iter()
-        .map(|(label, a, b)| {
-            let stream = stream_of(&format!("{id}|{label:?}"));
-            (label, compare(a, b, resamples, key, stream))
-        })
-        .collect();
-    let defined: Vec<f64> = stats.iter().filter_map(|(_, s)| s.p).collect();
+/// Tests a family of comparisons and adjusts within it: each with its Holm p.
+fn family<T>(tests: Vec<Test<'_, T>>) -> Vec<(T, PairStats, Option<f64>)> {
+    // No bootstrap: a claim's effect is the Hodges–Lehmann estimate, whose interval is exact.
+    let stats: Vec<(T, PairStats)> =
+        tests.into_iter().map(|t| (t.label, compare(t.a, t.b, 0, [0, 0], Stream::default()))).collect();
+    let defined: Vec<f64> = stats.iter().filter_map(|(_, s)| s.p()).collect();
     let mut adjusted = holm(&defined).into_iter();
     stats
         .into_iter()
         .map(|(l, s)| {
-            let h = s.p.map(|_| adjusted.next().expect("one adjusted p per p"));
+            let h = s.p().map(|_| adjusted.next().expect("one adjusted p per p"));
             (l, s, h)
         })
         .collect()
 }
 
-/// Convergence steps of a column, a trial that never converged counting as S + 1.
-fn converge_steps(c: &Column, steps: usize) -> Vec<f64> {
-    c.converge.iter().map(|s| s.unwrap_or((steps + 1) as f64)).collect()
+/// Convergence steps of a column as a censored quantity: a trial that never converged counts
+/// as 2S + 1, so that every difference against it is larger than any between converged trials
+/// (|d| ≤ S): in the signed ranks "never" ranks after every converged trial, and two trials
+/// that both never converged tie.
+fn converge_ranked(c: &Column, steps: usize) -> Vec<f64> {
+    c.converge.iter().map(|s| s.unwrap_or((2 * steps + 1) as f64)).collect()
+}
+
+/// The mean difference of convergence steps over the trials where both converged, and how many.
+fn converged_mean_diff(a: &Column, b: &Column) -> (Option<f64>, usize) {
+    let d: Vec<f64> = a.converge.iter().zip(&b.converge).filter_map(|(x, y)| Some((*x)? - (*y)?)).collect();
+    (mean(&d), d.len())
+}
+
+fn never(c: &Column) -> usize {
+    c.converge.iter().filter(|s| s.is_none()).count()
+}
+
+/// The claims.csv row of one comparison.
+struct RowOf<'a> {
+    claim: &'a str,
+    point: usize,
+    group: &'a GroupKey,
+    alpha: Option<f64>,
+    metric: &'a str,
+    a: String,
+    b: String,
+}
+
+impl RowOf<'_> {
+    fn row(self, s: &PairStats, holm_p: Option<f64>, v: Verdict) -> ClaimRow {
+        ClaimRow {
+            claim: self.claim.into(),
+            point: Some(self.point),
+            sweep: self.group.sweep.clone(),
+            alpha: self.alpha,
+            metric: self.metric.into(),
+            a: self.a,
+            b: self.b,
+            estimate: s.hl,
+            ci_low: s.hl_ci.map(|c| c.0),
+            ci_high: s.hl_ci.map(|c| c.1),
+            p_better: s.p_better(),
+            p: s.p(),
+            holm_p,
+            verdict: v.words().into(),
+        }
+    }
+}
+
+/// The test's words: its adjusted p, the family's size and the rank-biserial r.
+fn statistic_words(s: &PairStats, holm_p: Option<f64>, size: usize) -> String {
+    match (s.test, holm_p) {
+        (Some(t), Some(h)) => format!(
+            "paired Wilcoxon signed-rank, Holm p = {} (family of {size}), rank-biserial r = {}",
+            p_words(h),
+            signed_words(Some(t.rank_biserial()), None, "")
+        ),
+        _ => "no test: every paired difference is zero".into(),
+    }
+}
+
+fn percent(x: Option<f64>) -> String {
+    x.map_or("–".into(), |v| format!("{:.0} %", 100.0 * v))
 }
 
 /// Rows of the paper-vs-measured table that the experiment's cells allow.
-pub fn claims(exp: &Experiment, stats: &Stats, resamples: usize) -> Vec<Claim> {
+pub fn claims(exp: &Experiment, stats: &Stats) -> Vec<Claim> {
     use Scheme::{Ee, Eee, Eeef, Eef, Ekf};
-    let key = crate::model::rng::key_of(exp.seed);
     let layout = Layout::of(exp);
     let n = exp.schemes.len();
+    let per_point = exp.alphas.len();
     let col = |g: usize, s: Scheme| {
         exp.schemes.iter().position(|&x| x == s).map(|k| (&stats.columns[g * n + k], layout.steps[g * n + k]))
     };
@@ -137,44 +188,70 @@ pub fn claims(exp: &Experiment, stats: &Stats, resamples: usize) -> Vec<Claim> {
         // "EEF and EEEF estimate better than EE, EEE and EKF" (on l_mean) and "let the swarm form
         // its lattice faster" (on convergence steps): six paired comparisons each.
         for faster in [false, true] {
-            let values = |c: &Column, steps: usize| if faster { converge_steps(c, steps) } else { c.l_mean.clone() };
+            let values = |c: &Column, steps: usize| if faster { converge_ranked(c, steps) } else { c.l_mean.clone() };
             let mut data = Vec::new();
             for better in [Eef, Eeef] {
                 for worse in [Ee, Eee, Ekf] {
                     if let (Some((a, sa)), Some((b, sb))) = (col(g, better), col(g, worse)) {
-                        data.push(((better, worse), values(a, sa), values(b, sb)));
+                        data.push(((better, worse, a, b), values(a, sa), values(b, sb)));
                     }
                 }
             }
             let size = data.len();
-            let tests = data.iter().map(|(pair, a, b)| (*pair, &a[..], &b[..])).collect();
-            let id = format!("{}|{at}", if faster { "converge" } else { "l_mean" });
-            for ((a, b), s, h) in family(tests, resamples, key, &id) {
-                let (claim, measured) = if faster {
+            let tests = data.iter().map(|(label, a, b)| Test { label: *label, a, b }).collect();
+            for ((a, b, ca, cb), s, h) in family(tests) {
+                let v = verdict(s.test, h);
+                let (claim, metric, measured) = if faster {
+                    let (mean, both) = converged_mean_diff(ca, cb);
                     (
                         format!("{a} forms the lattice faster than {b} ({at})"),
-                        format!("convergence step {a} − {b} = {} (never converged: S + 1)", diff_words(&s, " steps")),
+                        "converge_step",
+                        format!(
+                            "convergence step {a} − {b}: Hodges–Lehmann {}; {a} earlier in {} of paired trials; \
+                             never converged: {a} {}, {b} {} of {} (ranked after every converged trial); \
+                             mean over the {both} trials where both converged {}",
+                            signed_words(s.hl, s.hl_ci, " steps"),
+                            percent(s.p_better()),
+                            never(ca),
+                            never(cb),
+                            s.n,
+                            signed_words(mean, None, " steps"),
+                        ),
                     )
                 } else {
                     (
                         format!("{a} keeps the swarm closer to its lossless twin than {b} ({at})"),
-                        format!("l_mean {a} − {b} = {}", diff_words(&s, " d_u")),
+                        "l_mean",
+                        format!(
+                            "l_mean {a} − {b}: Hodges–Lehmann {}; {a} closer in {} of paired trials; mean {}",
+                            signed_words(s.hl, s.hl_ci, " d_u"),
+                            percent(s.p_better()),
+                            signed_words(s.mean_diff, None, " d_u"),
+                        ),
                     )
                 };
+                let row = RowOf {
+                    claim: &claim,
+                    point: g / per_point,
+                    group,
+                    alpha: Some(group.alpha),
+                    metric,
+                    a: a.name().into(),
+                    b: b.name().into(),
+                }
+                .row(&s, h, v);
                 out.push(Claim {
+                    statistic: statistic_words(&s, h, size),
                     claim,
                     measured,
-                    statistic: format!(
-                        "paired Wilcoxon, Holm p = {} (family of {size})",
-                        h.map_or("no test".into(), p_words)
-                    ),
-                    verdict: verdict(s.mean_diff, h),
+                    verdict: v,
+                    rows: vec![row],
                 });
             }
         }
     }
-    // "Larger α hurts every scheme": per point, each scheme at α = 0.5 against itself at 0.2.
-    let per_point = exp.alphas.len();
+    // "Larger α hurts every scheme": per point, each scheme at α = 0.2 against itself at 0.5
+    // (A = α 0.2, so a supported comparison is one where l_mean is lower at 0.2).
     if let (Some(lo), Some(hi)) = (exp.alphas.iter().position(|&a| a == 0.2), exp.alphas.iter().position(|&a| a == 0.5))
     {
         for p in 0..exp.points.len() {
@@ -182,26 +259,48 @@ pub fn claims(exp: &Experiment, stats: &Stats, resamples: usize) -> Vec<Claim> {
             let tests = exp
                 .schemes
                 .iter()
-                .filter_map(|&s| Some((s, &col(g_lo, s)?.0.l_mean[..], &col(g_hi, s)?.0.l_mean[..])))
+                .filter_map(|&s| {
+                    Some(Test { label: s, a: &col(g_lo, s)?.0.l_mean[..], b: &col(g_hi, s)?.0.l_mean[..] })
+                })
                 .collect();
-            let point = layout.groups[g_lo].point();
-            let results = family(tests, resamples, key, &format!("alpha|{point}"));
-            let worse = results.iter().filter(|(_, s, h)| verdict(s.mean_diff, *h) == Verdict::Supported).count();
+            let group = &layout.groups[g_lo];
+            let point = group.point();
+            let claim = format!("larger α hurts every scheme ({point}α = 0.2 against 0.5)");
+            let results = family(tests);
+            let verdicts: Vec<Verdict> = results.iter().map(|(_, s, h)| verdict(s.test, *h)).collect();
+            let worse = verdicts.iter().filter(|&&v| v == Verdict::Supported).count();
             let better: Vec<&str> = results
                 .iter()
-                .filter(|(_, s, h)| verdict(s.mean_diff, *h) == Verdict::Contradicted)
-                .map(|r| r.0.name())
+                .zip(&verdicts)
+                .filter(|(_, &v)| v == Verdict::Contradicted)
+                .map(|(r, _)| r.0.name())
                 .collect();
             let largest = results.iter().filter_map(|r| r.2).fold(0.0f64, f64::max);
             let m = results.len();
+            let rows = results
+                .iter()
+                .zip(&verdicts)
+                .map(|((s, st, h), &v)| {
+                    RowOf {
+                        claim: &claim,
+                        point: p,
+                        group,
+                        alpha: None,
+                        metric: "l_mean",
+                        a: format!("{s} at alpha 0.2"),
+                        b: format!("{s} at alpha 0.5"),
+                    }
+                    .row(st, *h, v)
+                })
+                .collect();
             out.push(Claim {
-                claim: format!("larger α hurts every scheme ({}α = 0.2 against 0.5)", point),
+                claim,
                 measured: format!(
                     "l_mean significantly higher at α = 0.5 for {worse} of {m} schemes{}",
                     if better.is_empty() { String::new() } else { format!("; lower for {}", better.join(", ")) }
                 ),
                 statistic: format!(
-                    "paired Wilcoxon per scheme, Holm over the {m} schemes; largest Holm p = {}",
+                    "paired Wilcoxon signed-rank per scheme, Holm over the {m} schemes; largest Holm p = {}",
                     p_words(largest)
                 ),
                 verdict: if !better.is_empty() {
@@ -211,14 +310,32 @@ pub fn claims(exp: &Experiment, stats: &Stats, resamples: usize) -> Vec<Claim> {
                 } else {
                     Verdict::NoDifference
                 },
+                rows,
             });
         }
     }
+    let cost = "EEF costs about what zero-order hold costs";
     out.push(Claim {
-        claim: "EEF costs about what zero-order hold costs".into(),
+        claim: cost.into(),
         measured: "see BENCHMARKS.md, Scheme cost (swarmplc bench --schemes)".into(),
         statistic: "a benchmark, not part of this run".into(),
         verdict: Verdict::Descriptive,
+        rows: vec![ClaimRow {
+            claim: cost.into(),
+            point: None,
+            sweep: layout.sweep.iter().map(|k| (k.clone(), SweepValue::Text(String::new()))).collect(),
+            alpha: None,
+            metric: "cost".into(),
+            a: "eef".into(),
+            b: "zoh".into(),
+            estimate: None,
+            ci_low: None,
+            ci_high: None,
+            p_better: None,
+            p: None,
+            holm_p: None,
+            verdict: Verdict::Descriptive.words().into(),
+        }],
     });
     out
 }

@@ -14,7 +14,8 @@ use crate::model::real::fmt_num;
 use crate::model::scheme::Scheme;
 use crate::report::plot::{style_of, Figure, Panel, Series, YScale};
 use crate::report::summary::Stats;
-use crate::report::tables::{CurveRow, GroupKey, Layout, SummaryRow};
+use crate::report::tables::{CurveRow, Describe, GroupKey, Layout, SummaryRow};
+use crate::report::Centre;
 use crate::spec::sweep::SweepValue;
 use crate::spec::Experiment;
 
@@ -46,7 +47,6 @@ impl Named {
 }
 
 const COLUMNS: usize = 3;
-const BOOTSTRAP_NOTE: &str = "Bands: 95 % bootstrap interval of the mean.";
 
 /// Panels of one figure at most, before it splits into one figure per point.
 const MAX_PANELS: usize = 30;
@@ -292,50 +292,88 @@ fn rows_of(panels: Vec<(Panel, Panel)>, strips: bool) -> Vec<Vec<Panel>> {
     rows
 }
 
-fn summaries(exp: &Experiment, stats: &Stats) -> Vec<Named> {
+impl Centre {
+    /// The centre of a column and its bootstrap interval.
+    fn of(self, d: &Describe) -> (Option<f64>, Option<f64>, Option<f64>) {
+        match self {
+            Centre::Iqm => (d.iqm, d.iqm_ci_low, d.iqm_ci_high),
+            Centre::Mean => (d.mean, d.ci_low, d.ci_high),
+        }
+    }
+
+    /// "IQM" or "mean".
+    fn short(self) -> &'static str {
+        match self {
+            Centre::Iqm => "IQM",
+            Centre::Mean => "mean",
+        }
+    }
+
+    /// What the centre is, for a caption.
+    fn words(self) -> &'static str {
+        match self {
+            Centre::Iqm => {
+                "the interquartile mean (the mean of the middle half of the trials, robust to the few that run away)"
+            }
+            Centre::Mean => {
+                "the mean (which a few runaway trials can dominate; --centre iqm draws the interquartile mean)"
+            }
+        }
+    }
+
+    /// The figures' note on the bands.
+    fn note(self) -> String {
+        format!("Bands: paired 95 % bootstrap interval of the {}.", self.short())
+    }
+}
+
+fn summaries(exp: &Experiment, stats: &Stats, centre: Centre) -> Vec<Named> {
     let mut out = Vec::new();
+    let (short, bands) = (centre.short(), centre.note());
+    let band_words = format!(
+        "bands the 95 % percentile-bootstrap interval of the {short}, resampling the trials of each α (and point) \
+         together for every scheme (paired, stratified)"
+    );
     for vs in versus(exp) {
-        let l = against(exp, stats, &vs, "l_mean, mean over trials (d_u)", &|r| {
-            (r.l_mean.mean, r.l_mean.ci_low, r.l_mean.ci_high)
-        });
+        let l = against(exp, stats, &vs, &format!("l_mean, {short} over trials (d_u)"), &|r| centre.of(&r.l_mean));
         let x = if vs.axis.is_none() { "α".to_string() } else { vs.name.clone() };
         // The strips only where some trial diverged: a row of flat zeros says less than a word.
         let diverged = stats.summary.iter().any(|r| r.diverged_fraction.is_some_and(|f| f > 0.0));
         let limit = fmt_num(exp.swarm.diverge_limit);
         let (note, strips) = if diverged {
             (
-                format!("{BOOTSTRAP_NOTE} Strips: the fraction of trials that diverged."),
+                format!("{bands} Strips: the fraction of trials that diverged."),
                 format!(
                     "beneath each panel the fraction of trials whose lossy swarm diverged (l_α beyond {limit} d_u, \
                      MODEL.md §6), which the means include at their frozen values"
                 ),
             )
         } else {
-            (format!("{BOOTSTRAP_NOTE} No trial diverged."), format!("no trial diverged (l_α beyond {limit} d_u)"))
+            (format!("{bands} No trial diverged."), format!("no trial diverged (l_α beyond {limit} d_u)"))
         };
         out.push(Named {
             stem: format!("fig_l_mean_vs_{}", vs.name),
             figure: Figure { title: format!("l_mean against {x}: {}", exp.name), rows: rows_of(l, diverged), note },
             caption: format!(
-                "l_mean, the mean over steps 1 … S of l_α, averaged over {} paired trials, against {x}; bands the 95 % \
-                 percentile-bootstrap interval of the mean; {strips}. A log axis, where the values span more than two \
-                 decades, cannot show zeros (α = 0 loses nothing).",
+                "l_mean, the mean over steps 1 … S of l_α, against {x}: {} of {} paired trials; {band_words}; \
+                 {strips}. A log axis, where the values span more than two decades, cannot show zeros (α = 0 loses \
+                 nothing).",
+                centre.words(),
                 exp.trials,
             ),
         });
-        let e = against(exp, stats, &vs, "est_err, mean over trials (d_u)", &|r| {
-            (r.est_err_mean, r.est_err_ci_low, r.est_err_ci_high)
-        });
+        let e = against(exp, stats, &vs, &format!("est_err, {short} over trials (d_u)"), &|r| centre.of(&r.est_err));
         out.push(Named {
             stem: format!("fig_est_err_vs_{}", vs.name),
             figure: Figure {
                 title: format!("estimation error against {x}: {}", exp.name),
                 rows: rows_of(e, false),
-                note: BOOTSTRAP_NOTE.into(),
+                note: bands.clone(),
             },
             caption: format!(
-                "est_err, the error |ĉ − p| of the concealed positions pooled over every lost packet of a trial, averaged \
-                 over the trials that lost one, against {x}; bands the 95 % percentile-bootstrap interval of the mean."
+                "est_err, the error |ĉ − p| of the concealed positions pooled over every lost packet of a trial, against \
+                 {x}: {} of the trials that lost one; {band_words}.",
+                centre.words()
             ),
         });
     }
@@ -416,12 +454,12 @@ fn profile(exp: &Experiment, stats: &Stats, set: &Set) -> Named {
 }
 
 /// P(A better than B) in group g, from the pair (A, B) or (B, A) of `pairs.csv`.
-fn prob_improvement(stats: &Stats, g: &GroupKey, a: Scheme, b: Scheme) -> Option<f64> {
+fn p_better(stats: &Stats, g: &GroupKey, a: Scheme, b: Scheme) -> Option<f64> {
     stats.pairs.iter().filter(|r| r.group == *g).find_map(|r| {
         if (r.a, r.b) == (a, b) {
-            r.prob_improvement
+            r.p_better
         } else if (r.a, r.b) == (b, a) {
-            r.prob_improvement.map(|v| 1.0 - v)
+            r.p_better.map(|v| 1.0 - v)
         } else {
             None
         }
@@ -436,7 +474,7 @@ fn improvement(exp: &Experiment, stats: &Stats, set: &Set) -> Named {
             let mut cells = Vec::new();
             for &a in &exp.schemes {
                 for &b in &exp.schemes {
-                    let v = if a == b { 0.5 } else { prob_improvement(stats, g, a, b).unwrap_or(0.5) };
+                    let v = if a == b { 0.5 } else { p_better(stats, g, a, b).unwrap_or(0.5) };
                     cells.push((a.to_string(), b.to_string(), v));
                 }
             }
@@ -450,13 +488,14 @@ fn improvement(exp: &Experiment, stats: &Stats, set: &Set) -> Named {
         exp,
         set,
         "fig_improvement",
-        "probability of improvement",
+        "paired probability of improvement",
         panels,
         "P(l_mean of A < l_mean of B) + ½ P(equal), paired by trial. Blue: the row's scheme is better; vermillion: worse.",
         format!(
-            "Probability of improvement: for each pair of schemes, the probability that the row's scheme keeps the swarm \
-             closer to its lossless twin than the column's in the same trial (ties count half), over {} paired trials. \
-             0.5 is no better than chance.",
+            "Paired probability of improvement: for each pair of schemes, the fraction of the {} paired trials in which \
+             the row's scheme kept the swarm closer to its lossless twin than the column's did in the same trial (ties \
+             count half); paired, unlike rliable's probability of improvement over independent draws. 0.5 is no better \
+             than chance.",
             exp.trials
         ),
     )
@@ -489,7 +528,7 @@ fn regime_map(exp: &Experiment, layout: &Layout, stats: &Stats) -> Option<Named>
                 .iter()
                 .map(|g| {
                     let row = g.sweep.first().map_or(String::new(), |(_, v)| format!("{key} {v}"));
-                    (row, format!("α {}", fmt_num(g.alpha)), prob_improvement(stats, g, a, b).unwrap_or(0.5))
+                    (row, format!("α {}", fmt_num(g.alpha)), p_better(stats, g, a, b).unwrap_or(0.5))
                 })
                 .collect();
             Panel { cells, ..Panel::lines(format!("P({a} better than {b})"), "α", key, Vec::new()) }
@@ -504,8 +543,8 @@ fn regime_map(exp: &Experiment, layout: &Layout, stats: &Stats) -> Option<Named>
             "P(l_mean of A < l_mean of B) + ½ P(equal), paired by trial. Blue: A is better; vermillion: B is.",
         ),
         caption: format!(
-            "Regime map: for each pair of schemes A, B, the probability that A keeps the swarm closer to its lossless \
-             twin than B in the same trial (ties count half), at every {key} (rows) and α (columns), over {} paired \
+            "Regime map: for each pair of schemes A, B, the paired probability of improvement, the fraction of trials in \
+             which A kept the swarm closer to its lossless twin than B in the same trial (ties count half), at every {key} (rows) and α (columns), over {} paired \
              trials each. 0.5 is no better than chance; pairs.csv has the tests.",
             exp.trials
         ),
@@ -513,11 +552,11 @@ fn regime_map(exp: &Experiment, layout: &Layout, stats: &Stats) -> Option<Named>
 }
 
 /// Every figure of the experiment.
-pub fn figures(exp: &Experiment, curves: &[CurveRow], stats: &Stats) -> Vec<Named> {
+pub fn figures(exp: &Experiment, curves: &[CurveRow], stats: &Stats, centre: Centre) -> Vec<Named> {
     let layout = Layout::of(exp);
     let sets = sets(exp, &layout);
     let mut out: Vec<Named> = sets.iter().map(|set| l_alpha(exp, curves, set)).collect();
-    out.extend(summaries(exp, stats));
+    out.extend(summaries(exp, stats, centre));
     out.extend(regime_map(exp, &layout, stats));
     for set in &sets {
         out.push(profile(exp, stats, set));

@@ -4,7 +4,7 @@
 //! string from the experiment is escaped by the template (maud).
 
 use crate::model::real::fmt_num;
-use crate::report::claims::{claims, p_words, Verdict};
+use crate::report::claims::{p_words, Claim, Verdict};
 use crate::report::figures::Named;
 use crate::report::summary::Stats;
 use crate::report::tables::Describe;
@@ -102,14 +102,14 @@ fn summary_table(exp: &Experiment, stats: &Stats) -> Markup {
             tr {
                 @for a in &exp.sweep { th { (a.column()) } }
                 th { "α" } th { "scheme" } th { "l_mean, mean [95 % CI]" } th { "l_mean, IQM [95 % CI]" } th { "l_mean, median" }
-                th { "est_err, mean" } th { "converged" } th { "diverged" } th { "rank" }
+                th { "est_err, median" } th { "converged" } th { "diverged" } th { "rank (IQM)" }
             }
             @for r in &stats.summary {
                 tr {
                     (sweep_cells(&r.cell.sweep))
                     td.n { (fmt_num(r.cell.alpha)) } td.t { (r.cell.scheme.to_string()) }
                     td.n { (interval(&r.l_mean)) } td.n { (iqm(&r.l_mean)) } td.n { (opt(r.l_mean.median)) }
-                    td.n { (opt(r.est_err_mean)) } td.n { (percent(r.converged_fraction)) } td.n { (percent(r.diverged_fraction)) }
+                    td.n { (opt(r.est_err.median)) } td.n { (percent(r.converged_fraction)) } td.n { (percent(r.diverged_fraction)) }
                     td.n { (r.rank) }
                 }
             }
@@ -122,15 +122,18 @@ fn pairs_table(exp: &Experiment, stats: &Stats) -> Markup {
         div.scroll { table {
             tr {
                 @for a in &exp.sweep { th { (a.column()) } }
-                th { "α" } th { "A" } th { "B" } th { "l_mean A − B [95 % CI]" } th { "Holm p" } th { "P(A < B)" } th { "wins / ties / losses of A" }
+                th { "α" } th { "A" } th { "B" } th { "l_mean A − B, Hodges–Lehmann [95 % CI]" } th { "mean A − B" } th { "Holm p" }
+                th { "rank-biserial r" } th { "paired P(A better)" } th { "wins / ties / losses of A" }
             }
             @for r in &stats.pairs {
                 tr {
                     (sweep_cells(&r.group.sweep))
                     td.n { (fmt_num(r.group.alpha)) } td.t { (r.a.to_string()) } td.t { (r.b.to_string()) }
-                    td.n { (with_interval(r.mean_diff, r.ci_low, r.ci_high)) }
+                    td.n { (with_interval(r.hl, r.hl_ci_low, r.hl_ci_high)) }
+                    td.n { (opt(r.mean_diff)) }
                     td.n { (r.p_holm.map(p_words).unwrap_or_else(|| "no test".into())) }
-                    td.n { (opt(r.prob_improvement)) }
+                    td.n { (opt(r.rank_biserial)) }
+                    td.n { (opt(r.p_better)) }
                     td.n { (r.wins) " / " (r.ties) " / " (r.losses) }
                 }
             }
@@ -164,8 +167,7 @@ fn folded(rows: usize, table: Markup) -> Markup {
 }
 
 /// The page over the result folder, whose figures are `figures`.
-pub fn page(exp: &Experiment, stats: &Stats, figures: &[Named], resamples: usize) -> String {
-    let claims = claims(exp, stats, resamples);
+pub fn page(exp: &Experiment, stats: &Stats, claims: &[Claim], figures: &[Named]) -> String {
     let (main, detail): (Vec<&Named>, Vec<&Named>) = figures.iter().partition(|f| f.figure.panels() <= MAIN_PANELS);
     let page = html! {
         (DOCTYPE)
@@ -187,12 +189,15 @@ pub fn page(exp: &Experiment, stats: &Stats, figures: &[Named], resamples: usize
                 }
                 h2 { "The paper's claims against this experiment" }
                 p.muted {
-                    "Each claim is a family of paired Wilcoxon signed-rank tests, Holm-adjusted within the family; a verdict \
-                     of supported or contradicted needs an adjusted p below 0.05, otherwise there is no significant difference."
+                    "Each claim is a family of paired Wilcoxon signed-rank tests on A − B, Holm-adjusted within the family. \
+                     A verdict of supported or contradicted needs an adjusted p below 0.05 and takes its direction from the \
+                     test itself (the sign of the rank-biserial r); otherwise there is no significant difference. The effect \
+                     is the Hodges–Lehmann estimate of the paired difference with its 95 % interval; the mean is descriptive. \
+                     Every row: claims.csv."
                 }
                 div.scroll { table {
                     tr { th { "claim of the paper" } th { "measured" } th { "statistic" } th { "verdict" } }
-                    @for c in &claims {
+                    @for c in claims {
                         @let class = match c.verdict { Verdict::Supported => "supported", Verdict::Contradicted => "contradicted", _ => "" };
                         tr { td.t { (c.claim) } td.t { (c.measured) } td.t { (c.statistic) } td class={ "t " (class) } { (c.verdict.words()) } }
                     }
@@ -213,7 +218,9 @@ pub fn page(exp: &Experiment, stats: &Stats, figures: &[Named], resamples: usize
                 (folded(stats.summary.len(), summary_table(exp, stats)))
                 h2 { "Paired comparisons" }
                 p.muted {
-                    "Per trial, l_mean of A minus l_mean of B (negative: A kept the swarm closer); Holm within each "
+                    "Per trial, l_mean of A minus l_mean of B (negative: A kept the swarm closer); the effect is the \
+                     Hodges–Lehmann estimate, the paired P(A better) the fraction of trials in which A was closer (ties \
+                     half); Holm within each "
                     (if exp.sweep.is_empty() { "α" } else { "point and α" }) ". Every column: pairs.csv."
                 }
                 (folded(stats.pairs.len(), pairs_table(exp, stats)))

@@ -1,7 +1,7 @@
 //! Summaries and paired comparisons of per-trial values: median, interquartile mean, seeded
 //! percentile bootstrap, the Wilcoxon signed-rank test (normal approximation with tie
-//! correction, no continuity correction: scipy's `wilcoxon(d, method="approx")`) and Holm's
-//! adjustment. Checked against scipy and statsmodels fixtures (tests/data/stats_fixtures.json).
+//! correction, no continuity correction: scipy's `wilcoxon(d, method="approx")`) with its
+//! rank-biserial correlation and Hodges–Lehmann estimate, and Holm's adjustment. Checked against scipy and statsmodels fixtures (tests/data/stats_fixtures.json).
 //!
 //! Every function terminates on any input. A statistic is None when its input is empty,
 //! holds a NaN, or when the result is not a finite number, so a table never receives one.
@@ -10,8 +10,18 @@ use crate::model::rng;
 use crate::simd::simd_fn;
 use rayon::prelude::*;
 
-/// Counter word c3 of the bootstrap's random stream (the engines use 0x01… for placement).
+/// Counter word c3 of the bootstrap's random streams (the engines use 0x01… for placement),
+/// to which a stream's kind is added.
 pub const BOOTSTRAP_STREAM: u32 = 0x0400_0000;
+
+/// One bootstrap's random stream: counters [id, resample, group, BOOTSTRAP_STREAM + kind].
+/// `kind` (< 2²⁴) says what is resampled (a table's column, a table's comparisons, a claim)
+/// and `id` which one, so no two intervals that should be independent share a stream.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Stream {
+    pub kind: u32,
+    pub id: u32,
+}
 
 /// `x` when it is a finite number.
 fn finite(x: f64) -> Option<f64> {
@@ -66,9 +76,27 @@ pub fn iqm(x: &[f64]) -> Option<f64> {
     mean(&v[cut..v.len() - cut])
 }
 
-/// Two-sided p of the Wilcoxon signed-rank test on paired differences `d`; exact zeros are
-/// dropped. None when every difference is zero or one is NaN.
-pub fn wilcoxon_p(d: &[f64]) -> Option<f64> {
+/// The Wilcoxon signed-rank test on paired differences d (exact zeros dropped): the rank
+/// sums of the positive and the negative differences and the two-sided p.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SignedRank {
+    pub w_plus: f64,
+    pub w_minus: f64,
+    pub p: f64,
+}
+
+impl SignedRank {
+    /// The matched-pairs rank-biserial correlation (W⁺ − W⁻)/(W⁺ + W⁻), in [−1, 1]: the
+    /// direction the test found (negative: the differences lean negative) and its size.
+    pub fn rank_biserial(&self) -> f64 {
+        (self.w_plus - self.w_minus) / (self.w_plus + self.w_minus)
+    }
+}
+
+/// The signed-rank test of `d`; None when every difference is zero or one is NaN. The p is
+/// scipy's `wilcoxon(d, method="approx")` (normal approximation, tie correction, no
+/// continuity correction).
+pub fn signed_rank(d: &[f64]) -> Option<SignedRank> {
     let d = usable(d)?;
     let mut a: Vec<(f64, bool)> = d.iter().filter(|&&x| x != 0.0).map(|&x| (x.abs(), x > 0.0)).collect();
     let n = a.len();
@@ -88,12 +116,89 @@ pub fn wilcoxon_p(d: &[f64]) -> Option<f64> {
         i = j;
     }
     let nf = n as f64;
+    let total = nf * (nf + 1.0) / 2.0;
     let var = nf * (nf + 1.0) * (2.0 * nf + 1.0) / 24.0 - ties / 48.0;
-    if var <= 0.0 {
-        return Some(1.0);
+    let p = if var <= 0.0 {
+        1.0
+    } else {
+        let z = (r_plus - total / 2.0) / var.sqrt();
+        finite(libm::erfc(z.abs() / std::f64::consts::SQRT_2).min(1.0))?
+    };
+    Some(SignedRank { w_plus: r_plus, w_minus: total - r_plus, p })
+}
+
+/// Two-sided p of the Wilcoxon signed-rank test on paired differences `d` (`signed_rank`).
+pub fn wilcoxon_p(d: &[f64]) -> Option<f64> {
+    signed_rank(d).map(|t| t.p)
+}
+
+/// A float's place in the total order of f64 as an integer, and back: bisection over these
+/// visits every float between two bounds.
+fn order_key(x: f64) -> i64 {
+    let b = x.to_bits() as i64;
+    b ^ (((b >> 63) as u64) >> 1) as i64
+}
+
+fn from_order_key(k: i64) -> f64 {
+    f64::from_bits((k ^ (((k >> 63) as u64) >> 1) as i64) as u64)
+}
+
+/// The k-th smallest (1-based) Walsh average (v_i + v_j)/2, i ≤ j, of sorted values `v`,
+/// found without listing the n(n + 1)/2 averages: a bisection over the floats between v_0 and
+/// v_{n−1}, each step counting the averages ≤ t with two pointers (the computed average is
+/// monotone in each argument, so the count is exact in floating point).
+fn walsh_order_statistic(v: &[f64], k: u64) -> f64 {
+    let at_most = |t: f64| -> u64 {
+        let (mut count, mut j) = (0u64, v.len());
+        for i in 0..v.len() {
+            while j > i && (v[i] + v[j - 1]) / 2.0 > t {
+                j -= 1;
+            }
+            if j <= i {
+                break;
+            }
+            count += (j - i) as u64;
+        }
+        count
+    };
+    // The smallest float t with at_most(t) ≥ k is the k-th average itself.
+    let (mut lo, mut hi) = (order_key(v[0]), order_key(v[v.len() - 1]));
+    while lo < hi {
+        // The midpoint in i128: hi − lo spans up to 2⁶⁴.
+        let mid = ((lo as i128 + hi as i128).div_euclid(2)) as i64;
+        if at_most(from_order_key(mid)) >= k {
+            hi = mid;
+        } else {
+            lo = mid + 1;
+        }
     }
-    let z = (r_plus - nf * (nf + 1.0) / 4.0) / var.sqrt();
-    finite(libm::erfc(z.abs() / std::f64::consts::SQRT_2).min(1.0))
+    from_order_key(lo) + 0.0
+}
+
+/// The Hodges–Lehmann estimate of the centre of paired differences `d` (the median of their
+/// n(n + 1)/2 Walsh averages, zeros included) and its distribution-free 95 % interval: the
+/// Walsh averages of ranks C and N + 1 − C, C = ⌊N/2 − 1.96·σ⌋ with σ² = n(n + 1)(2n + 1)/24
+/// the signed-rank statistic's null variance (Hollander and Wolfe's large-sample rule;
+/// R's `wilcox.test(conf.int = TRUE)` inverts the same test). No interval below 6 differences.
+pub fn hodges_lehmann(d: &[f64]) -> Option<(f64, Option<(f64, f64)>)> {
+    let v = sorted(usable(d)?);
+    if v.iter().any(|x| x.is_infinite()) {
+        return None;
+    }
+    let n = v.len() as u64;
+    let total = n * (n + 1) / 2;
+    let estimate = if total % 2 == 1 {
+        walsh_order_statistic(&v, total.div_ceil(2))
+    } else {
+        (walsh_order_statistic(&v, total / 2) + walsh_order_statistic(&v, total / 2 + 1)) / 2.0
+    };
+    let nf = n as f64;
+    let c = (nf * (nf + 1.0) / 4.0 - 1.959963984540054 * (nf * (nf + 1.0) * (2.0 * nf + 1.0) / 24.0).sqrt()).floor();
+    let ci = (c >= 1.0).then(|| {
+        let c = c as u64;
+        (walsh_order_statistic(&v, c), walsh_order_statistic(&v, total + 1 - c))
+    });
+    Some((finite(estimate)?, ci))
 }
 
 /// Holm's step-down adjustment of a family of p-values (statsmodels' `multipletests(p,
@@ -134,20 +239,20 @@ pub enum Statistic {
 
 /// 95 % percentile-bootstrap interval of the mean of `x`: `resamples` resamples drawn from the
 /// Philox stream (key, `stream`), so the same inputs give the same interval.
-pub fn bootstrap_ci(x: &[f64], resamples: usize, key: [u32; 2], stream: u32) -> Option<(f64, f64)> {
+pub fn bootstrap_ci(x: &[f64], resamples: usize, key: [u32; 2], stream: Stream) -> Option<(f64, f64)> {
     bootstrap(x, Statistic::Mean, resamples, key, stream)
 }
 
 simd_fn! {
-    /// Resample `b` of `x` into `sample` and its statistic. Counter [stream, b, g, ·] gives
+    /// Resample `b` of `x` into `sample` and its statistic. Counter [id, b, g, ·] gives
     /// the words of draws 4g..4g+3, 8 groups at a time (Philox in vector lanes).
-    fn resample(x: &[f64], statistic: Statistic, b: u32, key: [u32; 2], stream: u32, sample: &mut Vec<f64>) -> f64 {
+    fn resample(x: &[f64], statistic: Statistic, b: u32, key: [u32; 2], stream: Stream, sample: &mut Vec<f64>) -> f64 {
         const LANES: usize = 8;
         let n = x.len();
         sample.clear();
         for g0 in (0..n.div_ceil(4)).step_by(LANES) {
             let groups = std::array::from_fn(|l| (g0 + l) as u32);
-            let w = rng::philox4x32_10_lanes([[stream; LANES], [b; LANES], groups, [BOOTSTRAP_STREAM; LANES]], key);
+            let w = rng::philox4x32_10_lanes([[stream.id; LANES], [b; LANES], groups, [BOOTSTRAP_STREAM + stream.kind; LANES]], key);
             // Draw 4g + c is word c of group g, lane g − g0.
             for d in 0..(n - 4 * g0).min(4 * LANES) {
                 // A 32-bit word scaled to an index in 0..n (bias below 2⁻³² · n).
@@ -163,7 +268,13 @@ simd_fn! {
 }
 
 /// 95 % percentile-bootstrap interval of `statistic` of `x` (see `bootstrap_ci`).
-pub fn bootstrap(x: &[f64], statistic: Statistic, resamples: usize, key: [u32; 2], stream: u32) -> Option<(f64, f64)> {
+pub fn bootstrap(
+    x: &[f64],
+    statistic: Statistic,
+    resamples: usize,
+    key: [u32; 2],
+    stream: Stream,
+) -> Option<(f64, f64)> {
     let x = usable(x)?;
     let n = x.len();
     if resamples == 0 {

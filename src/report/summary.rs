@@ -5,7 +5,9 @@
 
 use crate::model::rng;
 use crate::model::scheme::Scheme;
-use crate::report::stats::{bootstrap, holm, iqm, mean, median, sd, wilcoxon_p, Statistic};
+use crate::report::stats::{
+    bootstrap, hodges_lehmann, holm, iqm, mean, median, sd, signed_rank, SignedRank, Statistic, Stream,
+};
 use crate::report::tables::{read_each, trial_keys, Describe, Layout, PairRow, SummaryRow, TrialRow};
 use crate::spec::Experiment;
 use anyhow::Result;
@@ -14,11 +16,17 @@ use std::path::Path;
 
 pub const DEFAULT_BOOTSTRAP: usize = 2000;
 
-/// Counter words c0 of the bootstrap streams beyond each cell's own four (which the mean
-/// intervals and the paired differences use, as they always have).
-const IQM_STREAMS: u32 = 0x0020_0000;
-const EST_ERR_STREAMS: u32 = 0x0030_0000;
-const PAIR_STREAMS: u32 = 0x0010_0000;
+/// Kinds of bootstrap stream (`stats::Stream`). A column's intervals resample the trials of
+/// its group (point and α) with one stream per group and statistic, the same for every scheme
+/// of the group: the intervals of a group are paired (every scheme sees the same resampled
+/// trials) and stratified (each group resampled on its own). The mean difference of each row
+/// of pairs.csv has a stream of its own (`id` = its row).
+const L_MEAN_STREAM: u32 = 0;
+const L_FINAL_STREAM: u32 = 2;
+const EST_ERR_STREAM: u32 = 4;
+/// A column's IQM: its mean's kind + 1.
+const IQM_OFFSET: u32 = 1;
+const PAIR_STREAM: u32 = 6;
 
 /// One cell's per-trial values, in trial order.
 #[derive(Clone, Default)]
@@ -55,10 +63,12 @@ pub fn columns(trials_csv: &Path, layout: &Layout, trials: Range<u64>) -> Result
     Ok(cols)
 }
 
-/// mean, sd, median, IQM and the bootstrap intervals of the mean and the IQM of one column.
-fn describe(x: &[f64], resamples: usize, key: [u32; 2], stream: u32) -> Describe {
+/// mean, sd, median, IQM and the bootstrap intervals of the mean and the IQM of one column;
+/// `stream` is the mean's, the IQM's kind follows it.
+fn describe(x: &[f64], resamples: usize, key: [u32; 2], stream: Stream) -> Describe {
     let ci = bootstrap(x, Statistic::Mean, resamples, key, stream);
-    let iqm_ci = bootstrap(x, Statistic::Iqm, resamples, key, stream + IQM_STREAMS);
+    let iqm_stream = Stream { kind: stream.kind + IQM_OFFSET, ..stream };
+    let iqm_ci = bootstrap(x, Statistic::Iqm, resamples, key, iqm_stream);
     Describe {
         mean: mean(x),
         sd: sd(x),
@@ -71,17 +81,23 @@ fn describe(x: &[f64], resamples: usize, key: [u32; 2], stream: u32) -> Describe
     }
 }
 
-/// The paired comparison of two columns of one group on l_mean.
-pub fn compare(a: &[f64], b: &[f64], resamples: usize, key: [u32; 2], stream: u32) -> PairStats {
+/// The paired comparison of A's and B's per-trial values (lower is better), on d = a − b:
+/// the signed-rank test and its rank-biserial r, the Hodges–Lehmann estimate with its
+/// interval, the mean difference (descriptive) with a bootstrap interval from `stream`
+/// (none when `resamples` is 0), and the paired probability that A is better.
+pub fn compare(a: &[f64], b: &[f64], resamples: usize, key: [u32; 2], stream: Stream) -> PairStats {
     let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| x - y).collect();
     let n = d.len() as u64;
     let wins = d.iter().filter(|&&v| v < 0.0).count() as u64;
     let ties = d.iter().filter(|&&v| v == 0.0).count() as u64;
+    let hl = hodges_lehmann(&d);
     PairStats {
         n,
         mean_diff: mean(&d),
         ci: bootstrap(&d, Statistic::Mean, resamples, key, stream),
-        p: wilcoxon_p(&d),
+        test: signed_rank(&d),
+        hl: hl.map(|h| h.0),
+        hl_ci: hl.and_then(|h| h.1),
         wins,
         ties,
     }
@@ -92,9 +108,25 @@ pub struct PairStats {
     pub n: u64,
     pub mean_diff: Option<f64>,
     pub ci: Option<(f64, f64)>,
-    pub p: Option<f64>,
+    /// None when every difference is zero.
+    pub test: Option<SignedRank>,
+    pub hl: Option<f64>,
+    pub hl_ci: Option<(f64, f64)>,
     pub wins: u64,
     pub ties: u64,
+}
+
+impl PairStats {
+    pub fn p(&self) -> Option<f64> {
+        self.test.map(|t| t.p)
+    }
+
+    /// The paired probability of improvement: the fraction of trials in which A's value is
+    /// below B's, ties counted half. Paired, trial by trial, unlike rliable's P(X < Y) over
+    /// independent draws of the two columns.
+    pub fn p_better(&self) -> Option<f64> {
+        (self.n > 0).then(|| (self.wins as f64 + 0.5 * self.ties as f64) / self.n as f64)
+    }
 }
 
 /// The summary and paired comparisons of `trials.csv`, which holds the trials `trials` of the
@@ -107,36 +139,28 @@ pub fn stats(trials_csv: &Path, exp: &Experiment, trials: Range<u64>, resamples:
     let schemes: &[Scheme] = &exp.schemes;
     let (mut summary, mut pairs) = (Vec::new(), Vec::new());
     for (gi, (group, cols)) in layout.groups.iter().zip(all.chunks(schemes.len())).enumerate() {
-        let stream = |k: usize, what: usize| ((gi * schemes.len() + k) * 4 + what) as u32;
-        let means: Vec<f64> = cols.iter().map(|c| mean(&c.l_mean).unwrap_or(f64::INFINITY)).collect();
+        let stream = |kind: u32| Stream { kind, id: gi as u32 };
+        let iqms: Vec<f64> = cols.iter().map(|c| iqm(&c.l_mean).unwrap_or(f64::INFINITY)).collect();
         for (k, c) in cols.iter().enumerate() {
             let converged: Vec<f64> = c.converge.iter().flatten().copied().collect();
             let trials = c.converge.len();
-            let est_ci = bootstrap(&c.est_err, Statistic::Mean, resamples, key, stream(k, 0) + EST_ERR_STREAMS);
             summary.push(SummaryRow {
                 cell: layout.cells[gi * schemes.len() + k].clone(),
                 trials: trials as u64,
-                l_mean: describe(&c.l_mean, resamples, key, stream(k, 0)),
-                l_final: describe(&c.l_final, resamples, key, stream(k, 1)),
-                est_err_mean: mean(&c.est_err),
-                est_err_ci_low: est_ci.map(|c| c.0),
-                est_err_ci_high: est_ci.map(|c| c.1),
+                l_mean: describe(&c.l_mean, resamples, key, stream(L_MEAN_STREAM)),
+                l_final: describe(&c.l_final, resamples, key, stream(L_FINAL_STREAM)),
+                est_err: describe(&c.est_err, resamples, key, stream(EST_ERR_STREAM)),
                 converge_step_median: median(&converged),
                 converged_fraction: (trials > 0).then(|| converged.len() as f64 / trials as f64),
                 diverged_fraction: (trials > 0).then(|| c.diverged as f64 / trials as f64),
-                rank: 1 + means.iter().filter(|&&m| m < means[k]).count(),
+                rank: 1 + iqms.iter().filter(|&&m| m < iqms[k]).count(),
             });
         }
         let first = pairs.len();
         for a in 0..cols.len() {
             for b in a + 1..cols.len() {
-                let s = compare(
-                    &cols[a].l_mean,
-                    &cols[b].l_mean,
-                    resamples,
-                    key,
-                    stream(a * cols.len() + b, 2) + PAIR_STREAMS,
-                );
+                let id = pairs.len() as u32;
+                let s = compare(&cols[a].l_mean, &cols[b].l_mean, resamples, key, Stream { kind: PAIR_STREAM, id });
                 pairs.push(PairRow {
                     group: group.clone(),
                     a: schemes[a],
@@ -145,9 +169,13 @@ pub fn stats(trials_csv: &Path, exp: &Experiment, trials: Range<u64>, resamples:
                     mean_diff: s.mean_diff,
                     ci_low: s.ci.map(|c| c.0),
                     ci_high: s.ci.map(|c| c.1),
-                    p_wilcoxon: s.p,
+                    hl: s.hl,
+                    hl_ci_low: s.hl_ci.map(|c| c.0),
+                    hl_ci_high: s.hl_ci.map(|c| c.1),
+                    p_wilcoxon: s.p(),
                     p_holm: None,
-                    prob_improvement: (s.n > 0).then(|| (s.wins as f64 + 0.5 * s.ties as f64) / s.n as f64),
+                    rank_biserial: s.test.map(|t| t.rank_biserial()),
+                    p_better: s.p_better(),
                     wins: s.wins,
                     ties: s.ties,
                     losses: s.n - s.wins - s.ties,

@@ -484,10 +484,8 @@ pub struct SummaryRow {
     pub trials: u64,
     pub l_mean: Describe,
     pub l_final: Describe,
-    /// The mean estimation error over the trials that lost a packet, with its bootstrap interval.
-    pub est_err_mean: Option<f64>,
-    pub est_err_ci_low: Option<f64>,
-    pub est_err_ci_high: Option<f64>,
+    /// The per-trial estimation error over the trials that lost a packet.
+    pub est_err: Describe,
     pub converge_step_median: Option<f64>,
     pub converged_fraction: Option<f64>,
     /// Trials whose cell diverged (MODEL.md §6); the statistics above include them, frozen.
@@ -497,6 +495,7 @@ pub struct SummaryRow {
 
 const L_MEAN: [&str; 8] = describe_columns!("l_mean");
 const L_FINAL: [&str; 8] = describe_columns!("l_final");
+const EST_ERR: [&str; 8] = describe_columns!("est_err");
 
 impl Record for SummaryRow {
     const FILE: &'static str = "summary.csv";
@@ -520,9 +519,14 @@ impl Record for SummaryRow {
         L_FINAL[5],
         L_FINAL[6],
         L_FINAL[7],
-        "est_err_mean",
-        "est_err_ci_low",
-        "est_err_ci_high",
+        EST_ERR[0],
+        EST_ERR[1],
+        EST_ERR[2],
+        EST_ERR[3],
+        EST_ERR[4],
+        EST_ERR[5],
+        EST_ERR[6],
+        EST_ERR[7],
         "converge_step_median",
         "converged_fraction",
         "diverged_fraction",
@@ -538,9 +542,7 @@ impl Record for SummaryRow {
             trials: r.int("trials")?,
             l_mean: Describe::from_row(r, L_MEAN)?,
             l_final: Describe::from_row(r, L_FINAL)?,
-            est_err_mean: r.opt_num("est_err_mean")?,
-            est_err_ci_low: r.opt_num("est_err_ci_low")?,
-            est_err_ci_high: r.opt_num("est_err_ci_high")?,
+            est_err: Describe::from_row(r, EST_ERR)?,
             converge_step_median: r.opt_num("converge_step_median")?,
             converged_fraction: r.opt_num("converged_fraction")?,
             diverged_fraction: r.opt_num("diverged_fraction")?,
@@ -552,10 +554,8 @@ impl Record for SummaryRow {
         f.push(self.trials.to_string());
         f.extend(self.l_mean.fields());
         f.extend(self.l_final.fields());
+        f.extend(self.est_err.fields());
         f.extend([
-            fmt_opt(self.est_err_mean),
-            fmt_opt(self.est_err_ci_low),
-            fmt_opt(self.est_err_ci_high),
             fmt_opt(self.converge_step_median),
             fmt_opt(self.converged_fraction),
             fmt_opt(self.diverged_fraction),
@@ -595,19 +595,27 @@ impl fmt::Display for GroupKey {
 }
 
 /// `pairs.csv`: one row per group (point, α) and pair of schemes (A, B), on the per-trial
-/// l_mean.
+/// l_mean, d = A − B (negative: A better).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PairRow {
     pub group: GroupKey,
     pub a: Scheme,
     pub b: Scheme,
     pub trials: u64,
+    /// The mean of d (descriptive) and its bootstrap interval.
     pub mean_diff: Option<f64>,
     pub ci_low: Option<f64>,
     pub ci_high: Option<f64>,
+    /// The Hodges–Lehmann estimate of d and its distribution-free interval: the effect.
+    pub hl: Option<f64>,
+    pub hl_ci_low: Option<f64>,
+    pub hl_ci_high: Option<f64>,
     pub p_wilcoxon: Option<f64>,
     pub p_holm: Option<f64>,
-    pub prob_improvement: Option<f64>,
+    /// (W⁺ − W⁻)/(W⁺ + W⁻) of the signed-rank test: its direction.
+    pub rank_biserial: Option<f64>,
+    /// The paired probability of improvement (stats: `PairStats::p_better`).
+    pub p_better: Option<f64>,
     pub wins: u64,
     pub ties: u64,
     pub losses: u64,
@@ -645,9 +653,13 @@ impl Record for PairRow {
         "mean_diff",
         "ci_low",
         "ci_high",
+        "hl",
+        "hl_ci_low",
+        "hl_ci_high",
         "p_wilcoxon",
         "p_holm",
-        "prob_improvement",
+        "rank_biserial",
+        "p_better",
         "wins",
         "ties",
         "losses",
@@ -665,9 +677,13 @@ impl Record for PairRow {
             mean_diff: r.opt_num("mean_diff")?,
             ci_low: r.opt_num("ci_low")?,
             ci_high: r.opt_num("ci_high")?,
+            hl: r.opt_num("hl")?,
+            hl_ci_low: r.opt_num("hl_ci_low")?,
+            hl_ci_high: r.opt_num("hl_ci_high")?,
             p_wilcoxon: r.opt_num("p_wilcoxon")?,
             p_holm: r.opt_num("p_holm")?,
-            prob_improvement: r.opt_num("prob_improvement")?,
+            rank_biserial: r.opt_num("rank_biserial")?,
+            p_better: r.opt_num("p_better")?,
             wins: r.int("wins")?,
             ties: r.int("ties")?,
             losses: r.int("losses")?,
@@ -683,12 +699,90 @@ impl Record for PairRow {
             fmt_opt(self.mean_diff),
             fmt_opt(self.ci_low),
             fmt_opt(self.ci_high),
+            fmt_opt(self.hl),
+            fmt_opt(self.hl_ci_low),
+            fmt_opt(self.hl_ci_high),
             fmt_opt(self.p_wilcoxon),
             fmt_opt(self.p_holm),
-            fmt_opt(self.prob_improvement),
+            fmt_opt(self.rank_biserial),
+            fmt_opt(self.p_better),
             self.wins.to_string(),
             self.ties.to_string(),
             self.losses.to_string(),
+        ]);
+        f
+    }
+}
+
+/// `claims.csv`: one row per claim of the paper, point and comparison (report::claims), with
+/// d = A − B on the claim's metric (negative: A better).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClaimRow {
+    pub claim: String,
+    /// The point of the sweep (0 without one; None for a claim no run measures).
+    pub point: Option<usize>,
+    /// The point's swept values (empty fields where `point` is None).
+    pub sweep: Vec<(String, SweepValue)>,
+    /// The α of both sides (None where they differ in α, or for a claim no run measures).
+    pub alpha: Option<f64>,
+    pub metric: String,
+    pub a: String,
+    pub b: String,
+    /// The Hodges–Lehmann estimate of d and its distribution-free 95 % interval.
+    pub estimate: Option<f64>,
+    pub ci_low: Option<f64>,
+    pub ci_high: Option<f64>,
+    /// The paired probability that A is better.
+    pub p_better: Option<f64>,
+    pub p: Option<f64>,
+    pub holm_p: Option<f64>,
+    pub verdict: String,
+}
+
+impl Record for ClaimRow {
+    const FILE: &'static str = "claims.csv";
+    const COLUMNS: &'static [&'static str] = &[
+        "claim", "point", "alpha", "metric", "a", "b", "estimate", "ci_low", "ci_high", "p_better", "p", "holm_p",
+        "verdict",
+    ];
+    type Key = String;
+    fn key(&self) -> String {
+        format!("{}: {} against {}", self.claim, self.a, self.b)
+    }
+    fn from_row(r: &Row) -> Result<Self> {
+        let text = |c: &str| r.field(c).to_string();
+        Ok(ClaimRow {
+            claim: text("claim"),
+            point: r.opt_int("point")?,
+            sweep: r.sweep(),
+            alpha: r.opt_num("alpha")?,
+            metric: text("metric"),
+            a: text("a"),
+            b: text("b"),
+            estimate: r.opt_num("estimate")?,
+            ci_low: r.opt_num("ci_low")?,
+            ci_high: r.opt_num("ci_high")?,
+            p_better: r.opt_num("p_better")?,
+            p: r.opt_num("p")?,
+            holm_p: r.opt_num("holm_p")?,
+            verdict: text("verdict"),
+        })
+    }
+    fn fields(&self) -> Vec<String> {
+        let mut f = vec![self.claim.clone(), fmt_opt_int(self.point)];
+        f.extend(self.sweep.iter().map(|(_, v)| v.to_string()));
+        f.extend([
+            fmt_opt(self.alpha),
+            self.metric.clone(),
+            self.a.clone(),
+            self.b.clone(),
+            fmt_opt(self.estimate),
+            fmt_opt(self.ci_low),
+            fmt_opt(self.ci_high),
+            fmt_opt(self.p_better),
+            fmt_opt(self.p),
+            fmt_opt(self.holm_p),
+            self.verdict.clone(),
         ]);
         f
     }

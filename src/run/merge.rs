@@ -6,6 +6,7 @@ use crate::error::InputError;
 use crate::report::tables::{
     read_each, trial_keys, write_header, write_rows, write_table, CurveRow, Layout, Record, TrialRow,
 };
+use crate::report::ReportOptions;
 use crate::run::checkpoint::{same_experiment, Accumulators, ACCUMULATORS};
 use crate::run::integrity::{verify, FileRecord};
 use crate::run::json::{read_json, write_json};
@@ -82,7 +83,7 @@ fn check_set(parts: &mut [Part]) -> Result<(), InputError> {
 }
 
 /// Merges the shard folders `dirs` into `target`.
-pub fn merge(dirs: &[PathBuf], target: &Path, force: bool, bootstrap: usize) -> Result<PathBuf> {
+pub fn merge(dirs: &[PathBuf], target: &Path, force: bool, report: ReportOptions) -> Result<PathBuf> {
     let started = SystemTime::now();
     if dirs.is_empty() {
         return Err(InputError::new("merge: give the shard folders to merge").into());
@@ -121,7 +122,7 @@ pub fn merge(dirs: &[PathBuf], target: &Path, force: bool, bootstrap: usize) -> 
         write_rows(w, &rows)
     })?;
     write_atomic(&out.path(CurveRow::FILE), |w| write_table(w, &layout.sweep, &curves.rows(&layout.cells)))?;
-    write_files(out.stage(), &crate::report::build(out.stage(), &exp, plan.trials.clone(), bootstrap)?)?;
+    write_files(out.stage(), &crate::report::build(out.stage(), &exp, plan.trials.clone(), report)?)?;
     let acc = Accumulators {
         experiment: parts[0].acc.experiment.clone(),
         shard: None,

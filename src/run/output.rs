@@ -30,11 +30,12 @@ pub struct Staged {
 /// Names a swarmplc folder holds: its tables and files, figures, and the temporary names
 /// `write_atomic` uses (dot files).
 fn ours(name: &str) -> bool {
-    const FILES: [&str; 8] = [
+    const FILES: [&str; 9] = [
         "trials.csv",
         "curves.csv",
         "summary.csv",
         "pairs.csv",
+        "claims.csv",
         "report.html",
         "accumulators.json",
         "checkpoint.json",

@@ -4,7 +4,7 @@
 
 use crate::error::InputError;
 use crate::report::tables::{CurveRow, Record, TrialRow};
-use crate::report::OutFile;
+use crate::report::{OutFile, ReportOptions};
 use crate::run::integrity::{verify, FileRecord};
 use crate::run::json::{read_json, write_json};
 use crate::run::lock::FolderLock;
@@ -29,11 +29,11 @@ pub fn read_manifest(dir: &Path) -> Result<Manifest> {
 
 /// Rebuilds `summary.csv`, `pairs.csv`, the figures and `report.html` of `dir`. Figures the
 /// manifest lists that the rebuild no longer draws (an older version's) are removed.
-pub fn rebuild(dir: &Path, bootstrap: usize) -> Result<()> {
+pub fn rebuild(dir: &Path, report: ReportOptions) -> Result<()> {
     let _lock = FolderLock::acquire(dir)?;
     let mut m = read_manifest(dir)?;
     verify(dir, &m.files, &[TrialRow::FILE, CurveRow::FILE], "its manifest.json")?;
-    let files = crate::report::build(dir, &m.experiment, m.trial_range[0]..m.trial_range[1], bootstrap)?;
+    let files = crate::report::build(dir, &m.experiment, m.trial_range[0]..m.trial_range[1], report)?;
     let stale: Vec<String> = m
         .files
         .iter()

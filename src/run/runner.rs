@@ -11,8 +11,8 @@ use crate::model::params::CONVERGED_PER_SPACING;
 use crate::model::plan::Plan;
 use crate::model::real::Precision;
 use crate::report::curves::Curves;
-use crate::report::summary::DEFAULT_BOOTSTRAP;
 use crate::report::tables::{write_header, write_rows, write_table, CurveRow, Layout, Record, TrialRow};
+use crate::report::ReportOptions;
 use crate::run::checkpoint::{same_experiment, Accumulators, Checkpoint, ACCUMULATORS, CHECKPOINT};
 use crate::run::integrity::{digest, hex, FileRecord};
 use crate::run::json::{read_json, write_json};
@@ -42,8 +42,8 @@ pub struct RunOptions {
     pub adapter: Option<String>,
     /// GPU memory a chunk may use, bytes.
     pub gpu_memory: u64,
-    /// Bootstrap resamples of the statistics.
-    pub bootstrap: usize,
+    /// How the statistics and figures are made.
+    pub report: ReportOptions,
     /// The CPU engine (results do not depend on it).
     pub cpu_engine: CpuEngine,
 }
@@ -56,7 +56,7 @@ impl Default for RunOptions {
             quiet: true,
             adapter: None,
             gpu_memory: DEFAULT_GPU_MEMORY_MIB << 20,
-            bootstrap: DEFAULT_BOOTSTRAP,
+            report: ReportOptions::default(),
             cpu_engine: CpuEngine::default(),
         }
     }
@@ -262,9 +262,6 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
         out.keep_on_failure();
     }
     let total = plan.trials.end - plan.trials.start;
-    // A cell has converged while its form_err stays below 0.05 of its point's spacing.
-    let converged_below: Vec<f64> =
-        plan.cells.iter().map(|c| CONVERGED_PER_SPACING * plan.point(c).swarm.spacing).collect();
     let fault: Option<usize> = std::env::var(FAULT_AFTER_CHUNK).ok().and_then(|v| v.parse().ok());
     let (mut chunks_done, mut done) = (0usize, next_trial);
     let begun = Instant::now();
@@ -274,7 +271,7 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
                 .iter()
                 .flat_map(|t| {
                     (0..t.cells.len())
-                        .map(|c| TrialRow::new(t.trial, &layout.cells[c], &t.cells[c], converged_below[c]))
+                        .map(|c| TrialRow::new(t.trial, &layout.cells[c], &t.cells[c], CONVERGED_PER_SPACING))
                 })
                 .collect();
             let mut bytes = Vec::new();
@@ -330,7 +327,7 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
     drop(trials);
     write_atomic(&out.path(CurveRow::FILE), |w| write_table(w, &layout.sweep, &curves.rows(&layout.cells)))?;
     let files =
-        with_threads(opts.threads, || crate::report::build(out.stage(), exp, plan.trials.clone(), opts.bootstrap))??;
+        with_threads(opts.threads, || crate::report::build(out.stage(), exp, plan.trials.clone(), opts.report))??;
     write_files(out.stage(), &files)?;
     let acc = Accumulators { experiment, shard, first_trial: plan.trials.start, end_trial: plan.trials.end, curves };
     write_json(&out.path(ACCUMULATORS), &acc, false)?;

@@ -208,4 +208,8 @@ impl<R: Real, const W: usize> Num<R> for Lanes<R, W> {
     fn index_is(i: Index<W>, j: usize) -> Mask<W> {
         Mask(map(i.0, |x| -i32::from(x == j as u32)))
     }
+    #[inline(always)]
+    fn any(m: Mask<W>) -> bool {
+        m.any()
+    }
 }
