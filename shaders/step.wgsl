@@ -7,16 +7,14 @@ fn vdot(a: vec2<f32>, b: vec2<f32>) -> f32 {
     return a.x * b.x + a.y * b.y;
 }
 
-// |a| without overflow for finite a: rescaled by max(|x|, |y|) only where the squares overflow.
+// |a| without overflow for finite a: scaled by 2⁻⁷⁰ before squaring and 2⁷⁰ after where the
+// squares overflow, by 1 elsewhere (model::step::vnorm).
 fn vnorm(a: vec2<f32>) -> f32 {
-    let n = sqrt(a.x * a.x + a.y * a.y);
-    let m = max(abs(a.x), abs(a.y));
-    if (is_finite(n) || !is_finite(m)) {
-        return n;
-    }
-    let x = a.x / m;
-    let y = a.y / m;
-    return m * sqrt(x * x + y * y);
+    let big = !is_finite(a.x * a.x + a.y * a.y);
+    let s = select(1.0, 0x1p-70f, big);
+    let x = a.x * s;
+    let y = a.y * s;
+    return sqrt(x * x + y * y) * select(1.0, 0x1p70f, big);
 }
 
 // Beliefs::distance: |r_j|, the largest float for a robot out of range; computed once per

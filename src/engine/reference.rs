@@ -277,7 +277,7 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
             let (delta, sel) = robot_update(&self.rel, i, k);
             self.next[i] = vadd(me, delta);
             self.neighbors[i] = sel.found.then_some((sel.n1, sel.n2));
-            self.margins[i] = if sel.found { sel.margin } else { R::infinity() };
+            self.margins[i] = if sel.found { sel.margin() } else { R::infinity() };
         }
         std::mem::swap(&mut self.pos, &mut self.next);
         StepCounts { err, lost: lost_count, drawn, finite }

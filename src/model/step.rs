@@ -29,21 +29,53 @@ pub fn vdot<R: Real, T: Num<R>>(a: V2<T>, b: V2<T>) -> T {
     a[0] * b[0] + a[1] * b[1]
 }
 
-/// |a|, without overflow for finite a (MODEL.md §5): computed as √(x² + y²), and where that
-/// overflows (|a| beyond ~1.8e19 in f32, a belief of a link lost for long) rescaled by
-/// m = max(|x|, |y|) as hypot does, m·√((x/m)² + (y/m)²). The rescaled form runs only where a
-/// square overflowed, so every other norm keeps its bits.
+/// |a|, without overflow for finite a (MODEL.md §5): √(x² + y²) as written, and where that
+/// overflows (|a| beyond ~1.8e19 in f32, a belief of a link lost for long) the root of the
+/// squares of x·2⁻⁷⁰ and y·2⁻⁷⁰, times 2⁷⁰, as hypot scales: powers of two, so exact. Where
+/// nothing overflows the bits are those of √(x² + y²); the scaled root is computed only for a
+/// block of values where one overflowed.
 #[inline(always)]
 pub fn vnorm<R: Real, T: Num<R>>(a: V2<T>) -> T {
-    let n = (a[0] * a[0] + a[1] * a[1]).sqrt();
-    let big = !n.is_finite();
-    if !T::any(big) {
-        return n;
+    let n = root(a);
+    // +inf exactly: a NaN (of a step that will be discarded) never asks for the scaled root.
+    let big = n.eq(T::splat(R::infinity()));
+    if T::any(big) {
+        T::select(big, scaled_root(a), n)
+    } else {
+        n
     }
-    let m = a[0].abs().max(a[1].abs());
-    let (x, y) = (a[0] / m, a[1] / m);
-    T::select(big & m.is_finite(), m * (x * x + y * y).sqrt(), n)
 }
+
+/// √(x² + y²) as written: `vnorm` where nothing overflows.
+#[inline(always)]
+pub fn root<R: Real, T: Num<R>>(a: V2<T>) -> T {
+    (a[0] * a[0] + a[1] * a[1]).sqrt()
+}
+
+/// 2⁻⁷⁰: brings any finite pair whose squares overflow f32 or f64 to one whose squares do not
+/// (f32::MAX·2⁻⁷⁰ ≈ 2.9e17), while the larger coordinate's square stays far from underflow.
+const NORM_DOWN: f64 = 1.0 / (1u128 << 70) as f64;
+
+#[inline(always)]
+fn scaled_root<R: Real, T: Num<R>>(a: V2<T>) -> T {
+    let s = T::c(NORM_DOWN);
+    root([a[0] * s, a[1] * s]) * T::c(1.0 / NORM_DOWN)
+}
+
+/// |a| in a robot's scans and move: `vnorm` when `SCALED`, else the plain root (see
+/// `robot_update` for why that is exact where it is used).
+#[inline(always)]
+fn norm<R: Real, T: Num<R>, const SCALED: bool>(a: V2<T>) -> T {
+    if SCALED {
+        vnorm(a)
+    } else {
+        root(a)
+    }
+}
+
+/// Scores below this (2⁶²) leave every norm of a robot's scans and move below the overflow of
+/// f32: the chosen beliefs are shorter, so |r2 − r1|² + … < 2¹²⁷.
+const PLAIN_BELOW: f64 = 4.611686018427388e18;
 
 /// `a` where `m` holds, else `b`.
 #[inline(always)]
@@ -105,11 +137,11 @@ impl<T: Copy, M: Copy> Beliefs<T, M> {
 
     /// |r_j|, or the largest float for a robot out of range (a strict `<` scan never picks it).
     #[inline(always)]
-    pub fn distance<R: Real>(&self, j: usize) -> T
+    pub fn distance<R: Real, const SCALED: bool>(&self, j: usize) -> T
     where
         T: Num<R, Mask = M>,
     {
-        T::select(self.present[j], vnorm(self.get(j)), T::splat(R::max_value()))
+        T::select(self.present[j], norm::<R, T, SCALED>(self.get(j)), T::splat(R::max_value()))
     }
 }
 
@@ -145,7 +177,7 @@ pub struct Scan<T: Copy, I, M> {
 /// from the largest float. Without `n1` the score is |r_j|: n1 is the nearest robot. With it,
 /// n1 is skipped and the score is the perimeter |r_j| + |r_j − r_n1|: n2.
 #[inline(always)]
-fn argmin_except<R: Real, T: Num<R>>(
+fn argmin_except<R: Real, T: Num<R>, const SCALED: bool>(
     b: &Beliefs<T, T::Mask>,
     me: usize,
     n1: Option<&Scan<T, T::Index, T::Mask>>,
@@ -157,8 +189,10 @@ fn argmin_except<R: Real, T: Num<R>>(
             continue;
         }
         let (v, other) = match n1 {
-            None => (b.distance(j), T::mask(true)),
-            Some(n1) => (b.distance(j) + vnorm(vsub(b.get(j), n1.r)), !T::index_is(n1.at, j)),
+            None => (b.distance::<R, SCALED>(j), T::mask(true)),
+            Some(n1) => {
+                (b.distance::<R, SCALED>(j) + norm::<R, T, SCALED>(vsub(b.get(j), n1.r)), !T::index_is(n1.at, j))
+            }
         };
         let take = other & v.lt(s.best);
         let runner_up = other & !take & v.lt(s.second);
@@ -173,18 +207,18 @@ fn argmin_except<R: Real, T: Num<R>>(
 
 /// n1: the nearest robot.
 #[inline(always)]
-pub fn nearest<R: Real, T: Num<R>>(b: &Beliefs<T, T::Mask>, me: usize) -> Scan<T, T::Index, T::Mask> {
-    argmin_except(b, me, None)
+fn nearest<R: Real, T: Num<R>, const SCALED: bool>(b: &Beliefs<T, T::Mask>, me: usize) -> Scan<T, T::Index, T::Mask> {
+    argmin_except::<R, T, SCALED>(b, me, None)
 }
 
 /// n2: the robot that closes the smallest perimeter |r_j| + |r_j − r_n1| with n1.
 #[inline(always)]
-pub fn smallest_perimeter<R: Real, T: Num<R>>(
+fn smallest_perimeter<R: Real, T: Num<R>, const SCALED: bool>(
     b: &Beliefs<T, T::Mask>,
     me: usize,
     n1: &Scan<T, T::Index, T::Mask>,
 ) -> Scan<T, T::Index, T::Mask> {
-    argmin_except(b, me, Some(n1))
+    argmin_except::<R, T, SCALED>(b, me, Some(n1))
 }
 
 /// The neighbors a robot chose, their beliefs, and how clear the choice was: the smaller of
@@ -196,21 +230,37 @@ pub struct Selection<T: Copy, I, M> {
     pub n2: I,
     pub r1: V2<T>,
     pub r2: V2<T>,
-    pub margin: T,
+    /// The winning and the runner-up score of each scan (n1's, n2's).
+    pub best: [T; 2],
+    pub runner_up: [T; 2],
     pub found: M,
+}
+
+impl<T: Copy, I, M> Selection<T, I, M> {
+    /// How clear the choice was: the smaller gap between a winner and its runner-up.
+    pub fn margin<R: Real>(&self) -> T
+    where
+        T: Num<R>,
+    {
+        (self.runner_up[0] - self.best[0]).min(self.runner_up[1] - self.best[1])
+    }
 }
 
 /// Step 3: the two neighbors of robot `me` from its beliefs.
 #[inline(always)]
-pub fn select_neighbors<R: Real, T: Num<R>>(b: &Beliefs<T, T::Mask>, me: usize) -> Selection<T, T::Index, T::Mask> {
-    let first = nearest(b, me);
-    let second = smallest_perimeter(b, me, &first);
+fn select_neighbors<R: Real, T: Num<R>, const SCALED: bool>(
+    b: &Beliefs<T, T::Mask>,
+    me: usize,
+) -> Selection<T, T::Index, T::Mask> {
+    let first = nearest::<R, T, SCALED>(b, me);
+    let second = smallest_perimeter::<R, T, SCALED>(b, me, &first);
     Selection {
         n1: first.at,
         n2: second.at,
         r1: first.r,
         r2: second.r,
-        margin: (first.second - first.best).min(second.second - second.best),
+        best: [first.best, second.best],
+        runner_up: [first.second, second.second],
         found: first.found & second.found,
     }
 }
@@ -219,18 +269,23 @@ pub fn select_neighbors<R: Real, T: Num<R>>(b: &Beliefs<T, T::Mask>, me: usize) 
 /// r1 and r2, and whether it moves: not when |t| = 0.
 #[inline(always)]
 pub fn move_delta<R: Real, T: Num<R>>(r1: V2<T>, r2: V2<T>, k: &Consts<R>) -> (V2<T>, T::Mask) {
+    move_delta_with::<R, T, true>(r1, r2, k)
+}
+
+#[inline(always)]
+fn move_delta_with<R: Real, T: Num<R>, const SCALED: bool>(r1: V2<T>, r2: V2<T>, k: &Consts<R>) -> (V2<T>, T::Mask) {
     let half = T::c(0.5);
     let third = T::c(1.0 / 3.0);
     let m = [(r1[0] + r2[0]) * half, (r1[1] + r2[1]) * half];
     let t = vsub(r2, r1);
-    let tn = vnorm(t);
+    let tn = norm::<R, T, SCALED>(t);
     let nu = [-t[1] / tn, t[0] / tn];
     // p_i − m = −m; negate ν when it points away from p_i.
     let nu = vselect((-vdot(m, nu)).lt(T::zero()), [-nu[0], -nu[1]], nu);
     let apex = T::splat(k.apex);
     let target = [m[0] + apex * nu[0], m[1] + apex * nu[1]];
     let c = [(r1[0] + r2[0]) * third, (r1[1] + r2[1]) * third];
-    let cn = vnorm(c);
+    let cn = norm::<R, T, SCALED>(c);
     let u = vselect(cn.eq(T::zero()), nu, [-c[0] / cn, -c[1] / cn]);
     let e = target;
     let er_len = vdot(e, u);
@@ -249,8 +304,22 @@ pub fn robot_update<R: Real, T: Num<R>>(
     i: usize,
     k: &Consts<R>,
 ) -> (V2<T>, Selection<T, T::Index, T::Mask>) {
-    let sel = select_neighbors(b, i);
-    let (delta, _) = move_delta(sel.r1, sel.r2, k);
+    // The scans on the plain root first. A score that overflowed is +inf there and finite
+    // (≥ 1.8e19) with `vnorm`; either way it loses to any score below 2⁶², so where both
+    // choices and both runners-up scored below that, the scaled scans would choose the same,
+    // and the chosen beliefs are too short for a norm of the move to overflow. Otherwise (some
+    // lane chose nothing, or far away) the robot's update is redone with `vnorm`.
+    let plain = select_neighbors::<R, T, false>(b, i);
+    let below = T::c(PLAIN_BELOW);
+    let inf = T::splat(R::infinity());
+    let exact =
+        plain.best[0].lt(below) & plain.best[1].lt(below) & !plain.runner_up[0].eq(inf) & !plain.runner_up[1].eq(inf);
+    let (sel, (delta, _)) = if T::any(!exact) {
+        let sel = select_neighbors::<R, T, true>(b, i);
+        (sel, move_delta_with::<R, T, true>(sel.r1, sel.r2, k))
+    } else {
+        (plain, move_delta_with::<R, T, false>(plain.r1, plain.r2, k))
+    };
     (vselect(sel.found, delta, [T::zero(); 2]), sel)
 }
 

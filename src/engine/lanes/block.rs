@@ -19,7 +19,7 @@ use crate::model::rng::{self, bits24, loss_words_lanes};
 use crate::model::scheme::Scheme;
 use crate::model::start::{place, TooDense};
 use crate::model::step::{
-    form_err, in_range, l_alpha, received, robot_update, vadd, vnorm, vselect, vsub, Beliefs, V2,
+    form_err, in_range, l_alpha, received, robot_update, root, vadd, vnorm, vselect, vsub, Beliefs, V2,
 };
 use crate::simd::simd_fn;
 use std::any::Any;
@@ -45,6 +45,8 @@ pub struct Scratch<R, const W: usize> {
     burst_bad: Vec<Mask<W>>,
     /// Loss words of the receiving robot, per sender.
     words: Vec<[u32; W]>,
+    /// The receiving robot's lost packets, per sender.
+    lost_from: Vec<Mask<W>>,
     /// Per scheme code, the link memories of its type (a `Vec<M>`), kept for the next block.
     links: Vec<Option<Box<dyn Any + Send>>>,
 }
@@ -63,6 +65,7 @@ impl<R: Real, const W: usize> Default for Scratch<R, W> {
             burst_started: Vec::new(),
             burst_bad: Vec::new(),
             words: Vec::new(),
+            lost_from: Vec::new(),
             links: Scheme::ALL.iter().map(|_| None).collect(),
         }
     }
@@ -147,6 +150,7 @@ simd_fn! {
             burst_started: &mut s.burst_started,
             burst_bad: &mut s.burst_bad,
             words: &mut s.words,
+            lost_from: &mut s.lost_from,
         };
         state.reset(&s.pos0);
         let mut runs: [CellRun; W] = std::array::from_fn(|_| CellRun::starting(steps));
@@ -213,6 +217,7 @@ struct State<'a, R, const W: usize, M> {
     burst_started: &'a mut Vec<Mask<W>>,
     burst_bad: &'a mut Vec<Mask<W>>,
     words: &'a mut Vec<[u32; W]>,
+    lost_from: &'a mut Vec<Mask<W>>,
 }
 
 #[inline(always)]
@@ -234,6 +239,7 @@ impl<R: Real, const W: usize, M: Memory<R, Lanes<R, W>>> State<'_, R, W, M> {
         refill(self.burst_started, n * n, Mask::splat(false));
         refill(self.burst_bad, n * n, Mask::splat(false));
         refill(self.words, n.div_ceil(4) * 4, [0; W]);
+        refill(self.lost_from, n, Mask::splat(false));
     }
 
     /// Step s → s + 1 of every lane, as `LossyState::step` does it for one trial.
@@ -351,8 +357,19 @@ impl<R: Real, const W: usize, M: Memory<R, Lanes<R, W>>> State<'_, R, W, M> {
                 };
                 self.rel.set(j, vselect(present, r, self.rel.get(j)));
                 finite = finite & (!present | (r[0].is_finite() & r[1].is_finite()));
-                robot_err = robot_err + Lanes::select(lost, vnorm(vsub(r, truth)), zero);
+                // The plain root here; `robot_err` turns +inf where one overflowed.
+                robot_err = robot_err + Lanes::select(lost, root(vsub(r, truth)), zero);
+                self.lost_from[j] = lost;
                 lost.add_to(&mut lost_count);
+            }
+            if Mask::any(robot_err.eq(Lanes::splat(R::infinity()))) {
+                // Rare: a belief so far off that its error's squares overflowed. The same sum
+                // again with `vnorm`, in the same order, as the reference engine computes it.
+                robot_err = zero;
+                for j in (0..n).filter(|&j| j != i) {
+                    let truth = received(self.pos, i, j, frame).0;
+                    robot_err = robot_err + Lanes::select(self.lost_from[j], vnorm(vsub(self.rel.get(j), truth)), zero);
+                }
             }
             err = err + robot_err;
             let (delta, _) = robot_update(self.rel, i, k);

@@ -117,7 +117,8 @@ impl<const W: usize> Mask<W> {
 
     #[inline(always)]
     pub fn any(self) -> bool {
-        self.0.iter().any(|&m| m != 0)
+        // An OR over the lanes, not a branch per lane: it stays in vector registers.
+        self.0.iter().fold(0, |a, &m| a | m) != 0
     }
 
     /// Lanes where `a < b`, for the channel's integer thresholds.
