@@ -16,18 +16,21 @@ use std::io::Write;
 
 struct Recorder<'a, R> {
     ideal: &'a [V2<R>],
+    /// The spacing d_u: positions are written in its units, as every length swarmplc reports.
+    du: R,
     rows: Vec<TraceRow<R>>,
 }
 
 impl<R: Real> Observer<R> for Recorder<'_, R> {
     fn step(&mut self, s: usize, pos: &[V2<R>], neighbors: Option<&[Neighbors]>) {
         let n = pos.len();
+        let du = |v: V2<R>| [v[0] / self.du, v[1] / self.du];
         for (i, p) in pos.iter().enumerate() {
             self.rows.push(TraceRow {
                 step: s,
                 robot: i,
-                ideal: self.ideal[s * n + i],
-                lossy: *p,
+                ideal: du(self.ideal[s * n + i]),
+                lossy: du(*p),
                 neighbors: neighbors.and_then(|nb| nb[i]),
             });
         }
@@ -52,7 +55,7 @@ pub fn trace<R: Real>(req: &TraceRequest) -> Result<Vec<TraceRow<R>>> {
     let t = req.trial as u32;
     let pos0 = initial_positions(plan.key, t, point.swarm.robots, &k).map_err(|e| InputError::new(e.to_string()))?;
     let ideal = ideal_twin(point, &k, &pos0);
-    let mut rec = Recorder { ideal: &ideal, rows: Vec::new() };
+    let mut rec = Recorder { ideal: &ideal, du: R::c(point.swarm.spacing), rows: Vec::new() };
     lossy_run(&plan, &k, cell, t, &pos0, &ideal, &mut rec);
     Ok(rec.rows)
 }

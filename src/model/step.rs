@@ -306,14 +306,13 @@ pub fn robot_update<R: Real, T: Num<R>>(
 ) -> (V2<T>, Selection<T, T::Index, T::Mask>) {
     // The scans on the plain root first. A score that overflowed is +inf there and finite
     // (≥ 1.8e19) with `vnorm`; either way it loses to any score below 2⁶², so where both
-    // choices and both runners-up scored below that, the scaled scans would choose the same,
-    // and the chosen beliefs are too short for a norm of the move to overflow. Otherwise (some
-    // lane chose nothing, or far away) the robot's update is redone with `vnorm`.
+    // choices scored below that, the scaled scans would choose the same, and the chosen beliefs
+    // are too short for a norm of the move to overflow. Otherwise (some lane chose nothing, or
+    // far away) the robot's update is redone with `vnorm`. (Only a runner-up's score, which
+    // feeds the diagnostic `margin` and no table, can differ from the scaled scans'.)
     let plain = select_neighbors::<R, T, false>(b, i);
     let below = T::c(PLAIN_BELOW);
-    let inf = T::splat(R::infinity());
-    let exact =
-        plain.best[0].lt(below) & plain.best[1].lt(below) & !plain.runner_up[0].eq(inf) & !plain.runner_up[1].eq(inf);
+    let exact = plain.best[0].lt(below) & plain.best[1].lt(below);
     let (sel, (delta, _)) = if T::any(!exact) {
         let sel = select_neighbors::<R, T, true>(b, i);
         (sel, move_delta_with::<R, T, true>(sel.r1, sel.r2, k))

@@ -90,7 +90,8 @@ struct Test<'a, T> {
 
 /// Tests a family of comparisons and adjusts within it: each with its Holm p.
 fn family<T>(tests: Vec<Test<'_, T>>) -> Vec<(T, PairStats, Option<f64>)> {
-    // No bootstrap: a claim's effect is the Hodges–Lehmann estimate, whose interval is exact.
+    // No bootstrap: a claim's effect is the Hodges–Lehmann estimate, whose interval comes from
+    // the signed-rank statistic (distribution-free).
     let stats: Vec<(T, PairStats)> =
         tests.into_iter().map(|t| (t.label, compare(t.a, t.b, 0, [0, 0], Stream::default()))).collect();
     let defined: Vec<f64> = stats.iter().filter_map(|(_, s)| s.p()).collect();
@@ -193,13 +194,13 @@ pub fn claims(exp: &Experiment, stats: &Stats) -> Vec<Claim> {
             for better in [Eef, Eeef] {
                 for worse in [Ee, Eee, Ekf] {
                     if let (Some((a, sa)), Some((b, sb))) = (col(g, better), col(g, worse)) {
-                        data.push(((better, worse, a, b), values(a, sa), values(b, sb)));
+                        data.push(((better, worse, a, b, sa), values(a, sa), values(b, sb)));
                     }
                 }
             }
             let size = data.len();
             let tests = data.iter().map(|(label, a, b)| Test { label: *label, a, b }).collect();
-            for ((a, b, ca, cb), s, h) in family(tests) {
+            for ((a, b, ca, cb, steps), s, h) in family(tests) {
                 let v = verdict(s.test, h);
                 let (claim, metric, measured) = if faster {
                     let (mean, both) = converged_mean_diff(ca, cb);
@@ -208,13 +209,15 @@ pub fn claims(exp: &Experiment, stats: &Stats) -> Vec<Claim> {
                         "converge_step",
                         format!(
                             "convergence step {a} − {b}: Hodges–Lehmann {}; {a} earlier in {} of paired trials; \
-                             never converged: {a} {}, {b} {} of {} (ranked after every converged trial); \
+                             never converged: {a} {}, {b} {} of {} (each counted as step {}, after every converged \
+                             trial); \
                              mean over the {both} trials where both converged {}",
                             signed_words(s.hl, s.hl_ci, " steps"),
                             percent(s.p_better()),
                             never(ca),
                             never(cb),
                             s.n,
+                            2 * steps + 1,
                             signed_words(mean, None, " steps"),
                         ),
                     )
