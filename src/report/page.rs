@@ -74,8 +74,9 @@ fn described(exp: &Experiment) -> String {
     };
     format!(
         "{} paired trials (seed {}) of a swarm of {} over {} of {}, with {} and {}, in the {}; packets are lost with \
-         probability α ∈ {{{}}}; schemes: {}.{sweep} Every scheme and α of a trial starts from the same positions and sees \
-         nested losses, so every comparison below is paired by trial.",
+         probability α ∈ {{{}}}; schemes: {}.{sweep} Every scheme and α of a trial starts from the same positions, and every \
+         scheme at one α sees the same losses (nested across α under the Bernoulli channel, not under bursts of loss), \
+         so every comparison below is paired by trial.",
         exp.trials,
         exp.seed,
         or_swept("robots", format!("{} robots", s.robots)),
