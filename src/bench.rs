@@ -7,11 +7,12 @@ use crate::model::conceal::LinkMemory;
 use crate::model::params::{Consts, SwarmParams};
 use crate::model::real::{Precision, Real};
 use crate::model::scheme::{with_memory, Scheme};
-use crate::report::figure_files;
+use crate::report::cost::{self, SchemeCost};
 use crate::report::figures::Named;
 use crate::report::plot::{style_of, Figure, Panel, Series};
 use crate::report::tables::{read_all, GroupKey, Layout, Record, SummaryRow};
-use crate::run::rebuild::{add_files, COST_FIGURE};
+use crate::report::{figure_files, OutFile, ReportChoices};
+use crate::run::rebuild::{add_files, rebuild, COST_FIGURE};
 use crate::run::runner::{run_chunks, RunOptions};
 use crate::spec::Experiment;
 use anyhow::Result;
@@ -80,16 +81,6 @@ pub fn bench(
     Ok(best.expect("at least one repetition"))
 }
 
-/// What one scheme costs: a concealment (a lost packet's estimate), the upkeep of an arrival,
-/// and the floats each link keeps (both coordinates).
-#[derive(Clone, Debug)]
-pub struct SchemeCost {
-    pub scheme: Scheme,
-    pub ns_conceal: f64,
-    pub ns_arrival: f64,
-    pub words_per_link: usize,
-}
-
 /// Times `calls` concealments and as many arrivals per scheme, single threaded, on memories
 /// that have seen eight samples of a converging motion.
 pub fn scheme_costs(calls: usize) -> Vec<SchemeCost> {
@@ -130,7 +121,8 @@ pub fn scheme_costs(calls: usize) -> Vec<SchemeCost> {
 
 /// Cost against accuracy: one panel per α of the result folder `dir`, each scheme one point at
 /// its nanoseconds per concealment and its mean l_mean there. Adds `fig_cost_vs_accuracy`
-/// (SVG, PNG, PDF) to `dir` and returns the SVG's path.
+/// (SVG, PNG, PDF) and `cost.csv` to `dir`, rebuilds its report (whose cost claim now quotes
+/// the measurement) and returns the figure's path.
 pub fn write_cost_plot(dir: &Path, costs: &[SchemeCost]) -> Result<PathBuf> {
     add_files(dir, |m| {
         let layout = Layout::of(&m.experiment);
@@ -163,7 +155,11 @@ pub fn write_cost_plot(dir: &Path, costs: &[SchemeCost]) -> Result<PathBuf> {
             3,
             "Each point is a scheme: further left is cheaper, lower is closer to the lossless swarm.",
         );
-        figure_files(&[Named { stem: COST_FIGURE.into(), figure, caption: String::new() }])
+        let mut files =
+            figure_files(&[Named { stem: COST_FIGURE.into(), figure, caption: String::new() }], m.report.look)?;
+        files.push(OutFile { name: cost::FILE.into(), bytes: cost::to_csv(costs)? });
+        Ok(files)
     })?;
+    rebuild(dir, ReportChoices::default())?;
     Ok(dir.join(format!("{COST_FIGURE}.svg")))
 }

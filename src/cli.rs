@@ -9,8 +9,8 @@ use crate::model::conceal::predict_after;
 use crate::model::params::{Consts, SwarmParams};
 use crate::model::real::{fmt_num, Precision, Real};
 use crate::model::scheme::Scheme;
-use crate::report::summary::DEFAULT_BOOTSTRAP;
-use crate::report::{Centre, ReportOptions};
+use crate::report::plot::Look;
+use crate::report::{Centre, ReportChoices, ReportOptions};
 use crate::run::output::write_atomic;
 use crate::run::runner::{run_experiment, with_threads, RunOptions, RunRequest};
 use crate::run::shard::Shard;
@@ -206,7 +206,7 @@ fn run(a: RunArgs) -> Result<()> {
         chunk: a.chunk,
         threads,
         quiet: a.quiet,
-        report: a.stats.options(),
+        report: a.stats.choices().over(ReportOptions::of(&exp)),
         cpu_engine: a.engine,
         ..a.gpu.options()?
     };
@@ -214,12 +214,14 @@ fn run(a: RunArgs) -> Result<()> {
         run_experiment(RunRequest { exp: &exp, target: &target, force: a.force, resume: a.resume, shard, opts })?;
     if !a.quiet {
         eprintln!(
-            "wrote {}: {} trials, {:.3e} robot-steps in {:.2} s ({:.3e} robot-steps/s); open {}",
+            "wrote {}: {} trials, {:.3e} robot-steps simulated in {:.2} s ({:.3e} robot-steps/s), {:.2} s in all \
+             with the statistics and figures; open {}",
             report.out.display(),
             exp.trials,
             report.robot_steps as f64,
             report.wall_s,
             report.robot_steps as f64 / report.wall_s,
+            report.total_s,
             report.out.join("report.html").display()
         );
     }
@@ -365,7 +367,7 @@ fn trace(a: TraceArgs) -> Result<()> {
         Ok(())
     })?;
     if let (Some(svg), [svg_path, png_path]) = (svg, drawings.as_slice()) {
-        let png = crate::report::render::png(&svg)?;
+        let png = crate::report::render::png(&svg, Look::Screen.png_scale(), None)?;
         write_atomic(svg_path, |w| Ok(w.write_all(svg.as_bytes())?))?;
         write_atomic(png_path, |w| Ok(w.write_all(&png)?))?;
     }
@@ -537,7 +539,7 @@ pub struct MergeArgs {
 }
 
 fn merge(a: MergeArgs) -> Result<()> {
-    let done = crate::run::merge::merge(&a.dirs, &a.out, a.force, a.stats.options())?;
+    let done = crate::run::merge::merge(&a.dirs, &a.out, a.force, a.stats.choices())?;
     eprintln!("merged {} shards into {}; open {}", a.dirs.len(), done.display(), done.join("report.html").display());
     Ok(())
 }
@@ -550,25 +552,30 @@ pub struct ReportArgs {
     stats: StatsArgs,
 }
 
-/// How the statistics and figures are made (run, merge, report).
+/// How the statistics and figures are made (run, merge, report). Each defaults to what the
+/// folder was made with (report, merge) or the experiment file's `[report]` (run).
 #[derive(Args)]
 pub struct StatsArgs {
     /// Bootstrap resamples of the intervals in summary.csv and pairs.csv (0: none).
-    #[arg(long, default_value_t = DEFAULT_BOOTSTRAP)]
-    bootstrap: usize,
-    /// The centre the α and sweep figures draw, with its bootstrap interval.
-    #[arg(long, value_enum, default_value_t = Centre::Iqm)]
-    centre: Centre,
+    #[arg(long)]
+    bootstrap: Option<usize>,
+    /// The centre the α and sweep figures draw, with its bootstrap interval. Default: iqm.
+    #[arg(long, value_enum)]
+    centre: Option<Centre>,
+    /// Figures for a screen, or sized for an IEEE two-column paper (3.5 in panels, text of
+    /// 7 pt or more, no titles, PNG at 300 dpi). Default: screen.
+    #[arg(long, value_enum)]
+    figures: Option<Look>,
 }
 
 impl StatsArgs {
-    fn options(&self) -> ReportOptions {
-        ReportOptions { bootstrap: self.bootstrap, centre: self.centre }
+    fn choices(&self) -> ReportChoices {
+        ReportChoices { bootstrap: self.bootstrap, centre: self.centre, look: self.figures }
     }
 }
 
 fn report(a: ReportArgs) -> Result<()> {
-    crate::run::rebuild::rebuild(&a.dir, a.stats.options())?;
+    crate::run::rebuild::rebuild(&a.dir, a.stats.choices())?;
     eprintln!(
         "rebuilt the statistics, figures and report of {}; open {}",
         a.dir.display(),

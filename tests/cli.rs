@@ -398,4 +398,17 @@ fn bench_schemes_plots_cost_against_accuracy() {
     assert!(listed("fig_cost_vs_accuracy.png"));
     assert!(swarmplc(dir.path(), &["report", "results/small", "--bootstrap", "50"]).status.success());
     assert!(listed("fig_cost_vs_accuracy.svg") && out.join("fig_cost_vs_accuracy.pdf").is_file());
+    // The cost claim quotes the measurement: cost.csv's eef over zoh, in the page and claims.csv.
+    assert!(listed("cost.csv"));
+    let mut costs = csv::Reader::from_path(out.join("cost.csv")).unwrap();
+    let ns: std::collections::HashMap<String, f64> =
+        costs.records().map(|r| r.unwrap()).map(|r| (r[0].to_string(), r[1].parse().unwrap())).collect();
+    let mut claims = csv::Reader::from_path(out.join("claims.csv")).unwrap();
+    let head = claims.headers().unwrap().clone();
+    let cost =
+        claims.records().map(|r| r.unwrap()).find(|r| &r[head.iter().position(|h| h == "metric").unwrap()] == "cost");
+    let estimate: f64 = cost.unwrap()[head.iter().position(|h| h == "estimate").unwrap()].parse().unwrap();
+    assert!((estimate - ns["eef"] / ns["zoh"]).abs() < 1e-9 * estimate, "{estimate} against {ns:?}");
+    let page = fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(page.contains("ns per concealment against zoh") && !page.contains("not measured for this folder"));
 }

@@ -15,7 +15,7 @@ use swarmplc::model::scheme::Scheme;
 use swarmplc::model::start::initial_positions;
 use swarmplc::model::step::{form_err, move_delta, vnorm, vsub, V2};
 use swarmplc::report::curves::Curves;
-use swarmplc::report::tables::{write_header, write_rows, write_table, Layout, TrialRow};
+use swarmplc::report::tables::{write_header, write_rows, Layout, TrialRow};
 use swarmplc::run::runner::{run_chunks, RunOptions};
 use swarmplc::spec::Experiment;
 
@@ -109,7 +109,7 @@ fn run_bytes(engine: &Engine, exp: &Experiment, opts: RunOptions) -> Vec<u8> {
         Ok(())
     })
     .unwrap();
-    write_table(&mut bytes, &layout.sweep, &curves.rows(&layout.cells)).unwrap();
+    curves.write(&mut bytes, &layout.sweep, &layout.cells).unwrap();
     bytes
 }
 

@@ -184,12 +184,14 @@ fn merged_shards_rebuild_the_same_statistics() {
 }
 
 /// The claims rows of a report page: (claim, measured, statistic, verdict).
+/// The rows of the page's claims tables (one table per question), in page order.
 fn claim_rows(page: &str) -> Vec<[String; 4]> {
-    let table = &page[page.find("claim of the paper").unwrap()..];
-    let table = &table[..table.find("</table>").unwrap()];
-    table
-        .split("<tr>")
-        .skip(1)
+    let tables: Vec<&str> =
+        page.split("claim of the paper").skip(1).map(|t| &t[..t.find("</table>").unwrap()]).collect();
+    assert!(!tables.is_empty(), "no claims table");
+    tables
+        .iter()
+        .flat_map(|t| t.split("<tr>").skip(1))
         .map(|row| {
             let cells: Vec<String> = row
                 .split("<td")
@@ -352,7 +354,7 @@ fn a_verdict_takes_its_direction_from_the_ranks_not_the_mean() {
         ekf.l_mean.push(if t == 5 { 50.0 } else { l });
     }
     let stats = Stats { summary: Vec::new(), pairs: Vec::new(), columns: vec![eef, ekf] };
-    let claims = claims(&exp, &stats);
+    let claims = claims(&exp, &stats, None);
     let find = |what: &str| claims.iter().find(|c| c.claim.starts_with(what)).unwrap();
     let closer = find("eef keeps the swarm closer to its lossless twin than ekf");
     assert_eq!(closer.verdict, Verdict::Contradicted, "{}", closer.measured);

@@ -100,9 +100,19 @@ pub enum Backend {
     Auto,
 }
 
-/// Trials per CPU chunk unless told otherwise: enough to keep every core busy, small enough
-/// that a chunk of per-step series stays a few tens of MiB.
+/// Trials per CPU chunk unless told otherwise: enough to keep every core busy.
 pub const CPU_CHUNK: u64 = 256;
+/// Host memory a chunk's per-step series may take unless told otherwise (`--chunk`): a trial
+/// of a 500-α experiment of every scheme holds 24 MB of them, so its chunks get fewer trials
+/// (but never fewer than a block of SIMD lanes per thread).
+pub const CHUNK_SERIES_BYTES: u64 = 48 << 20;
+
+/// Bytes of per-step series one trial of `plan` returns (`CellRun`: l, est_err_sum, lost,
+/// form_err per step and cell).
+fn series_bytes(plan: &Plan) -> u64 {
+    let per_step = (3 * std::mem::size_of::<f64>() + std::mem::size_of::<u32>()) as u64;
+    plan.cells.iter().map(|c| (plan.points[c.point].swarm.steps as u64 + 1) * per_step).sum()
+}
 /// GPU memory a run may use unless told otherwise (`--gpu-memory`, MiB).
 pub const DEFAULT_GPU_MEMORY_MIB: u64 = 1024;
 
@@ -189,10 +199,17 @@ impl Engine {
         }
     }
 
-    /// Trials per chunk: `requested`, capped on the GPU by what fits `gpu_memory` bytes.
+    /// Trials per chunk: `requested`, capped on the GPU by what fits `gpu_memory` bytes; on
+    /// the CPU, unrequested, `CPU_CHUNK` capped so that the chunk's series fit
+    /// `CHUNK_SERIES_BYTES`.
     pub fn chunk_size(&self, plan: &Plan, requested: Option<u64>, gpu_memory: u64) -> Result<u64> {
         match self {
-            Engine::Cpu(_) => Ok(requested.unwrap_or(CPU_CHUNK)),
+            Engine::Cpu(_) => {
+                // At least a block of lanes per thread, or the SIMD engine idles.
+                let fits = (CHUNK_SERIES_BYTES / series_bytes(plan).max(1))
+                    .max((lanes::LANES_F32 * rayon::current_num_threads()) as u64);
+                Ok(requested.unwrap_or(CPU_CHUNK.min(fits)))
+            }
             Engine::Gpu(g) => {
                 let most = g.max_chunk(plan, gpu_memory)?;
                 Ok(requested.map_or(most, |r| r.min(most)))

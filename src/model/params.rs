@@ -46,6 +46,10 @@ pub struct SwarmParams {
     /// L_div: a cell whose l_α exceeds this many d_u has diverged (MODEL.md §6).
     #[serde(default = "default_diverge_limit")]
     pub diverge_limit: f64,
+    /// The simulated seconds `steps` was derived from (steps = duration / dt), where the file
+    /// gave a duration rather than steps: a dt sweep then holds the horizon fixed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub duration: Option<f64>,
 }
 
 /// MODEL.md §6: 100 d_u, unmistakably gone for a swarm a few d_u wide.
@@ -71,6 +75,7 @@ impl SwarmParams {
             conceal_horizon: None,
             range: None,
             diverge_limit: DIVERGE_LIMIT,
+            duration: None,
         }
     }
 }

@@ -7,6 +7,7 @@
 //! "supported" or "contradicted" only where the adjusted p is below 0.05.
 
 use crate::model::scheme::Scheme;
+use crate::report::cost::SchemeCost;
 use crate::report::stats::{holm, mean, SignedRank, Stream};
 use crate::report::summary::{compare, Column, PairStats, Stats};
 use crate::report::tables::{ClaimRow, GroupKey, Layout};
@@ -32,8 +33,31 @@ impl Verdict {
     }
 }
 
+/// The question a claim answers: the page groups the claims by it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Question {
+    Closer,
+    Faster,
+    Loss,
+    Cost,
+}
+
+impl Question {
+    pub const ALL: [Question; 4] = [Question::Closer, Question::Faster, Question::Loss, Question::Cost];
+
+    pub fn words(self) -> &'static str {
+        match self {
+            Question::Closer => "Which scheme keeps the swarm closest to its lossless twin?",
+            Question::Faster => "Which scheme lets the swarm form its lattice sooner?",
+            Question::Loss => "Does more loss hurt every scheme?",
+            Question::Cost => "What does a scheme cost?",
+        }
+    }
+}
+
 /// One row of the page's claims table and the rows of claims.csv behind it.
 pub struct Claim {
+    pub question: Question,
     pub claim: String,
     pub measured: String,
     pub statistic: String,
@@ -41,10 +65,11 @@ pub struct Claim {
     pub rows: Vec<ClaimRow>,
 }
 
-/// A p-value as the page writes it.
+/// A p-value as the page writes it: below 1e−10 only that (the normal approximation's tail
+/// means nothing finer), else two significant digits.
 pub fn p_words(p: f64) -> String {
-    if p == 0.0 {
-        "< 1e−300".into()
+    if p < 1e-10 {
+        "< 1e−10".into()
     } else if p < 1e-3 {
         format!("{p:.1e}").replace('-', "−")
     } else {
@@ -171,8 +196,9 @@ fn percent(x: Option<f64>) -> String {
     x.map_or("–".into(), |v| format!("{:.0} %", 100.0 * v))
 }
 
-/// Rows of the paper-vs-measured table that the experiment's cells allow.
-pub fn claims(exp: &Experiment, stats: &Stats) -> Vec<Claim> {
+/// Rows of the paper-vs-measured table that the experiment's cells allow; the cost claim from
+/// `cost` where `bench --schemes --accuracy` measured it into the folder.
+pub fn claims(exp: &Experiment, stats: &Stats, cost: Option<&[SchemeCost]>) -> Vec<Claim> {
     use Scheme::{Ee, Eee, Eeef, Eef, Ekf};
     let layout = Layout::of(exp);
     let n = exp.schemes.len();
@@ -208,16 +234,16 @@ pub fn claims(exp: &Experiment, stats: &Stats) -> Vec<Claim> {
                         format!("{a} forms the lattice faster than {b} ({at})"),
                         "converge_step",
                         format!(
-                            "convergence step {a} − {b}: Hodges–Lehmann {}; {a} earlier in {} of paired trials; \
-                             never converged: {a} {}, {b} {} of {} (each counted as step {}, after every converged \
-                             trial); \
-                             mean over the {both} trials where both converged {}",
-                            signed_words(s.hl, s.hl_ci, " steps"),
-                            percent(s.p_better()),
+                            "never converged: {a} {}, {b} {} of {} trials (each counted as step {}, after every \
+                             converged trial, so the effect below counts them too); convergence step {a} − {b}: \
+                             Hodges–Lehmann {}; {a} earlier in {} of paired trials; mean over the {both} trials where \
+                             both converged {}",
                             never(ca),
                             never(cb),
                             s.n,
                             2 * steps + 1,
+                            signed_words(s.hl, s.hl_ci, " steps"),
+                            percent(s.p_better()),
                             signed_words(mean, None, " steps"),
                         ),
                     )
@@ -244,6 +270,7 @@ pub fn claims(exp: &Experiment, stats: &Stats) -> Vec<Claim> {
                 }
                 .row(&s, h, v);
                 out.push(Claim {
+                    question: if faster { Question::Faster } else { Question::Closer },
                     statistic: statistic_words(&s, h, size),
                     claim,
                     measured,
@@ -297,6 +324,7 @@ pub fn claims(exp: &Experiment, stats: &Stats) -> Vec<Claim> {
                 })
                 .collect();
             out.push(Claim {
+                question: Question::Loss,
                 claim,
                 measured: format!(
                     "l_mean significantly higher at α = 0.5 for {worse} of {m} schemes{}",
@@ -317,21 +345,53 @@ pub fn claims(exp: &Experiment, stats: &Stats) -> Vec<Claim> {
             });
         }
     }
-    let cost = "EEF costs about what zero-order hold costs";
-    out.push(Claim {
-        claim: cost.into(),
-        measured: "see BENCHMARKS.md, Scheme cost (swarmplc bench --schemes)".into(),
-        statistic: "a benchmark, not part of this run".into(),
+    out.push(cost_claim(&layout, cost));
+    out
+}
+
+/// "EEF costs about what zero-order hold costs": the measured nanoseconds where there are some.
+fn cost_claim(layout: &Layout, cost: Option<&[SchemeCost]>) -> Claim {
+    let claim = "EEF costs about what zero-order hold costs";
+    let of = |s: Scheme| cost.and_then(|c| c.iter().find(|r| r.scheme == s));
+    let (measured, statistic, ratio) = match (of(Scheme::Eef), of(Scheme::Zoh)) {
+        (Some(e), Some(z)) => (
+            format!(
+                "eef {:.1} ns per concealment against zoh's {:.1} ns ({:.1}×); per arrival {:.1} against {:.1} ns; \
+                 {} against {} words of memory per link (cost.csv)",
+                e.ns_conceal,
+                z.ns_conceal,
+                e.ns_conceal / z.ns_conceal,
+                e.ns_arrival,
+                z.ns_arrival,
+                e.words_per_link,
+                z.words_per_link
+            ),
+            "swarmplc bench --schemes --accuracy on this folder: f32, one core, on the machine that ran it".to_string(),
+            Some(e.ns_conceal / z.ns_conceal),
+        ),
+        _ => (
+            "not measured for this folder: swarmplc bench --schemes --accuracy DIR measures it into cost.csv (the \
+             figures of BENCHMARKS.md, Scheme cost, are another machine's)"
+                .to_string(),
+            "a benchmark, not part of this run".to_string(),
+            None,
+        ),
+    };
+    Claim {
+        question: Question::Cost,
+        claim: claim.into(),
+        measured,
+        statistic,
         verdict: Verdict::Descriptive,
         rows: vec![ClaimRow {
-            claim: cost.into(),
+            claim: claim.into(),
             point: None,
             sweep: layout.sweep.iter().map(|k| (k.clone(), SweepValue::Text(String::new()))).collect(),
             alpha: None,
             metric: "cost".into(),
             a: "eef".into(),
             b: "zoh".into(),
-            estimate: None,
+            estimate: ratio,
             ci_low: None,
             ci_high: None,
             p_better: None,
@@ -339,6 +399,18 @@ pub fn claims(exp: &Experiment, stats: &Stats) -> Vec<Claim> {
             holm_p: None,
             verdict: Verdict::Descriptive.words().into(),
         }],
-    });
-    out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn p_values_below_the_approximations_reach_are_not_printed_as_numbers() {
+        assert_eq!(p_words(3.0e-164), "< 1e−10");
+        assert_eq!(p_words(0.0), "< 1e−10");
+        assert_eq!(p_words(2.5e-7), "2.5e−7");
+        assert_eq!(p_words(0.0123), "0.012");
+    }
 }

@@ -4,7 +4,7 @@
 
 use crate::model::outcome::TrialResult;
 use crate::model::plan::Plan;
-use crate::report::tables::{CellKey, CurveRow};
+use crate::report::tables::{write_header, write_rows, CellKey, CurveRow};
 
 /// Welford's running mean and sum of squared deviations, in f64. Serialised as
 /// [n, mean, m2]; JSON keeps f64 exactly (shortest round-trip text).
@@ -113,23 +113,26 @@ impl Curves {
         }
     }
 
-    /// The rows of `curves.csv`: cells in plan order (labelled by `keys`), steps 0..=S.
-    pub fn rows(&self, keys: &[CellKey]) -> Vec<CurveRow> {
-        let mut rows = Vec::new();
-        for (cell, curve) in keys.iter().zip(&self.cells) {
-            for (s, l) in curve.l.iter().enumerate() {
-                rows.push(CurveRow {
-                    cell: cell.clone(),
-                    step: s,
-                    trials: l.n,
-                    l_mean: l.mean(),
-                    l_sd: l.sd(),
-                    l_sem: l.sem(),
-                    est_err_mean: curve.est_err[s].mean(),
-                    form_err_mean: curve.form_err[s].mean(),
-                });
-            }
-        }
-        rows
+    /// The rows of cell `k` (labelled by `key`), steps 0..=S.
+    fn cell_rows(&self, k: usize, key: &CellKey) -> Vec<CurveRow> {
+        let curve = &self.cells[k];
+        let row = |(s, l): (usize, &Welford)| CurveRow {
+            cell: key.clone(),
+            step: s,
+            trials: l.n,
+            l_mean: l.mean(),
+            l_sd: l.sd(),
+            l_sem: l.sem(),
+            est_err_mean: curve.est_err[s].mean(),
+            form_err_mean: curve.form_err[s].mean(),
+        };
+        curve.l.iter().enumerate().map(row).collect()
+    }
+
+    /// Writes `curves.csv`, cells in plan order (labelled by `keys`), a cell at a time: the whole table of a sweep over hundreds of α
+    /// would be hundreds of MB in memory.
+    pub fn write(&self, w: &mut dyn std::io::Write, sweep: &[String], keys: &[CellKey]) -> anyhow::Result<()> {
+        write_header::<CurveRow, _>(w, sweep)?;
+        (0..keys.len()).try_for_each(|k| write_rows(w, &self.cell_rows(k, &keys[k])))
     }
 }

@@ -8,13 +8,16 @@
 //!   every (value, α).
 //!
 //! Panels per (point, α) are small multiples in one figure, a row per point, up to
-//! `MAX_PANELS`; beyond that each point gets its own figure.
+//! `MAX_PANELS`; beyond that each point gets its own figure. Past `MANY` α values (or points)
+//! they are drawn at `SHOWN` of them, evenly spread, which the caption names: every value is
+//! still an axis of the figures against α (or the swept key). A grid of fewer than four values
+//! is drawn as markers with interval bars, never as a line across what was not measured.
 
 use crate::model::real::fmt_num;
 use crate::model::scheme::Scheme;
 use crate::report::plot::{style_of, Figure, Panel, Series, YScale};
 use crate::report::summary::Stats;
-use crate::report::tables::{CurveRow, Describe, GroupKey, Layout, SummaryRow};
+use crate::report::tables::{CurveRow, Describe, GroupKey, Layout, PairRow, SummaryRow};
 use crate::report::Centre;
 use crate::spec::sweep::SweepValue;
 use crate::spec::Experiment;
@@ -27,7 +30,8 @@ pub struct Named {
 }
 
 impl Named {
-    /// A figure of the panels of `set`: its stem and title gain the set's point, if it has one.
+    /// A figure of the panels of `set`: its stem and title gain the set's point, if it has one,
+    /// and its caption the α or points it leaves out.
     fn of_set(
         exp: &Experiment,
         set: &Set,
@@ -41,12 +45,68 @@ impl Named {
         Named {
             stem: format!("{stem}{}", set.suffix),
             figure: Figure::grid(title, panels, columns(exp), note),
-            caption,
+            caption: caption + &thinned_words(exp),
         }
     }
 }
 
 const COLUMNS: usize = 3;
+
+/// More α values (or points) than this are not one panel each.
+const MANY: usize = 12;
+/// How many of them get a panel then.
+const SHOWN: usize = 6;
+
+/// Fewer x values than this make markers with bars rather than a line.
+const LINE_FROM: usize = 4;
+
+/// Indices of `n` values to draw one panel each: all up to `MANY`, else `SHOWN` evenly spread
+/// (first and last among them), with the indices `keep` asks for in place of their nearest.
+fn thin(n: usize, keep: &[usize]) -> Vec<usize> {
+    if n <= MANY {
+        return (0..n).collect();
+    }
+    let mut at: Vec<usize> = (0..SHOWN).map(|k| (k * (n - 1) + (SHOWN - 1) / 2) / (SHOWN - 1)).collect();
+    for &i in keep {
+        if !at.contains(&i) {
+            let nearest = (0..at.len()).min_by_key(|&k| at[k].abs_diff(i)).expect("SHOWN > 0");
+            at[nearest] = i;
+        }
+    }
+    at.sort_unstable();
+    at.dedup();
+    at
+}
+
+/// The α (indices) that get panels of their own: the paper's 0.2 and 0.5 among them.
+fn shown_alphas(exp: &Experiment) -> Vec<usize> {
+    let paper: Vec<usize> = (0..exp.alphas.len()).filter(|&i| paper_figure(exp.alphas[i]).is_some()).collect();
+    thin(exp.alphas.len(), &paper)
+}
+
+/// What a figure of panels at some α or points says it leaves out ("" when it shows all).
+fn thinned_words(exp: &Experiment) -> String {
+    let (alphas, points) = (shown_alphas(exp), thin(exp.points.len(), &[]));
+    let mut parts = Vec::new();
+    if alphas.len() < exp.alphas.len() {
+        let list: Vec<String> = alphas.iter().map(|&i| fmt_num(exp.alphas[i])).collect();
+        parts.push(format!(
+            "at {} of the {} α ({}; the figures against α show every one)",
+            alphas.len(),
+            exp.alphas.len(),
+            list.join(", ")
+        ));
+    }
+    if points.len() < exp.points.len() {
+        let list: Vec<String> = points.iter().map(|&p| point_words(exp, p)).collect();
+        parts.push(format!("at {} of the {} points ({})", points.len(), exp.points.len(), list.join("; ")));
+    }
+    if parts.is_empty() {
+        String::new()
+    } else {
+        format!(" Panels {}.", parts.join(" and "))
+    }
+}
 
 /// Panels of one figure at most, before it splits into one figure per point.
 const MAX_PANELS: usize = 30;
@@ -64,23 +124,26 @@ struct Set {
     groups: Vec<(usize, usize, GroupKey)>,
 }
 
-/// One set of every group, or, past `MAX_PANELS`, one set per point.
+/// One set of the groups shown, or, past `MAX_PANELS`, one set per point shown.
 fn sets(exp: &Experiment, layout: &Layout) -> Vec<Set> {
     let per_point = exp.alphas.len();
-    let of = |p: usize| (p * per_point..(p + 1) * per_point).map(move |g| (g, p, layout.groups[g].clone()));
-    if layout.groups.len() <= MAX_PANELS {
-        let groups = (0..exp.points.len()).flat_map(of).collect();
+    let (alphas, points) = (shown_alphas(exp), thin(exp.points.len(), &[]));
+    let of = |p: usize| alphas.iter().map(move |&a| (p * per_point + a, p, layout.groups[p * per_point + a].clone()));
+    if alphas.len() * points.len() <= MAX_PANELS {
+        let groups = points.iter().flat_map(|&p| of(p)).collect();
         return vec![Set { suffix: String::new(), words: String::new(), groups }];
     }
-    (0..exp.points.len())
+    points
+        .into_iter()
         .map(|p| Set { suffix: suffix(exp, p), words: point_words(exp, p), groups: of(p).collect() })
         .collect()
 }
 
-/// Panels to a row: one row per point where α has few values.
+/// Panels to a row: one row per point where α has few values shown.
 fn columns(exp: &Experiment) -> usize {
-    if exp.alphas.len() <= 5 {
-        exp.alphas.len()
+    let shown = shown_alphas(exp).len();
+    if shown <= 5 {
+        shown
     } else {
         COLUMNS
     }
@@ -138,13 +201,15 @@ fn l_alpha(exp: &Experiment, curves: &[CurveRow], set: &Set) -> Named {
         .groups
         .iter()
         .map(|(_, p, g)| {
+            // Against the time t = s·T: the steps of a dt sweep mean different times.
+            let dt = exp.points[*p].swarm.dt;
             let series = exp
                 .schemes
                 .iter()
                 .map(|&s| {
                     let rows: Vec<&CurveRow> =
                         curves.iter().filter(|r| GroupKey::of(&r.cell) == *g && r.cell.scheme == s).collect();
-                    let at = |r: &&CurveRow| (r.step as f64, r.l_mean.unwrap_or(nan), r.l_sem.unwrap_or(nan));
+                    let at = |r: &&CurveRow| (r.step as f64 * dt, r.l_mean.unwrap_or(nan), r.l_sem.unwrap_or(nan));
                     Series {
                         label: s.to_string(),
                         style: style_of(s),
@@ -154,10 +219,10 @@ fn l_alpha(exp: &Experiment, curves: &[CurveRow], set: &Set) -> Named {
                 })
                 .collect();
             // The axis is judged on the last nine tenths of the run, not the rise from 0.
-            let from = exp.points[*p].swarm.steps as f64 / 10.0;
+            let from = exp.points[*p].swarm.steps as f64 * dt / 10.0;
             Panel {
                 y: YScale::AutoFrom(from),
-                ..Panel::lines(l_alpha_title(exp, set, *p, g.alpha), "step", "l_α, mean over trials (d_u)", series)
+                ..Panel::lines(l_alpha_title(exp, set, *p, g.alpha), "t (s)", "l_α, mean over trials (d_u)", series)
             }
         })
         .collect();
@@ -170,16 +235,16 @@ fn l_alpha(exp: &Experiment, curves: &[CurveRow], set: &Set) -> Named {
         exp,
         set,
         "fig_l_alpha",
-        "l_α against step",
+        "l_α against time",
         panels,
         format!("Bands: 95 % interval of the mean over the {} trials (±1.96 SEM).", exp.trials),
         format!(
-            "l_α, the mean distance between the lossy swarm and its lossless twin (units of d_u), against the step, averaged \
-             over {} paired trials{}; one panel per {}, bands the 95 % interval of the mean (±1.96 standard errors). A log \
-             axis is used when the values span more than two decades.{beside}",
+            "l_α, the mean distance between the lossy swarm and its lossless twin (units of d_u), against the time t = sT in \
+             seconds (step s, sampling time T), averaged over {} paired trials{}; one panel per {}, bands the 95 % \
+             interval of the mean (±1.96 standard errors).{beside}",
             exp.trials,
             if words.is_empty() { String::new() } else { format!(" at {words}") },
-            if exp.sweep.is_empty() || !words.is_empty() { "α" } else { "point and α, a row per point" }
+            if exp.sweep.is_empty() || !words.is_empty() { "α" } else { "point and α, a row per point" },
         ),
     )
 }
@@ -223,16 +288,60 @@ fn split(r: &SummaryRow, vs: &Versus) -> (f64, String) {
 /// A value and its interval (low, high), any of them missing.
 type WithInterval = (Option<f64>, Option<f64>, Option<f64>);
 
-/// The panels against `vs`: one per combination of the other coordinates, each series a
-/// scheme through `value` with its interval as a band, each with its strip of the diverged
-/// fraction.
+/// The axis words of a swept key: its symbol and unit where it has them.
+fn key_words(key: &str) -> String {
+    match key {
+        "dt" => "T, sampling time (s)".into(),
+        "robots" => "n, robots".into(),
+        "noise" => "σ, sensor noise (d_u)".into(),
+        "burst" => "mean burst length (steps)".into(),
+        "range" | "spacing" | "init_side" | "min_separation" | "diverge_limit" => format!("{key} (d_u)"),
+        "duration" => "duration (s)".into(),
+        _ => key.into(),
+    }
+}
+
+/// Panels of a figure against a key, and what the caption says of them.
+struct Against {
+    panels: Vec<(Panel, Panel)>,
+    /// How many panels there would be before thinning.
+    of: usize,
+    /// The x axis is logarithmic, its values spanning this factor.
+    x_log: Option<f64>,
+    discrete: bool,
+}
+
+impl Against {
+    /// The caption's words on the x axis and the panels left out.
+    fn words(&self, x: &str) -> String {
+        let mut w = String::new();
+        if self.discrete {
+            w += &format!(" With fewer than {LINE_FROM} values of {x}, each is a marker with its interval as a bar.");
+        }
+        if let Some(f) = self.x_log {
+            w += &format!(" {x} is on a log axis: its values span a factor of {}.", fmt_num((f * 10.0).round() / 10.0));
+        }
+        if self.panels.len() < self.of {
+            w += &format!(
+                " {} of the {} panels are shown, evenly spread; summary.csv has every one.",
+                self.panels.len(),
+                self.of
+            );
+        }
+        w
+    }
+}
+
+/// The panels against `vs`: one per combination of the other coordinates (at most `MANY`),
+/// each series a scheme through `value` with its interval as a band (missing values break
+/// the line), each with its strip of the diverged fraction.
 fn against(
     exp: &Experiment,
     stats: &Stats,
     vs: &Versus,
     y_label: &str,
     value: &dyn Fn(&SummaryRow) -> WithInterval,
-) -> Vec<(Panel, Panel)> {
+) -> Against {
     let mut panels: Vec<(String, Vec<Series>, Vec<Series>)> = Vec::new();
     let empty = || -> Vec<Series> {
         exp.schemes
@@ -248,22 +357,28 @@ fn against(
         });
         let k = exp.schemes.iter().position(|&s| s == r.cell.scheme).expect("a scheme of the experiment");
         let (v, lo, hi) = value(r);
-        if let Some(v) = v {
-            panels[at].1[k].points.push((x, v));
-            if let (Some(lo), Some(hi)) = (lo, hi) {
-                panels[at].1[k].band.push((x, lo, hi));
-            }
+        panels[at].1[k].points.push((x, v.unwrap_or(f64::NAN)));
+        if let (Some(lo), Some(hi)) = (lo, hi) {
+            panels[at].1[k].band.push((x, lo, hi));
         }
         panels[at].2[k].points.push((x, r.diverged_fraction.unwrap_or(0.0)));
     }
-    let x_label = if vs.axis.is_none() { "α (loss probability)".to_string() } else { vs.name.clone() };
-    // A swept key on a geometric grid (dt = 0.025 … 0.4) reads on a log axis.
+    let x_label = if vs.axis.is_none() { "α, loss probability".to_string() } else { key_words(&vs.name) };
+    // A swept key over a factor of eight or more (dt = 0.025 … 0.3) reads on a log axis.
     let xs = stats.summary.iter().map(|r| split(r, vs).0);
     let (lo, hi) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
     let x_log = vs.axis.is_some() && lo > 0.0 && hi / lo >= 8.0;
-    panels
+    let mut distinct: Vec<f64> = stats.summary.iter().map(|r| split(r, vs).0).collect();
+    distinct.sort_by(f64::total_cmp);
+    distinct.dedup();
+    let discrete = distinct.len() < LINE_FROM;
+    let of = panels.len();
+    let keep = thin(of, &[]);
+    let panels = panels
         .into_iter()
-        .map(|(title, mut main, mut strip)| {
+        .enumerate()
+        .filter(|(i, _)| keep.contains(i))
+        .map(|(_, (title, mut main, mut strip))| {
             for s in main.iter_mut().chain(strip.iter_mut()) {
                 s.points.sort_by(|a, b| a.0.total_cmp(&b.0));
                 s.band.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -272,11 +387,13 @@ fn against(
                 y: YScale::Fixed(0.0, 1.0),
                 strip: true,
                 x_log,
-                ..Panel::lines("", &x_label, "diverged fraction", strip)
+                discrete,
+                ..Panel::lines("", &x_label, "diverged", strip)
             };
-            (Panel { x_log, ..Panel::lines(title, &x_label, y_label, main) }, strip)
+            (Panel { x_log, discrete, ..Panel::lines(title, &x_label, y_label, main) }, strip)
         })
-        .collect()
+        .collect();
+    Against { panels, of, x_log: x_log.then_some(hi / lo), discrete }
 }
 
 /// Rows of panels, `COLUMNS` wide, each row of panels followed by the row of their strips when
@@ -335,8 +452,9 @@ fn summaries(exp: &Experiment, stats: &Stats, centre: Centre) -> Vec<Named> {
          together for every scheme (paired, stratified)"
     );
     for vs in versus(exp) {
-        let l = against(exp, stats, &vs, &format!("l_mean, {short} over trials (d_u)"), &|r| centre.of(&r.l_mean));
+        let l = against(exp, stats, &vs, &format!("mean l_α (d_u), {short}"), &|r| centre.of(&r.l_mean));
         let x = if vs.axis.is_none() { "α".to_string() } else { vs.name.clone() };
+        let l_words = l.words(&x);
         // The strips only where some trial diverged: a row of flat zeros says less than a word.
         let diverged = stats.summary.iter().any(|r| r.diverged_fraction.is_some_and(|f| f > 0.0));
         let limit = fmt_num(exp.swarm.diverge_limit);
@@ -345,7 +463,7 @@ fn summaries(exp: &Experiment, stats: &Stats, centre: Centre) -> Vec<Named> {
                 format!("{bands} Strips: the fraction of trials that diverged."),
                 format!(
                     "beneath each panel the fraction of trials whose lossy swarm diverged (l_α beyond {limit} d_u, \
-                     MODEL.md §6), which the means include at their frozen values"
+                     docs/model.md §6), which the means include at their frozen values"
                 ),
             )
         } else {
@@ -353,26 +471,30 @@ fn summaries(exp: &Experiment, stats: &Stats, centre: Centre) -> Vec<Named> {
         };
         out.push(Named {
             stem: format!("fig_l_mean_vs_{}", vs.name),
-            figure: Figure { title: format!("l_mean against {x}: {}", exp.name), rows: rows_of(l, diverged), note },
+            figure: Figure {
+                title: format!("l_mean against {x}: {}", exp.name),
+                rows: rows_of(l.panels, diverged),
+                note,
+            },
             caption: format!(
                 "l_mean, the mean over steps 1 … S of l_α, against {x}: {} of {} paired trials; {band_words}; \
-                 {strips}. A log axis, where the values span more than two decades, cannot show zeros (α = 0 loses \
-                 nothing).",
+                 {strips}.{l_words}",
                 centre.words(),
                 exp.trials,
             ),
         });
-        let e = against(exp, stats, &vs, &format!("est_err, {short} over trials (d_u)"), &|r| centre.of(&r.est_err));
+        let e = against(exp, stats, &vs, &format!("estimation error (d_u), {short}"), &|r| centre.of(&r.est_err));
+        let e_words = e.words(&x);
         out.push(Named {
             stem: format!("fig_est_err_vs_{}", vs.name),
             figure: Figure {
                 title: format!("estimation error against {x}: {}", exp.name),
-                rows: rows_of(e, false),
+                rows: rows_of(e.panels, false),
                 note: bands.clone(),
             },
             caption: format!(
                 "est_err, the error |ĉ − p| of the concealed positions pooled over every lost packet of a trial, against \
-                 {x}: {} of the trials that lost one; {band_words}.",
+                 {x}: {} of the trials that lost one; {band_words}.{e_words}",
                 centre.words()
             ),
         });
@@ -455,7 +577,13 @@ fn profile(exp: &Experiment, stats: &Stats, set: &Set) -> Named {
 
 /// P(A better than B) in group g, from the pair (A, B) or (B, A) of `pairs.csv`.
 fn p_better(stats: &Stats, g: &GroupKey, a: Scheme, b: Scheme) -> Option<f64> {
-    stats.pairs.iter().filter(|r| r.group == *g).find_map(|r| {
+    let rows: Vec<&PairRow> = stats.pairs.iter().filter(|r| r.group == *g).collect();
+    p_better_in(&rows, a, b)
+}
+
+/// P(A better than B) among the pairs of one group.
+fn p_better_in(rows: &[&PairRow], a: Scheme, b: Scheme) -> Option<f64> {
+    rows.iter().find_map(|r| {
         if (r.a, r.b) == (a, b) {
             r.p_better
         } else if (r.a, r.b) == (b, a) {
@@ -490,27 +618,24 @@ fn improvement(exp: &Experiment, stats: &Stats, set: &Set) -> Named {
         "fig_improvement",
         "paired probability of improvement",
         panels,
-        "P(l_mean of A < l_mean of B) + ½ P(equal), paired by trial. Blue: the row's scheme is better; vermillion: worse.",
+        "P(l_mean of A < l_mean of B) + ½ P(equal), paired by trial. Blue ▲: the row's scheme is better; vermillion ▼: worse.",
         format!(
             "Paired probability of improvement: for each pair of schemes, the fraction of the {} paired trials in which \
              the row's scheme kept the swarm closer to its lossless twin than the column's did in the same trial (ties \
-             count half); paired, unlike rliable's probability of improvement over independent draws. 0.5 is no better \
-             than chance.",
+             count half); paired, unlike rliable's probability of improvement over independent draws. Blue and ▲ where \
+             the row's scheme is better, vermillion and ▼ where it is worse; 0.5 is no better than chance.",
             exp.trials
         ),
     )
 }
 
-/// The pairs a regime map shows: every pair up to six, else each scheme against the first
-/// (the experiment's baseline).
-fn map_pairs(schemes: &[Scheme]) -> Vec<(Scheme, Scheme)> {
-    let all: Vec<(Scheme, Scheme)> =
-        schemes.iter().enumerate().flat_map(|(i, &a)| schemes[i + 1..].iter().map(move |&b| (a, b))).collect();
-    if all.len() <= 6 {
-        all
-    } else {
-        schemes[1..].iter().map(|&b| (schemes[0], b)).collect()
+/// The pairs a regime map shows: those `[report] pairs` names, else every pair.
+fn map_pairs(exp: &Experiment) -> Vec<(Scheme, Scheme)> {
+    if !exp.report.pairs.is_empty() {
+        return exp.report.pairs.clone();
     }
+    let s = &exp.schemes;
+    s.iter().enumerate().flat_map(|(i, &a)| s[i + 1..].iter().map(move |&b| (a, b))).collect()
 }
 
 /// With exactly one swept key: per pair of schemes, P(A better than B) at every (value, α).
@@ -520,38 +645,52 @@ fn regime_map(exp: &Experiment, layout: &Layout, stats: &Stats) -> Option<Named>
         return None;
     }
     let key = axis.column();
-    let panels = map_pairs(&exp.schemes)
-        .into_iter()
-        .map(|(a, b)| {
-            let cells = layout
-                .groups
-                .iter()
-                .map(|g| {
-                    let row = g.sweep.first().map_or(String::new(), |(_, v)| format!("{key} {v}"));
-                    (row, format!("α {}", fmt_num(g.alpha)), p_better(stats, g, a, b).unwrap_or(0.5))
-                })
-                .collect();
-            Panel { cells, ..Panel::lines(format!("P({a} better than {b})"), "α", key, Vec::new()) }
+    let pairs = map_pairs(exp);
+    let mut cells: Vec<Vec<(String, String, f64)>> = vec![Vec::new(); pairs.len()];
+    for g in &layout.groups {
+        let rows: Vec<&PairRow> = stats.pairs.iter().filter(|r| r.group == *g).collect();
+        let row = g.sweep.first().map_or(String::new(), |(_, v)| format!("{key} {v}"));
+        for (k, &(a, b)) in pairs.iter().enumerate() {
+            cells[k].push((row.clone(), format!("α {}", fmt_num(g.alpha)), p_better_in(&rows, a, b).unwrap_or(0.5)));
+        }
+    }
+    let panels = pairs
+        .iter()
+        .zip(cells)
+        .map(|(&(a, b), cells)| Panel {
+            cells,
+            ..Panel::lines(format!("P({a} better than {b})"), "α", key, Vec::new())
         })
         .collect();
+    let which = if exp.report.pairs.is_empty() {
+        format!("every pair of schemes A, B ({} pairs)", pairs.len())
+    } else {
+        format!("each pair A, B that the experiment's [report] pairs names ({})", pairs.len())
+    };
     Some(Named {
         stem: format!("fig_regimes_{key}"),
         figure: Figure::grid(
             format!("where each scheme wins, {key} × α: {}", exp.name),
             panels,
             COLUMNS,
-            "P(l_mean of A < l_mean of B) + ½ P(equal), paired by trial. Blue: A is better; vermillion: B is.",
+            "P(l_mean of A < l_mean of B) + ½ P(equal), paired by trial. Blue ▲: A is better; vermillion ▼: B is.",
         ),
         caption: format!(
-            "Regime map: for each pair of schemes A, B, the paired probability of improvement, the fraction of trials in \
+            "Regime map: for {which}, the paired probability of improvement, the fraction of trials in \
              which A kept the swarm closer to its lossless twin than B in the same trial (ties count half), at every {key} (rows) and α (columns), over {} paired \
-             trials each. 0.5 is no better than chance; pairs.csv has the tests.",
+             trials each; blue and ▲ where A is better, vermillion and ▼ where B is (the signs read in greyscale). \
+             0.5 is no better than chance; pairs.csv has the tests.",
             exp.trials
         ),
     })
 }
 
-/// Every figure of the experiment.
+/// The groups whose curves the figures draw (the l_α panels'): all but past `MANY` α or points.
+pub fn drawn_groups(exp: &Experiment, layout: &Layout) -> Vec<GroupKey> {
+    sets(exp, layout).into_iter().flat_map(|s| s.groups.into_iter().map(|g| g.2)).collect()
+}
+
+/// Every figure of the experiment; `curves` needs the rows of `drawn_groups` only.
 pub fn figures(exp: &Experiment, curves: &[CurveRow], stats: &Stats, centre: Centre) -> Vec<Named> {
     let layout = Layout::of(exp);
     let sets = sets(exp, &layout);
@@ -564,5 +703,32 @@ pub fn figures(exp: &Experiment, curves: &[CurveRow], stats: &Stats, centre: Cen
             out.push(improvement(exp, stats, set));
         }
     }
+    for f in &mut out {
+        // The figure decides its one kind of y axis; the caption gives the reason for a log one.
+        if f.figure.y_log() {
+            f.caption += " The y axis is logarithmic because the values span more than two decades; it cannot show a \
+                          zero.";
+        }
+    }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn many_values_get_a_few_panels_spread_evenly_with_the_papers_alphas() {
+        assert_eq!(thin(5, &[]), [0, 1, 2, 3, 4]);
+        assert_eq!(thin(12, &[]).len(), 12);
+        assert_eq!(thin(500, &[]), [0, 100, 200, 299, 399, 499]);
+        // α = 0.2 and 0.5 of 0, 0.002, …, 0.998 are indices 100 and 250.
+        assert_eq!(thin(500, &[100, 250]), [0, 100, 200, 250, 399, 499]);
+        let alphas: Vec<String> = (0..500).map(|i| format!("{}", i as f64 * 0.002)).collect();
+        let exp = Experiment::parse(&format!("[channel]\nalpha = [{}]\n", alphas.join(", ")), "t", "t").unwrap();
+        let shown = shown_alphas(&exp);
+        assert_eq!(shown.len(), SHOWN);
+        assert!(shown.iter().any(|&i| exp.alphas[i] == 0.2) && shown.iter().any(|&i| exp.alphas[i] == 0.5));
+        assert!(thinned_words(&exp).contains("at 6 of the 500 α"));
+    }
 }

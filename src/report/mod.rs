@@ -3,6 +3,7 @@
 //! the page. Nothing here writes to disk: `build` returns the files, the run layer writes them.
 
 pub mod claims;
+pub mod cost;
 pub mod curves;
 pub mod figures;
 pub mod page;
@@ -14,13 +15,17 @@ pub mod tables;
 
 use crate::spec::Experiment;
 use anyhow::Result;
+use plot::Look;
 use std::ops::Range;
 use std::path::Path;
 use summary::Stats;
-use tables::{read_all, step_keys, write_table, ClaimRow, CurveRow, Layout, PairRow, Record, SummaryRow, TrialRow};
+use tables::{
+    read_each, step_keys, write_table, ClaimRow, CurveRow, GroupKey, Layout, PairRow, Record, SummaryRow, TrialRow,
+};
 
 /// The centre of the per-trial values that the α and sweep figures draw.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Centre {
     /// The interquartile mean: robust to the heavy tails of l_mean and est_err.
     #[default]
@@ -29,17 +34,46 @@ pub enum Centre {
     Mean,
 }
 
-/// How the statistics and figures are made.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// How the statistics and figures are made; the manifest records them, so that `report DIR`
+/// rebuilds what the run made unless told otherwise.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct ReportOptions {
     /// Bootstrap resamples of the intervals (0: none).
     pub bootstrap: usize,
     pub centre: Centre,
+    /// Figures sized for a screen or for a paper.
+    pub look: Look,
 }
 
 impl Default for ReportOptions {
     fn default() -> Self {
-        ReportOptions { bootstrap: summary::DEFAULT_BOOTSTRAP, centre: Centre::default() }
+        ReportOptions { bootstrap: summary::DEFAULT_BOOTSTRAP, centre: Centre::default(), look: Look::default() }
+    }
+}
+
+impl ReportOptions {
+    /// The defaults, with the figures the experiment file's `[report]` asks for.
+    pub fn of(exp: &Experiment) -> ReportOptions {
+        ReportOptions { look: exp.report.figures.unwrap_or_default(), ..ReportOptions::default() }
+    }
+}
+
+/// What a command line asks of the report, each choice overriding the folder's or file's own.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ReportChoices {
+    pub bootstrap: Option<usize>,
+    pub centre: Option<Centre>,
+    pub look: Option<Look>,
+}
+
+impl ReportChoices {
+    pub fn over(self, base: ReportOptions) -> ReportOptions {
+        ReportOptions {
+            bootstrap: self.bootstrap.unwrap_or(base.bootstrap),
+            centre: self.centre.unwrap_or(base.centre),
+            look: self.look.unwrap_or(base.look),
+        }
     }
 }
 
@@ -59,12 +93,27 @@ impl OutFile {
 
 /// The statistics (`summary.csv`, `pairs.csv`, `claims.csv`), the figures and `report.html` of the result
 /// folder `dir`, from its `trials.csv` (which holds the trials `trials`) and `curves.csv`.
-pub fn build(dir: &Path, exp: &Experiment, trials: Range<u64>, opts: ReportOptions) -> Result<Vec<OutFile>> {
+/// `say` hears each stage as it begins, for the progress a user sees.
+pub fn build(
+    dir: &Path,
+    exp: &Experiment,
+    trials: Range<u64>,
+    opts: ReportOptions,
+    say: &dyn Fn(&str),
+) -> Result<Vec<OutFile>> {
     let layout = Layout::of(exp);
+    say(&format!("statistics of {} cells, {} bootstrap resamples", layout.cells.len(), opts.bootstrap));
     let stats: Stats = summary::stats(&dir.join(TrialRow::FILE), exp, trials, opts.bootstrap)?;
-    let curves: Vec<CurveRow> =
-        read_all(&dir.join(CurveRow::FILE), &layout.sweep, step_keys(&layout.cells, &layout.steps))?;
-    let claims = claims::claims(exp, &stats);
+    // Every row is read and checked; only those the figures draw are kept.
+    let drawn = figures::drawn_groups(exp, &layout);
+    let mut curves: Vec<CurveRow> = Vec::new();
+    read_each(&dir.join(CurveRow::FILE), &layout.sweep, step_keys(&layout.cells, &layout.steps), |r: CurveRow| {
+        if drawn.contains(&GroupKey::of(&r.cell)) {
+            curves.push(r);
+        }
+        Ok(())
+    })?;
+    let claims = claims::claims(exp, &stats, cost::read(dir)?.as_deref());
     let claim_rows: Vec<&ClaimRow> = claims.iter().flat_map(|c| &c.rows).collect();
     let mut files = vec![
         OutFile::table::<SummaryRow>(&layout.sweep, &stats.summary)?,
@@ -72,17 +121,23 @@ pub fn build(dir: &Path, exp: &Experiment, trials: Range<u64>, opts: ReportOptio
         OutFile::table::<ClaimRow>(&layout.sweep, claim_rows)?,
     ];
     let figures = figures::figures(exp, &curves, &stats, opts.centre);
-    files.extend(figure_files(&figures)?);
+    for (k, f) in figures.iter().enumerate() {
+        say(&format!("figure {} of {}: {}", k + 1, figures.len(), f.stem));
+        files.extend(figure_files(std::slice::from_ref(f), opts.look)?);
+    }
     files.push(OutFile { name: "report.html".into(), bytes: page::page(exp, &stats, &claims, &figures).into_bytes() });
     Ok(files)
 }
 
 /// Each figure as SVG, PNG and PDF.
-pub fn figure_files(figures: &[figures::Named]) -> Result<Vec<OutFile>> {
+pub fn figure_files(figures: &[figures::Named], look: Look) -> Result<Vec<OutFile>> {
     let mut files = Vec::new();
     for f in figures {
-        let svg = f.figure.svg();
-        files.push(OutFile { name: format!("{}.png", f.stem), bytes: render::png(&svg)? });
+        let svg = f.figure.svg(look);
+        files.push(OutFile {
+            name: format!("{}.png", f.stem),
+            bytes: render::png(&svg, look.png_scale(), look.png_dpi())?,
+        });
         files.push(OutFile { name: format!("{}.pdf", f.stem), bytes: render::pdf(&svg)? });
         files.push(OutFile { name: format!("{}.svg", f.stem), bytes: svg.into_bytes() });
     }

@@ -1,10 +1,12 @@
-//! `report.html`: one page over the result folder, readable offline: the experiment in words,
-//! the paper's claims against the measurements, the figures (the folder's own SVG files, with
-//! their PNG and PDF copies), and the summary and paired comparisons in compact tables. Every
-//! string from the experiment is escaped by the template (maud).
+//! `report.html`: one page over the result folder, readable offline and in a minute: the
+//! experiment in words, a summary (the best scheme per α and point, and how the paper's claims
+//! fared), the figures (the folder's own SVG files, with their PNG and PDF copies), the claims
+//! grouped by the question they answer, and the summary and paired comparisons in compact
+//! tables. Every string from the experiment is escaped by the template (maud).
 
+use crate::model::params::ChannelModel;
 use crate::model::real::fmt_num;
-use crate::report::claims::{p_words, Claim, Verdict};
+use crate::report::claims::{p_words, Claim, Question, Verdict};
 use crate::report::figures::Named;
 use crate::report::summary::Stats;
 use crate::report::tables::Describe;
@@ -72,20 +74,51 @@ fn described(exp: &Experiment) -> String {
             text
         }
     };
+    let c = &exp.channel;
+    let swept = |key: &str| exp.sweep.iter().any(|a| a.key == format!("channel.{key}"));
+    let channel = match (c.model, c.burst) {
+        (ChannelModel::GilbertElliott, Some(b)) => format!(
+            "packets are lost in bursts by a Gilbert–Elliott channel (per link a two-state Markov chain whose Bad \
+             state loses every packet), with mean loss α ∈ {{{}}} and {}",
+            list(exp.alphas.iter().map(|&a| fmt_num(a)).collect()),
+            if swept("burst") {
+                "the mean burst length swept".into()
+            } else {
+                format!("mean burst length {} steps", fmt_num(b))
+            }
+        ),
+        _ if swept("model") => format!(
+            "the loss model is swept (Bernoulli and Gilbert–Elliott), with mean loss α ∈ {{{}}}",
+            list(exp.alphas.iter().map(|&a| fmt_num(a)).collect())
+        ),
+        _ => format!(
+            "packets are lost independently (a Bernoulli channel) with probability α ∈ {{{}}}",
+            list(exp.alphas.iter().map(|&a| fmt_num(a)).collect())
+        ),
+    };
+    let noise = if swept("noise") {
+        " and the sensor noise is swept".to_string()
+    } else if c.noise > 0.0 {
+        format!(", and what arrives carries Gaussian sensor noise of σ = {} d_u", fmt_num(c.noise))
+    } else {
+        String::new()
+    };
     format!(
-        "{} paired trials (seed {}) of a swarm of {} over {} of {}, with {} and {}, in the {}; packets are lost with \
-         probability α ∈ {{{}}}; schemes: {}.{sweep} Every scheme and α of a trial starts from the same positions, and every \
+        "{} paired trials (seed {}) of a swarm of {} over {} of {}, with {} and {}, in the {}; {channel}{noise}; \
+         schemes: {}.{sweep} Every scheme and α of a trial starts from the same positions, and every \
          scheme at one α sees the same losses (nested across α under the Bernoulli channel, not under bursts of loss), \
          so every comparison below is paired by trial.",
         exp.trials,
         exp.seed,
         or_swept("robots", format!("{} robots", s.robots)),
-        or_swept("steps", format!("{} steps", s.steps)),
+        match s.duration {
+            Some(d) => or_swept("duration", format!("{} s of simulated time (steps = duration / T)", fmt_num(d))),
+            None => or_swept("steps", format!("{} steps", s.steps)),
+        },
         or_swept("dt", format!("T = {} s", fmt_num(s.dt))),
         or_swept("gain_distance", format!("gain a = {} per second", fmt_num(s.gain_distance))),
         or_swept("gain_angle", format!("gain k = {} per second", fmt_num(s.gain_angle))),
         or_swept("frame", format!("{} frame", s.frame.name())),
-        list(exp.alphas.iter().map(|&a| fmt_num(a)).collect()),
         list(exp.schemes.iter().map(|s| s.to_string()).collect()),
     )
 }
@@ -142,6 +175,81 @@ fn pairs_table(exp: &Experiment, stats: &Stats) -> Markup {
     }
 }
 
+/// Supported, contradicted and undecided among `claims` (the descriptive ones not counted).
+fn tally<'a>(claims: impl Iterator<Item = &'a Claim>) -> (usize, usize, usize) {
+    claims.fold((0, 0, 0), |(s, c, u), claim| match claim.verdict {
+        Verdict::Supported => (s + 1, c, u),
+        Verdict::Contradicted => (s, c + 1, u),
+        Verdict::NoDifference => (s, c, u + 1),
+        Verdict::Descriptive => (s, c, u),
+    })
+}
+
+fn tally_words((s, c, u): (usize, usize, usize)) -> String {
+    format!("{s} supported, {c} contradicted, {u} without a significant difference")
+}
+
+/// The summary a reader sees first: per point and α the scheme of lowest l_mean IQM with its
+/// interval and the runner-up, and how the claims at that point and α came out.
+fn glance(exp: &Experiment, stats: &Stats, claims: &[Claim]) -> Markup {
+    let groups: Vec<&crate::report::tables::SummaryRow> = stats.summary.iter().filter(|r| r.rank == 1).collect();
+    let by_rank = |r: &crate::report::tables::SummaryRow, k: usize| {
+        stats.summary.iter().find(|o| o.cell.sweep == r.cell.sweep && o.cell.alpha == r.cell.alpha && o.rank == k)
+    };
+    let at = |claim: &Claim, r: &crate::report::tables::SummaryRow| {
+        claim.rows.iter().any(|row| row.sweep == r.cell.sweep && row.alpha == Some(r.cell.alpha))
+    };
+    let iqm = |d: &Describe| with_interval(d.iqm, d.iqm_ci_low, d.iqm_ci_high);
+    html! {
+        p {
+            b { "The paper's claims, tested here: " } (tally_words(tally(claims.iter()))) "."
+            @if exp.schemes.len() > 1 {
+                " The table gives, for each " (if exp.sweep.is_empty() { "α" } else { "point and α" })
+                ", the scheme whose trials kept l_mean lowest by IQM (the mean of the middle half of the trials) with its                  95 % bootstrap interval, and the next one; overlapping intervals are not a test (the claims and pairs.csv are)."
+            }
+        }
+        (folded(groups.len(), html! {
+            div.scroll { table {
+                tr {
+                    @for a in &exp.sweep { th { (a.column()) } }
+                    th { "α" } th { "lowest l_mean, IQM [95 % CI]" } th { "next" } th { "claims here" }
+                }
+                @for r in &groups {
+                    tr {
+                        (sweep_cells(&r.cell.sweep))
+                        td.n { (fmt_num(r.cell.alpha)) }
+                        td.t { (r.cell.scheme.to_string()) " " (iqm(&r.l_mean)) }
+                        td.t { @if let Some(n) = by_rank(r, 2) { (n.cell.scheme.to_string()) " " (iqm(&n.l_mean)) } @else { "–" } }
+                        td.t { (tally_words(tally(claims.iter().filter(|c| at(c, r))))) }
+                    }
+                }
+            } }
+        }))
+    }
+}
+
+/// The claims, a table per question.
+fn claims_tables(claims: &[Claim]) -> Markup {
+    html! {
+        @for q in Question::ALL {
+            @let these: Vec<&Claim> = claims.iter().filter(|c| c.question == q).collect();
+            @if !these.is_empty() {
+                h3 { (q.words()) }
+                p.muted { (tally_words(tally(these.iter().copied()))) "." }
+                (folded(these.len(), html! {
+                    div.scroll { table {
+                        tr { th { "claim of the paper" } th { "measured" } th { "statistic" } th { "verdict" } }
+                        @for c in &these {
+                            @let class = match c.verdict { Verdict::Supported => "supported", Verdict::Contradicted => "contradicted", _ => "" };
+                            tr { td.t { (c.claim) } td.t { (c.measured) } td.t { (c.statistic) } td class={ "t " (class) } { (c.verdict.words()) } }
+                        }
+                    } }
+                }))
+            }
+        }
+    }
+}
+
 /// Numbered figure `k` with its caption and its files.
 fn figure(k: usize, f: &Named) -> Markup {
     html! {
@@ -186,23 +294,10 @@ pub fn page(exp: &Experiment, stats: &Stats, claims: &[Claim], figures: &[Named]
                 p {
                     "l_α is the mean distance between the lossy swarm and its lossless twin, in units of the spacing d_u; \
                      l_mean is its mean over the steps of a trial. A trial whose l_α passes "
-                    (fmt_num(exp.swarm.diverge_limit)) " d_u diverged and is frozen (MODEL.md §6); the statistics include it."
+                    (fmt_num(exp.swarm.diverge_limit)) " d_u diverged and is frozen (docs/model.md §6); the statistics include it."
                 }
-                h2 { "The paper's claims against this experiment" }
-                p.muted {
-                    "Each claim is a family of paired Wilcoxon signed-rank tests on A − B, Holm-adjusted within the family. \
-                     A verdict of supported or contradicted needs an adjusted p below 0.05 and takes its direction from the \
-                     test itself (the sign of the rank-biserial r); otherwise there is no significant difference. The effect \
-                     is the Hodges–Lehmann estimate of the paired difference with its 95 % interval; the mean is descriptive. \
-                     Every row: claims.csv."
-                }
-                div.scroll { table {
-                    tr { th { "claim of the paper" } th { "measured" } th { "statistic" } th { "verdict" } }
-                    @for c in claims {
-                        @let class = match c.verdict { Verdict::Supported => "supported", Verdict::Contradicted => "contradicted", _ => "" };
-                        tr { td.t { (c.claim) } td.t { (c.measured) } td.t { (c.statistic) } td class={ "t " (class) } { (c.verdict.words()) } }
-                    }
-                } }
+                h2 { "Summary" }
+                (glance(exp, stats, claims))
                 h2 { "Figures" }
                 @for (k, f) in main.iter().enumerate() { (figure(k + 1, f)) }
                 @if !detail.is_empty() {
@@ -214,7 +309,16 @@ pub fn page(exp: &Experiment, stats: &Stats, claims: &[Claim], figures: &[Named]
                         @for (k, f) in detail.iter().enumerate() { (figure(main.len() + k + 1, f)) }
                     }
                 }
-                h2 { "Summary" }
+                h2 { "The paper's claims against this experiment" }
+                p.muted {
+                    "Each claim is a family of paired Wilcoxon signed-rank tests on A − B, Holm-adjusted within the family. \
+                     A verdict of supported or contradicted needs an adjusted p below 0.05 and takes its direction from the \
+                     test itself (the sign of the rank-biserial r); otherwise there is no significant difference. The effect \
+                     is the Hodges–Lehmann estimate of the paired difference with its 95 % interval; the mean is descriptive. \
+                     p-values below 1e−10 are shown only as that. Every row: claims.csv."
+                }
+                (claims_tables(claims))
+                h2 { "Every cell" }
                 p.muted { "Per cell over " (exp.trials) " trials; intervals are 95 % percentile bootstraps. Every column: summary.csv." }
                 (folded(stats.summary.len(), summary_table(exp, stats)))
                 h2 { "Paired comparisons" }

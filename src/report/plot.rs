@@ -7,6 +7,9 @@
 //! Text is measured with DejaVu Sans, which the binary carries (`render` draws with it too).
 
 use crate::model::scheme::Scheme;
+pub use crate::spec::report::Look;
+use plotters::coord::cartesian::Cartesian2d;
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -77,7 +80,8 @@ pub fn style_of(s: Scheme) -> Style {
     Style { colour, dash, marker }
 }
 
-/// One line: points (x, y) and optionally a band (x, low, high) beneath it.
+/// One line: points (x, y) and optionally a band (x, low, high) beneath it. A point whose y is
+/// not finite was not measured: the line and band stop there and resume after it.
 #[derive(Clone, Debug)]
 pub struct Series {
     pub label: String,
@@ -114,6 +118,9 @@ pub struct Panel {
     pub strip: bool,
     /// Points, each named beside it, within a padded frame: no lines, no names at the end.
     pub scatter: bool,
+    /// Too few x values for a line to mean anything: markers with their intervals as bars,
+    /// side by side, within a padded frame.
+    pub discrete: bool,
 }
 
 impl Panel {
@@ -128,24 +135,135 @@ impl Panel {
             cells: Vec::new(),
             strip: false,
             scatter: false,
+            discrete: false,
         }
+    }
+
+    /// A y axis that scales itself (not a fixed range, not a heat map or strip).
+    fn scales_itself(&self) -> bool {
+        self.cells.is_empty() && !self.strip && !matches!(self.y, YScale::Fixed(..))
     }
 }
 
 /// Rows of panels with a shared legend and a note under it. A row of strips is shorter.
 #[derive(Clone, Debug)]
 pub struct Figure {
+    /// Drawn on screen only: in a paper the caption carries it.
     pub title: String,
     pub rows: Vec<Vec<Panel>>,
-    /// What the bands are, or other text the legend needs ("" for none).
+    /// What the bands are, or other text the legend needs ("" for none; screen only).
     pub note: String,
 }
 
-const PANEL_W: u32 = 460;
-const PANEL_H: u32 = 330;
-const STRIP_H: u32 = 150;
-const LEGEND_W: u32 = 190;
-const TITLE_H: u32 = 36;
+/// What a piece of text is, for its size.
+#[derive(Clone, Copy)]
+enum Text {
+    Tick,
+    Axis,
+    PanelTitle,
+    Title,
+    Legend,
+    Note,
+}
+
+/// A paper figure's width at most (7.16 in, an IEEE page's two columns).
+pub const PAPER_MAX_W: u32 = 516;
+/// One IEEE column (3.5 in).
+pub const PAPER_PANEL_W: u32 = 252;
+
+impl Look {
+    /// Text size as plotters takes it: a whole number, of which its SVG writes a font-size of
+    /// size / 1.24 (so a paper's 7 pt is 9: 7.26 pt).
+    fn font(self, t: Text) -> f64 {
+        let pt = match (self, t) {
+            (Look::Screen, Text::Tick) => return 12.0,
+            (Look::Screen, Text::Axis | Text::Legend) => return 13.0,
+            (Look::Screen, Text::PanelTitle) => return 15.0,
+            (Look::Screen, Text::Title) => return 17.0,
+            (Look::Screen, Text::Note) => return 11.0,
+            (Look::Paper, Text::Tick | Text::Note) => 7.0,
+            (Look::Paper, Text::Axis | Text::PanelTitle | Text::Legend) => 8.0,
+            (Look::Paper, Text::Title) => 9.0,
+        };
+        (pt * 1.24f64).ceil()
+    }
+
+    fn style(self, t: Text, colour: &RGBColor) -> TextStyle<'static> {
+        (FONT, self.font(t)).into_font().color(colour)
+    }
+
+    /// A length given in screen pixels, in this look's units.
+    fn len(self, px: i32) -> i32 {
+        match self {
+            Look::Screen => px,
+            Look::Paper => ((px as f64 * 0.6).round() as i32).max(1),
+        }
+    }
+
+    /// A main panel's width and height in a figure `cols` panels wide.
+    fn panel(self, cols: u32) -> (u32, u32) {
+        match self {
+            Look::Screen => (460, 330),
+            Look::Paper => {
+                let w = if cols <= 1 { PAPER_PANEL_W } else { PAPER_PANEL_W.min(PAPER_MAX_W / cols) };
+                (w, ((w as f64 * 0.72) as u32).max(140))
+            }
+        }
+    }
+
+    fn strip_h(self) -> u32 {
+        match self {
+            Look::Screen => 150,
+            Look::Paper => 72,
+        }
+    }
+
+    /// Room beside the panels for the legend (on paper it goes beneath them).
+    fn legend_w(self) -> u32 {
+        match self {
+            Look::Screen => 190,
+            Look::Paper => 0,
+        }
+    }
+
+    fn title_h(self) -> u32 {
+        match self {
+            Look::Screen => 36,
+            Look::Paper => 0,
+        }
+    }
+
+    fn line_w(self) -> u32 {
+        match self {
+            Look::Screen => 2,
+            Look::Paper => 1,
+        }
+    }
+
+    /// Pixels per unit of the PNG copy: twice the screen's pixels, 300 dpi of the paper's points.
+    pub fn png_scale(self) -> f32 {
+        match self {
+            Look::Screen => 2.0,
+            Look::Paper => 300.0 / 72.0,
+        }
+    }
+
+    /// The PNG copy's dots per inch, recorded in the file (none for a screen figure).
+    pub fn png_dpi(self) -> Option<u32> {
+        match self {
+            Look::Screen => None,
+            Look::Paper => Some(300),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Look::Screen => "screen",
+            Look::Paper => "paper",
+        }
+    }
+}
+
 const FONT: &str = "sans-serif";
 
 /// A tick label: plain digits where they stay short, else a mantissa and exponent.
@@ -176,21 +294,33 @@ struct Axis {
     hi: f64,
 }
 
+/// Positive finite values' (min, max); (inf, 0) when there are none.
+fn positive_span(vs: impl Iterator<Item = f64>) -> (f64, f64) {
+    vs.filter(|v| v.is_finite() && *v > 0.0).fold((f64::INFINITY, 0.0f64), |(a, b), v| (a.min(v), b.max(v)))
+}
+
 impl Axis {
-    /// From (x, y) pairs.
-    fn of(values: impl Iterator<Item = (f64, f64)> + Clone, scale: YScale) -> Axis {
+    /// Whether (x, y) pairs call for a log axis under `scale`: positive values over more than
+    /// two decades.
+    fn wants_log(values: impl Iterator<Item = (f64, f64)>, scale: YScale) -> bool {
         let from = match scale {
-            YScale::Fixed(lo, hi) => return Axis { log: false, lo, hi },
+            YScale::Fixed(..) => return false,
             YScale::Auto => f64::NEG_INFINITY,
             YScale::AutoFrom(x) => x,
         };
-        let span = |vs: &mut dyn Iterator<Item = f64>| {
-            vs.filter(|v| v.is_finite() && *v > 0.0).fold((f64::INFINITY, 0.0f64), |(a, b), v| (a.min(v), b.max(v)))
-        };
-        let (judged_min, judged_max) = span(&mut values.clone().filter(|q| q.0 >= from).map(|q| q.1));
-        if judged_max > 0.0 && judged_max / judged_min > 100.0 {
-            let (min_pos, max_pos) = span(&mut values.clone().map(|q| q.1));
-            return Axis { log: true, lo: min_pos.log10().floor(), hi: max_pos.log10().ceil() };
+        let (lo, hi) = positive_span(values.filter(|q| q.0 >= from).map(|q| q.1));
+        hi > 0.0 && hi / lo > 100.0
+    }
+
+    /// From (x, y) pairs, logarithmic where `log` says (and some value is positive).
+    fn of(values: impl Iterator<Item = (f64, f64)> + Clone, scale: YScale, log: bool) -> Axis {
+        if let YScale::Fixed(lo, hi) = scale {
+            return Axis { log: false, lo, hi };
+        }
+        let (min_pos, max_pos) = positive_span(values.clone().map(|q| q.1));
+        if log && max_pos > 0.0 {
+            let (lo, hi) = (min_pos.log10().floor(), max_pos.log10().ceil());
+            return Axis { log: true, lo, hi: if hi > lo { hi } else { lo + 1.0 } };
         }
         let values = values.map(|q| q.1);
         let (lo, hi) =
@@ -234,18 +364,22 @@ impl Axis {
         }
     }
 
-    /// Width of the widest tick label, in pixels (12 px text).
-    fn label_width(&self) -> u32 {
+    /// Width of the widest tick label, in the look's units.
+    fn label_width(&self, look: Look) -> u32 {
         let samples = [self.lo, self.hi, (self.lo + self.hi) / 2.0, self.lo + (self.hi - self.lo) * 0.1];
-        let chars =
-            samples.iter().map(|&v| if self.log { self.label(v.round()) } else { tick(v) }.chars().count()).max();
-        chars.unwrap_or(2) as u32 * 8 + 12
+        let labels = samples.iter().map(|&v| if self.log { self.label(v.round()) } else { tick(v) });
+        labels.map(|l| text_width(look, Text::Tick, &l)).max().unwrap_or(10) + look.len(12) as u32
     }
 }
 
-fn shape(m: Marker, c: (i32, i32)) -> Vec<(i32, i32)> {
+/// The width of `s` in the carried font at the size of `t`.
+fn text_width(look: Look, t: Text, s: &str) -> u32 {
+    let font = (FONT, look.font(t)).into_font();
+    font.box_size(s).map(|b| b.0).unwrap_or(s.chars().count() as u32 * look.font(t) as u32 / 2)
+}
+
+fn shape(m: Marker, c: (i32, i32), r: i32) -> Vec<(i32, i32)> {
     let (x, y) = c;
-    let r = 4;
     match m {
         Marker::Square => vec![(x - r, y - r), (x + r, y - r), (x + r, y + r), (x - r, y + r)],
         Marker::Triangle => vec![(x, y - r - 1), (x + r + 1, y + r), (x - r - 1, y + r)],
@@ -254,7 +388,7 @@ fn shape(m: Marker, c: (i32, i32)) -> Vec<(i32, i32)> {
         Marker::Star => (0..10)
             .map(|k| {
                 let a = std::f64::consts::PI * (k as f64 / 5.0 - 0.5);
-                let rr = if k % 2 == 0 { r as f64 + 1.5 } else { 2.0 };
+                let rr = if k % 2 == 0 { r as f64 + 1.5 } else { r as f64 / 2.0 };
                 (x + (rr * a.cos()).round() as i32, y + (rr * a.sin()).round() as i32)
             })
             .collect(),
@@ -263,10 +397,10 @@ fn shape(m: Marker, c: (i32, i32)) -> Vec<(i32, i32)> {
 }
 
 /// Draws a marker at pixel `c` on `area`.
-fn marker(area: &Area, m: Marker, c: (i32, i32), colour: RGBColor) -> Fallible {
+fn marker(area: &Area, look: Look, m: Marker, c: (i32, i32), colour: RGBColor) -> Fallible {
     let (x, y) = c;
-    let r = 4;
-    let stroke = ShapeStyle::from(&colour).stroke_width(2);
+    let r = look.len(4);
+    let stroke = ShapeStyle::from(&colour).stroke_width(look.line_w());
     match m {
         Marker::Circle => area.draw(&Circle::new(c, r, colour.filled()))?,
         Marker::Cross => {
@@ -277,19 +411,21 @@ fn marker(area: &Area, m: Marker, c: (i32, i32), colour: RGBColor) -> Fallible {
             area.draw(&PathElement::new(vec![(x - r - 1, y), (x + r + 1, y)], stroke))?;
             area.draw(&PathElement::new(vec![(x, y - r - 1), (x, y + r + 1)], stroke))?;
         }
-        _ => area.draw(&Polygon::new(shape(m, c), colour.filled()))?,
+        _ => area.draw(&Polygon::new(shape(m, c, r), colour.filled()))?,
     }
     Ok(())
 }
 
 /// Draws a line through pixel points in a style (dashes are cut along the path).
-fn line(area: &Area, pts: &[(i32, i32)], style: &Style, width: u32) -> Fallible {
-    let stroke = ShapeStyle::from(&style.colour).stroke_width(width);
+fn line(area: &Area, look: Look, pts: &[(i32, i32)], style: &Style) -> Fallible {
+    let stroke = ShapeStyle::from(&style.colour).stroke_width(look.line_w());
     let (on, off) = match style.dash {
         Dash::Solid => return Ok(area.draw(&PathElement::new(pts.to_vec(), stroke))?),
         Dash::Dashed => (9.0, 5.0),
         Dash::Dotted => (2.5, 4.0),
     };
+    let k = look.len(100) as f64 / 100.0;
+    let (on, off) = (on * k, off * k);
     // Walk the path and draw the "on" stretches.
     let (mut drawing, mut left, mut seg) = (true, on, vec![pts[0]]);
     for w in pts.windows(2) {
@@ -334,28 +470,49 @@ fn spread(ys: &mut [(i32, usize)], gap: i32, max: i32) {
     }
 }
 
-fn draw_heat(area: &Area, p: &Panel) -> Fallible {
-    let rows: Vec<&String> = p.cells.iter().map(|c| &c.0).fold(Vec::new(), |mut v, r| {
+/// The distinct values of `items` in first-seen order.
+fn distinct<'a>(items: impl Iterator<Item = &'a String>) -> Vec<&'a String> {
+    items.fold(Vec::new(), |mut v, r| {
         if !v.contains(&r) {
             v.push(r);
         }
         v
-    });
-    let cols: Vec<&String> = p.cells.iter().map(|c| &c.1).fold(Vec::new(), |mut v, r| {
-        if !v.contains(&r) {
-            v.push(r);
-        }
-        v
-    });
+    })
+}
+
+/// The sign a heat map cell shows beside its colour, so that the direction reads in greyscale
+/// too: ▲ where the row's scheme is better (P > 0.5), ▼ where worse, none at 0.50.
+pub fn direction(v: f64) -> &'static str {
+    if v >= 0.505 {
+        "▲"
+    } else if v <= 0.495 {
+        "▼"
+    } else {
+        ""
+    }
+}
+
+fn draw_heat(area: &Area, look: Look, p: &Panel) -> Fallible {
+    let rows = distinct(p.cells.iter().map(|c| &c.0));
+    let cols = distinct(p.cells.iter().map(|c| &c.1));
     let (w, h) = area.dim_in_pixel();
-    let (left, top, bottom) = (70i32, 34i32, 48i32);
-    let cw = (w as i32 - left - 10) / cols.len().max(1) as i32;
-    let ch = (h as i32 - top - bottom) / rows.len().max(1) as i32;
+    let left = rows.iter().map(|r| text_width(look, Text::Tick, r)).max().unwrap_or(0) as i32 + look.len(12);
+    // The title, the y label beneath it, the cells, their column labels, the x label.
+    let label_y = look.len(6) + look.font(Text::PanelTitle) as i32 + look.len(3);
+    let top = label_y + look.font(Text::Axis) as i32 + look.len(6);
+    let bottom = look.font(Text::Tick) as i32 + look.font(Text::Axis) as i32 + look.len(16);
+    let cw = ((w as i32 - left - look.len(10)) / cols.len().max(1) as i32).max(1);
+    let ch = ((h as i32 - top - bottom) / rows.len().max(1) as i32).max(1);
+    let gap = if cw > 6 && ch > 6 { look.len(2) } else { 0 };
+    let centred = |t: Text, colour: &RGBColor| look.style(t, colour).pos(Pos::new(HPos::Center, VPos::Center));
     area.draw_text(
         &p.title,
-        &(FONT, 15).into_font().color(&BLACK).pos(Pos::new(HPos::Center, VPos::Top)),
-        (w as i32 / 2, 6),
+        &look.style(Text::PanelTitle, &BLACK).pos(Pos::new(HPos::Center, VPos::Top)),
+        (w as i32 / 2, look.len(6)),
     )?;
+    // A number fits where a cell is wide enough for "0.00▲"; the sign alone in smaller cells.
+    let tick_w = text_width(look, Text::Tick, "0.00▲") as i32;
+    let tick_h = look.font(Text::Tick) as i32;
     for (r, c, v) in &p.cells {
         let (i, j) = (
             rows.iter().position(|x| x == &r).unwrap_or(0) as i32,
@@ -370,100 +527,136 @@ fn draw_heat(area: &Area, p: &Panel) -> Fallible {
         } else {
             RGBColor(mix(255, 213, -t), mix(255, 94, -t), mix(255, 0, -t))
         };
-        area.draw(&Rectangle::new([(x0, y0), (x0 + cw - 2, y0 + ch - 2)], colour.filled()))?;
+        area.draw(&Rectangle::new([(x0, y0), (x0 + cw - gap, y0 + ch - gap)], colour.filled()))?;
         let ink = if t.abs() > 0.6 { WHITE } else { BLACK };
-        let text = if r == c { "·".into() } else { format!("{v:.2}") };
-        area.draw_text(
-            &text,
-            &(FONT, 12).into_font().color(&ink).pos(Pos::new(HPos::Center, VPos::Center)),
-            (x0 + cw / 2, y0 + ch / 2),
-        )?;
+        let text = if r == c {
+            "·".to_string()
+        } else if cw >= tick_w + 2 && ch >= tick_h {
+            format!("{v:.2}{}", direction(*v))
+        } else if cw >= tick_h && ch >= tick_h {
+            direction(*v).to_string()
+        } else {
+            String::new()
+        };
+        if !text.is_empty() {
+            area.draw_text(&text, &centred(Text::Tick, &ink), (x0 + cw / 2, y0 + ch / 2))?;
+        }
     }
-    for (i, r) in rows.iter().enumerate() {
+    // Row and column labels, thinned where they would overlap.
+    let every = |room: i32, need: i32| ((need + look.len(4)) / room.max(1) + 1) as usize;
+    let row_every = every(ch, tick_h);
+    for (i, r) in rows.iter().enumerate().filter(|(i, _)| i % row_every == 0) {
         let y = top + i as i32 * ch + ch / 2;
         area.draw_text(
             r,
-            &(FONT, 12).into_font().color(&BLACK).pos(Pos::new(HPos::Right, VPos::Center)),
-            (left - 6, y),
+            &look.style(Text::Tick, &BLACK).pos(Pos::new(HPos::Right, VPos::Center)),
+            (left - look.len(6), y),
         )?;
     }
-    for (j, c) in cols.iter().enumerate() {
+    let widest = cols.iter().map(|c| text_width(look, Text::Tick, c)).max().unwrap_or(0) as i32;
+    let col_every = every(cw, widest);
+    for (j, c) in cols.iter().enumerate().filter(|(j, _)| j % col_every == 0) {
         let x = left + j as i32 * cw + cw / 2;
-        area.draw_text(
-            c,
-            &(FONT, 12).into_font().color(&BLACK).pos(Pos::new(HPos::Center, VPos::Top)),
-            (x, top + rows.len() as i32 * ch + 4),
-        )?;
+        let font = look.style(Text::Tick, &BLACK).pos(Pos::new(HPos::Center, VPos::Top));
+        area.draw_text(c, &font, (x, top + rows.len() as i32 * ch + look.len(4)))?;
     }
-    area.draw_text(&p.y_label, &(FONT, 12).into_font().color(&BLACK).pos(Pos::new(HPos::Left, VPos::Top)), (4, 22))?;
-    area.draw_text(
-        &p.x_label,
-        &(FONT, 12).into_font().color(&BLACK).pos(Pos::new(HPos::Center, VPos::Bottom)),
-        (w as i32 / 2, h as i32 - 4),
-    )?;
+    let corner = look.style(Text::Axis, &BLACK).pos(Pos::new(HPos::Left, VPos::Top));
+    area.draw_text(&p.y_label, &corner, (look.len(4), label_y))?;
+    let foot = look.style(Text::Axis, &BLACK).pos(Pos::new(HPos::Center, VPos::Bottom));
+    area.draw_text(&p.x_label, &foot, (w as i32 / 2, h as i32 - look.len(4)))?;
     Ok(())
 }
 
-/// Margins every line panel of a figure shares, so that their axes line up.
+/// Margins every line panel of a figure shares, so that their axes line up, and the figure's
+/// one kind of y axis.
 #[derive(Clone, Copy)]
 struct Frame {
+    look: Look,
     /// Width of the y tick labels and title.
     y_area: u32,
     /// Room right of the plot for the lines' names.
     label_room: u32,
+    /// Every self-scaling y axis of the figure is logarithmic.
+    y_log: bool,
 }
 
 impl Frame {
-    fn of<'a>(panels: impl Iterator<Item = &'a Panel> + Clone) -> Frame {
+    fn of<'a>(look: Look, panels: impl Iterator<Item = &'a Panel> + Clone, y_log: bool) -> Frame {
         let lines = panels.filter(|p| p.cells.is_empty());
-        let y_area = lines.clone().map(|p| p.y_axis().label_width() + 18).max().unwrap_or(40);
-        let names =
-            lines.filter(|p| !p.scatter).flat_map(|p| p.series.iter().map(|s| s.label.chars().count() as u32 * 7 + 18));
-        Frame { y_area, label_room: names.max().unwrap_or(0).max(10) }
+        let y_area = lines.clone().map(|p| p.y_axis(y_log).label_width(look) + look.len(20) as u32).max().unwrap_or(40);
+        let names = lines
+            .filter(|p| !p.scatter && !p.discrete)
+            .flat_map(|p| p.series.iter().map(|s| text_width(look, Text::Tick, &s.label) + look.len(18) as u32));
+        let label_room = match look {
+            // On paper the legend beneath names the lines.
+            Look::Paper => look.len(14) as u32,
+            Look::Screen => names.max().unwrap_or(0).max(10),
+        };
+        Frame { look, y_area, label_room, y_log }
     }
 }
 
 impl Panel {
-    fn y_axis<'a>(&'a self) -> Axis {
-        let bands = |s: &'a Series| s.band.iter().flat_map(|b| [(b.0, b.1), (b.0, b.2)]);
-        let ys = self.series.iter().flat_map(|s| s.points.iter().copied().chain(bands(s)));
-        Axis::of(ys, self.y)
+    fn values(&self) -> impl Iterator<Item = (f64, f64)> + Clone + '_ {
+        let band = |s: &'_ Series| s.band.iter().flat_map(|b| [(b.0, b.1), (b.0, b.2)]).collect::<Vec<_>>();
+        self.series.iter().flat_map(move |s| s.points.iter().copied().chain(band(s)))
+    }
+
+    fn y_axis(&self, log: bool) -> Axis {
+        Axis::of(self.values(), self.y, log && self.scales_itself())
     }
 }
 
 /// Names every point of a scatter beside it: right, left, above or below, the first place
 /// that covers no other point or name (right when none is free).
-fn name_points(root: &Area, p: &Panel, to_px: &dyn Fn(f64, f64) -> Option<(i32, i32)>) -> Fallible {
+fn name_points(root: &Area, look: Look, p: &Panel, to_px: &dyn Fn(f64, f64) -> Option<(i32, i32)>) -> Fallible {
     type Boxed = (i32, i32, i32, i32);
     let overlaps = |a: Boxed, b: Boxed| a.0 < b.2 && b.0 < a.2 && a.1 < b.3 && b.1 < a.3;
     let points: Vec<((i32, i32), &Series)> =
         p.series.iter().flat_map(|s| s.points.iter().filter_map(|&(x, y)| to_px(x, y)).map(move |c| (c, s))).collect();
-    let mut taken: Vec<Boxed> = points.iter().map(|&((x, y), _)| (x - 6, y - 6, x + 6, y + 6)).collect();
+    let (m, pad) = (look.len(6), look.len(9));
+    let mut taken: Vec<Boxed> = points.iter().map(|&((x, y), _)| (x - m, y - m, x + m, y + m)).collect();
     for &((x, y), s) in &points {
-        let (w, h) = (s.label.chars().count() as i32 * 7 + 2, 14);
-        let places = [(x + 9, y - h / 2), (x - 9 - w, y - h / 2), (x - w / 2, y - 8 - h), (x - w / 2, y + 8)];
-        let own = (x - 6, y - 6, x + 6, y + 6);
+        let (w, h) = (text_width(look, Text::Tick, &s.label) as i32 + 2, look.font(Text::Tick) as i32 + 2);
+        let places = [(x + pad, y - h / 2), (x - pad - w, y - h / 2), (x - w / 2, y - pad - h), (x - w / 2, y + pad)];
+        let own = (x - m, y - m, x + m, y + m);
         let free = |&(l, t): &(i32, i32)| {
             let b = (l, t, l + w, t + h);
             taken.iter().filter(|&&o| o != own).all(|&o| !overlaps(b, o))
         };
         let (l, t) = places.iter().copied().find(|q| free(q)).unwrap_or(places[0]);
         taken.push((l, t, l + w, t + h));
-        let font = (FONT, 12).into_font().color(&s.style.colour).pos(Pos::new(HPos::Left, VPos::Top));
+        let font = look.style(Text::Tick, &s.style.colour).pos(Pos::new(HPos::Left, VPos::Top));
         root.draw_text(&s.label, &font, (l, t))?;
     }
     Ok(())
 }
 
+/// The runs of consecutive items that `f` maps to Some: a line or band breaks where a value is
+/// missing, rather than bridging what was not measured.
+fn runs<T, U>(items: &[T], f: impl Fn(&T) -> Option<U>) -> Vec<Vec<U>> {
+    let mut out: Vec<Vec<U>> = vec![Vec::new()];
+    for it in items {
+        match f(it) {
+            Some(u) => out.last_mut().expect("one run at least").push(u),
+            None if out.last().is_some_and(|r| !r.is_empty()) => out.push(Vec::new()),
+            None => {}
+        }
+    }
+    out.retain(|r| !r.is_empty());
+    out
+}
+
 fn draw_panel(area: &Area, p: &Panel, frame: Frame) -> Fallible {
+    let look = frame.look;
     if !p.cells.is_empty() {
-        return draw_heat(area, p);
+        return draw_heat(area, look, p);
     }
     let xs =
         p.series.iter().flat_map(|s| s.points.iter().map(|q| q.0)).filter(|x| x.is_finite() && (!p.x_log || *x > 0.0));
     let (mut x0, mut x1) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
     if !x0.is_finite() {
-        area.draw_text(&format!("{}: no data", p.title), &(FONT, 14).into_font().color(&BLACK), (10, 20))?;
+        area.draw_text(&format!("{}: no data", p.title), &look.style(Text::PanelTitle, &BLACK), (10, 20))?;
         return Ok(());
     }
     let zero = p.series.iter().all(|s| s.points.iter().all(|q| q.1 == 0.0));
@@ -471,35 +664,55 @@ fn draw_panel(area: &Area, p: &Panel, frame: Frame) -> Fallible {
         (x0, x1) = (x0.log10(), x1.log10());
     }
     if x1 <= x0 {
-        x1 = x0 + 1.0;
+        (x0, x1) = (x0 - 0.5, x0 + 0.5);
     }
-    if p.scatter {
+    if p.scatter || p.discrete {
         // No point on the frame.
-        let pad = 0.08 * (x1 - x0);
+        let pad = if p.discrete { 0.15 } else { 0.08 } * (x1 - x0);
         (x0, x1) = (x0 - pad, x1 + pad);
     }
     let xv = |x: f64| if p.x_log { x.log10() } else { x };
-    let y = p.y_axis();
+    let y = p.y_axis(frame.y_log);
     let mut chart = ChartBuilder::on(area)
-        .caption(&p.title, (FONT, 15))
-        .margin(6)
+        .caption(&p.title, (FONT, look.font(Text::PanelTitle)))
+        .margin(look.len(6))
         .margin_right(frame.label_room)
-        .x_label_area_size(38)
+        .x_label_area_size(match look {
+            Look::Screen => 38,
+            Look::Paper => 27,
+        })
         .y_label_area_size(frame.y_area)
         .build_cartesian_2d(x0..x1, y.lo..y.hi)?;
-    let y_desc = if y.log { format!("{} (log scale)", p.y_label) } else { p.y_label.clone() };
-    let x_desc = if p.x_log { format!("{} (log scale)", p.x_label) } else { p.x_label.clone() };
+    let y_desc = if y.log { format!("{} (log)", p.y_label) } else { p.y_label.clone() };
+    let x_desc = if p.x_log { format!("{} (log)", p.x_label) } else { p.x_label.clone() };
+    // The measured x values themselves, where there are few.
+    let measured: Vec<f64> = {
+        let mut v: Vec<f64> = p.series.iter().flat_map(|s| s.points.iter().map(|q| xv(q.0))).collect();
+        v.sort_by(f64::total_cmp);
+        v.dedup();
+        v
+    };
+    let few = p.discrete && measured.len() <= 8;
     chart
         .configure_mesh()
         .x_desc(x_desc)
         .y_desc(y_desc)
-        .x_labels(if p.x_log && x1 - x0 >= 2.0 { ((x1 - x0) * 2.0) as usize + 1 } else { 7 })
+        .x_labels(if few {
+            0
+        } else if p.x_log && x1 - x0 >= 2.0 {
+            ((x1 - x0) * 2.0) as usize + 1
+        } else {
+            7
+        })
         .y_labels(y.labels())
-        // One light line per decade is plenty on a log axis.
-        .y_max_light_lines(if y.log { 1 } else { 5 })
+        // One light line per decade is plenty on a log axis, and between labels on paper.
+        .y_max_light_lines(if y.log || look == Look::Paper { 1 } else { 5 })
         .x_max_light_lines(if p.x_log { 1 } else { 5 })
+        .disable_x_mesh()
         .x_label_formatter(&|v| {
-            if !p.x_log {
+            if few {
+                String::new()
+            } else if !p.x_log {
                 tick(*v)
             } else if x1 - x0 < 2.0 {
                 // Under two decades every tick is labelled, to two significant digits.
@@ -512,8 +725,8 @@ fn draw_panel(area: &Area, p: &Panel, frame: Frame) -> Fallible {
             }
         })
         .y_label_formatter(&|v| y.label(*v))
-        .label_style((FONT, 12))
-        .axis_desc_style((FONT, 13))
+        .label_style((FONT, look.font(Text::Tick)))
+        .axis_desc_style((FONT, look.font(Text::Axis)))
         .light_line_style(RGBColor(238, 238, 238))
         .bold_line_style(RGBColor(220, 220, 220))
         .draw()?;
@@ -525,69 +738,125 @@ fn draw_panel(area: &Area, p: &Panel, frame: Frame) -> Fallible {
         (bx - base.0, by - base.1)
     };
     let to_px = |x: f64, v: f64| y.at(v).map(|yy| px_of(xv(x), yy));
-    // Bands first, faint, so the lines stay on top.
-    for s in &p.series {
-        // Only where the axis shows both ends (a log axis cannot show 0).
-        let shown: Vec<(f64, f64, f64)> =
-            s.band.iter().filter_map(|b| Some((xv(b.0), y.at(b.1)?, y.at(b.2)?))).collect();
-        if shown.len() > 1 {
-            let outline = shown.iter().map(|b| (b.0, b.2)).chain(shown.iter().rev().map(|b| (b.0, b.1)));
-            plot.draw(&Polygon::new(outline.collect::<Vec<_>>(), s.style.colour.mix(0.12).filled()))?;
+    let root = area.strip_coord_spec();
+    if few {
+        // Ticks at the measured values only: no tick between them suggests a value there.
+        let (_, bottom) = px_of(x0, y.lo);
+        for &x in &measured {
+            let (px, _) = px_of(x, y.lo);
+            let label = tick(if p.x_log { 10f64.powf(x) } else { x });
+            let font = look.style(Text::Tick, &BLACK).pos(Pos::new(HPos::Center, VPos::Top));
+            root.draw(&PathElement::new(vec![(px, bottom), (px, bottom + look.len(5))], BLACK))?;
+            root.draw_text(&label, &font, (px, bottom + look.len(8)))?;
         }
     }
-    let root = area.strip_coord_spec();
-    let mut ends: Vec<(i32, usize)> = Vec::new();
-    for (k, s) in p.series.iter().enumerate() {
-        let px: Vec<(i32, i32)> = s.points.iter().filter_map(|&(x, v)| to_px(x, v)).collect();
-        if px.is_empty() {
-            continue;
-        }
-        if px.len() > 1 {
-            line(&root, &px, &s.style, 2)?;
-        }
-        // Markers every few points, offset per series so that they do not sit on each other.
-        let every = (px.len() / 7).max(1);
-        for (i, &c) in px.iter().enumerate() {
-            if px.len() <= 24 || i % every == (k * every / p.series.len().max(1)) % every {
-                marker(&root, s.style.marker, c, s.style.colour)?;
-            }
-        }
-        ends.push((px.last().expect("not empty").1, k));
+    if p.discrete {
+        draw_bars(&root, look, p, &to_px)?;
+    } else {
+        draw_lines(&root, &plot, look, p, &y, &xv, &to_px)?;
     }
     if p.scatter {
-        name_points(&root, p, &to_px)?;
+        name_points(&root, look, p, &to_px)?;
     }
     if zero && !p.strip {
         // Say so, or a flat line on the axis reads as a drawing fault.
         let (cx, cy) = px_of((x0 + x1) / 2.0, (y.lo + y.hi) / 2.0);
-        let font = (FONT, 13).into_font().color(&RGBColor(90, 90, 90)).pos(Pos::new(HPos::Center, VPos::Center));
+        let font = look.style(Text::Axis, &RGBColor(90, 90, 90)).pos(Pos::new(HPos::Center, VPos::Center));
         root.draw_text("every value is 0", &font, (cx, cy))?;
     }
-    if p.strip || p.scatter {
+    if p.strip || p.scatter || p.discrete || look == Look::Paper {
         // A strip is too short for names (the legend and the panel above carry them); a scatter
-        // names its points.
+        // names its points; bars and a paper figure leave it to the legend.
         return Ok(());
     }
     let (ex, bottom) = px_of(x1, y.lo);
-    spread(&mut ends, 13, bottom + 30);
+    let mut ends: Vec<(i32, usize)> = p
+        .series
+        .iter()
+        .enumerate()
+        .filter_map(|(k, s)| s.points.iter().rev().find_map(|&(x, v)| to_px(x, v)).map(|c| (c.1, k)))
+        .collect();
+    spread(&mut ends, look.len(13), bottom + look.len(30));
     for (py, k) in ends {
         let s = &p.series[k];
-        root.draw_text(
-            &s.label,
-            &(FONT, 12).into_font().color(&s.style.colour).pos(Pos::new(HPos::Left, VPos::Center)),
-            (ex + 9, py),
-        )?;
+        let font = look.style(Text::Tick, &s.style.colour).pos(Pos::new(HPos::Left, VPos::Center));
+        root.draw_text(&s.label, &font, (ex + look.len(9), py))?;
     }
     Ok(())
 }
 
-/// The legend: each series once (first panel's order of final values), then the note.
+type Plot<'a> = DrawingArea<SVGBackend<'a>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+type ToPx<'a> = dyn Fn(f64, f64) -> Option<(i32, i32)> + 'a;
+
+/// Lines with their bands, broken where a value is missing, and markers.
+fn draw_lines(
+    root: &Area,
+    plot: &Plot,
+    look: Look,
+    p: &Panel,
+    y: &Axis,
+    xv: &dyn Fn(f64) -> f64,
+    to_px: &ToPx,
+) -> Fallible {
+    // Bands first, faint, so the lines stay on top; only where the axis shows both ends (a log
+    // axis cannot show 0).
+    for s in &p.series {
+        for run in runs(&s.band, |b| Some((xv(b.0), y.at(b.1)?, y.at(b.2)?))) {
+            if run.len() > 1 {
+                let outline = run.iter().map(|b| (b.0, b.2)).chain(run.iter().rev().map(|b| (b.0, b.1)));
+                plot.draw(&Polygon::new(outline.collect::<Vec<_>>(), s.style.colour.mix(0.12).filled()))?;
+            }
+        }
+    }
+    for (k, s) in p.series.iter().enumerate() {
+        let px: Vec<Vec<(i32, i32)>> = runs(&s.points, |&(x, v)| to_px(x, v));
+        let n: usize = px.iter().map(Vec::len).sum();
+        for run in px.iter().filter(|r| r.len() > 1) {
+            line(root, look, run, &s.style)?;
+        }
+        // Markers every few points, offset per series so that they do not sit on each other.
+        let every = (n / 7).max(1);
+        for (i, &c) in px.iter().flatten().enumerate() {
+            if n <= 24 || i % every == (k * every / p.series.len().max(1)) % every {
+                marker(root, look, s.style.marker, c, s.style.colour)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Markers with their intervals as bars, the series of one x side by side.
+fn draw_bars(root: &Area, look: Look, p: &Panel, to_px: &ToPx) -> Fallible {
+    let n = p.series.len().max(1) as f64;
+    let step = look.len(7) as f64;
+    let cap = look.len(3);
+    for (k, s) in p.series.iter().enumerate() {
+        let dx = ((k as f64 - (n - 1.0) / 2.0) * step).round() as i32;
+        let stroke = ShapeStyle::from(&s.style.colour).stroke_width(look.line_w());
+        for b in &s.band {
+            if let (Some(lo), Some(hi)) = (to_px(b.0, b.1), to_px(b.0, b.2)) {
+                let x = lo.0 + dx;
+                root.draw(&PathElement::new(vec![(x, lo.1), (x, hi.1)], stroke))?;
+                for yy in [lo.1, hi.1] {
+                    root.draw(&PathElement::new(vec![(x - cap, yy), (x + cap, yy)], stroke))?;
+                }
+            }
+        }
+        for &(x, v) in &s.points {
+            if let Some(c) = to_px(x, v) {
+                marker(root, look, s.style.marker, (c.0 + dx, c.1), s.style.colour)?;
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Every series of the figure once, highest final value first: by the mean over panels of
 /// its rank there (the series of one label share a rank), so that no one panel decides.
 fn legend_order(f: &Figure) -> Vec<&Series> {
     let mut entries: Vec<(&Series, f64, usize)> = Vec::new();
     for p in f.rows.iter().flatten() {
-        let last = |s: &Series| s.points.last().map_or(f64::NEG_INFINITY, |q| q.1);
+        let last = |s: &Series| s.points.iter().rev().map(|q| q.1).find(|v| v.is_finite()).unwrap_or(f64::NEG_INFINITY);
         for s in &p.series {
             let rank = p.series.iter().filter(|o| last(o) > last(s)).count() as f64;
             match entries.iter_mut().find(|e| e.0.label == s.label) {
@@ -600,30 +869,35 @@ fn legend_order(f: &Figure) -> Vec<&Series> {
     entries.into_iter().map(|e| e.0).collect()
 }
 
-fn draw_legend(area: &Area, f: &Figure) -> Fallible {
+/// A legend entry's sample line and marker, then its name, from (x, y).
+fn legend_entry(area: &Area, look: Look, s: &Series, (x, y): (i32, i32)) -> Fallible {
+    line(area, look, &[(x, y), (x + look.len(34), y)], &s.style)?;
+    marker(area, look, s.style.marker, (x + look.len(17), y), s.style.colour)?;
+    let font = look.style(Text::Legend, &BLACK).pos(Pos::new(HPos::Left, VPos::Center));
+    area.draw_text(&s.label, &font, (x + look.len(42), y))?;
+    Ok(())
+}
+
+/// The legend beside the panels (screen): each series, then the note, wrapped.
+fn draw_legend(area: &Area, look: Look, f: &Figure) -> Fallible {
     let seen = legend_order(f);
     let mut y = 14;
     if !seen.is_empty() {
         let how = if f.rows.iter().flatten().count() > 1 { "by final value, mean rank" } else { "by final value" };
-        area.draw_text(how, &(FONT, 11).into_font().color(&RGBColor(90, 90, 90)), (10, y - 6))?;
+        area.draw_text(how, &look.style(Text::Note, &RGBColor(90, 90, 90)), (10, y - 6))?;
         y += 14;
     }
     for s in seen {
-        line(area, &[(10, y), (44, y)], &s.style, 2)?;
-        marker(area, s.style.marker, (27, y), s.style.colour)?;
-        area.draw_text(
-            &s.label,
-            &(FONT, 13).into_font().color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center)),
-            (52, y),
-        )?;
+        legend_entry(area, look, s, (10, y))?;
         y += 20;
     }
     y += 10;
     // The note, wrapped to the legend's width.
     let mut row = String::new();
+    let note = look.style(Text::Note, &RGBColor(60, 60, 60));
     for word in f.note.split_whitespace() {
         if row.chars().count() + word.chars().count() > 26 {
-            area.draw_text(&row, &(FONT, 11).into_font().color(&RGBColor(60, 60, 60)), (10, y))?;
+            area.draw_text(&row, &note, (10, y))?;
             y += 14;
             row.clear();
         }
@@ -633,9 +907,26 @@ fn draw_legend(area: &Area, f: &Figure) -> Fallible {
         row.push_str(word);
     }
     if !row.is_empty() {
-        area.draw_text(&row, &(FONT, 11).into_font().color(&RGBColor(60, 60, 60)), (10, y))?;
+        area.draw_text(&row, &note, (10, y))?;
     }
     Ok(())
+}
+
+/// The legend beneath the panels (paper): the entries in rows across the figure's width.
+/// Returns each entry's (x, y) for a width `w`, and the height they take.
+fn legend_rows(look: Look, f: &Figure, w: u32) -> (Vec<(i32, i32)>, u32) {
+    let (row_h, pad) = (look.font(Text::Legend) as i32 + look.len(6), look.len(8));
+    let (mut x, mut y, mut at) = (pad, row_h / 2 + look.len(4), Vec::new());
+    for s in legend_order(f) {
+        let entry = look.len(42) + text_width(look, Text::Legend, &s.label) as i32 + look.len(14);
+        if x > pad && x + entry > w as i32 {
+            (x, y) = (pad, y + row_h);
+        }
+        at.push((x, y));
+        x += entry;
+    }
+    let h = if at.is_empty() { 0 } else { (y + row_h / 2 + look.len(4)) as u32 };
+    (at, h)
 }
 
 impl Figure {
@@ -645,11 +936,11 @@ impl Figure {
         Figure { title: title.into(), rows, note: note.into() }
     }
 
-    fn row_height(row: &[Panel]) -> u32 {
+    fn row_height(look: Look, cols: u32, row: &[Panel]) -> u32 {
         if row.iter().all(|p| p.strip) {
-            STRIP_H
+            look.strip_h()
         } else {
-            PANEL_H
+            look.panel(cols).1
         }
     }
 
@@ -658,43 +949,66 @@ impl Figure {
         self.rows.iter().flatten().filter(|p| !p.strip).count()
     }
 
-    /// The pixel size of the figure.
-    pub fn size(&self) -> (u32, u32) {
-        let cols = self.rows.iter().map(Vec::len).max().unwrap_or(1).max(1) as u32;
-        let h: u32 = self.rows.iter().map(|r| Figure::row_height(r)).sum();
-        (cols * PANEL_W + LEGEND_W, TITLE_H + h.max(STRIP_H))
+    fn columns(&self) -> u32 {
+        self.rows.iter().map(Vec::len).max().unwrap_or(1).max(1) as u32
+    }
+
+    /// Whether its self-scaling y axes are logarithmic: one kind of axis for the whole figure,
+    /// logarithmic where some panel's values span more than two decades.
+    pub fn y_log(&self) -> bool {
+        self.rows.iter().flatten().filter(|p| p.scales_itself()).any(|p| Axis::wants_log(p.values(), p.y))
+    }
+
+    /// The figure's size in the look's units (pixels on screen, points on paper).
+    pub fn size(&self, look: Look) -> (u32, u32) {
+        let cols = self.columns();
+        let h: u32 = self.rows.iter().map(|r| Figure::row_height(look, cols, r)).sum();
+        let w = cols * look.panel(cols).0;
+        let legend_h = if look.legend_w() == 0 { legend_rows(look, self, w).1 } else { 0 };
+        (w + look.legend_w(), look.title_h() + h.max(look.strip_h()) + legend_h)
     }
 
     /// The figure as a self-contained SVG document.
-    pub fn svg(&self) -> String {
+    pub fn svg(&self, look: Look) -> String {
         register_font();
-        let (w, h) = self.size();
+        let (w, h) = self.size(look);
         let mut out = String::new();
         {
             let root = SVGBackend::with_string(&mut out, (w, h)).into_drawing_area();
-            self.draw(&root).expect("drawing into a string does not fail");
+            self.draw(&root, look).expect("drawing into a string does not fail");
             root.present().expect("an SVG string");
         }
         out
     }
 
-    fn draw(&self, root: &Area) -> Fallible {
+    fn draw(&self, root: &Area, look: Look) -> Fallible {
         root.fill(&WHITE)?;
         let (w, _) = root.dim_in_pixel();
-        let (top, rest) = root.split_vertically(TITLE_H);
-        let title_font = (FONT, 17).into_font().color(&BLACK).pos(Pos::new(HPos::Center, VPos::Center));
-        top.draw_text(&self.title, &title_font, ((w - LEGEND_W) as i32 / 2, TITLE_H as i32 / 2))?;
-        let (grid, legend) = rest.split_horizontally(w - LEGEND_W);
-        let frame = Frame::of(self.rows.iter().flatten());
-        let mut y = 0u32;
+        let cols = self.columns();
+        let (top, rest) = root.split_vertically(look.title_h());
+        if look.title_h() > 0 {
+            let title_font = look.style(Text::Title, &BLACK).pos(Pos::new(HPos::Center, VPos::Center));
+            top.draw_text(&self.title, &title_font, ((w - look.legend_w()) as i32 / 2, look.title_h() as i32 / 2))?;
+        }
+        let (grid, legend) = rest.split_horizontally(w - look.legend_w());
+        let frame = Frame::of(look, self.rows.iter().flatten(), self.y_log());
+        let (panel_w, mut y) = (look.panel(cols).0, 0u32);
         for row in &self.rows {
-            let rh = Figure::row_height(row);
+            let rh = Figure::row_height(look, cols, row);
             for (c, p) in row.iter().enumerate() {
-                draw_panel(&grid.clone().shrink((c as u32 * PANEL_W, y), (PANEL_W, rh)), p, frame)?;
+                draw_panel(&grid.clone().shrink((c as u32 * panel_w, y), (panel_w, rh)), p, frame)?;
             }
             y += rh;
         }
-        draw_legend(&legend, self)
+        if look.legend_w() > 0 {
+            return draw_legend(&legend, look, self);
+        }
+        let (at, _) = legend_rows(look, self, w);
+        let below = grid.clone().shrink((0, y), (w, root.dim_in_pixel().1 - y));
+        for (s, c) in legend_order(self).into_iter().zip(at) {
+            legend_entry(&below, look, s, c)?;
+        }
+        Ok(())
     }
 }
 
@@ -723,14 +1037,14 @@ pub fn snapshots_svg(title: &str, shots: &[Snapshot]) -> String {
     let (cell, n) = (340u32, shots.len().max(1) as u32);
     let mut out = String::new();
     {
-        let root = SVGBackend::with_string(&mut out, (cell * n, cell + TITLE_H)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut out, (cell * n, cell + Look::Screen.title_h())).into_drawing_area();
         let draw = || -> Fallible {
             root.fill(&WHITE)?;
-            let (top, rest) = root.split_vertically(TITLE_H);
+            let (top, rest) = root.split_vertically(Look::Screen.title_h());
             top.draw_text(
                 title,
                 &(FONT, 14).into_font().color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center)),
-                (10, TITLE_H as i32 / 2),
+                (10, Look::Screen.title_h() as i32 / 2),
             )?;
             let panels = rest.split_evenly((1, n as usize));
             let (ideal, lossy) = (RGBColor(0, 114, 178), RGBColor(213, 94, 0));

@@ -1,4 +1,5 @@
-//! PNG (twice the SVG's size) and PDF copies of a figure, drawn from its SVG by resvg and
+//! PNG (twice a screen figure's size, 300 dpi of a paper figure's points) and PDF copies of a
+//! figure, drawn from its SVG by resvg and
 //! svg2pdf with the font the binary carries (DejaVu Sans as the sans-serif family), so that no
 //! system font is needed and the three files show the same figure.
 
@@ -22,18 +23,31 @@ fn tree(svg: &str) -> Result<usvg::Tree> {
     usvg::Tree::from_str(svg, options()).map_err(|e| anyhow!("a figure's SVG does not parse: {e}"))
 }
 
-/// The figure as PNG, at twice its size.
-pub fn png(svg: &str) -> Result<Vec<u8>> {
+/// The figure as PNG, `scale` pixels per unit of the SVG, with its resolution recorded when
+/// `dpi` is given.
+pub fn png(svg: &str, scale: f32, dpi: Option<u32>) -> Result<Vec<u8>> {
     let t = tree(svg)?;
-    let size = t.size().to_int_size();
-    let mut pixmap =
-        tiny_skia::Pixmap::new(size.width() * 2, size.height() * 2).ok_or_else(|| anyhow!("an empty figure"))?;
+    let size = t.size();
+    let (w, h) = ((size.width() * scale).ceil() as u32, (size.height() * scale).ceil() as u32);
+    let mut pixmap = tiny_skia::Pixmap::new(w, h).ok_or_else(|| anyhow!("an empty figure"))?;
     pixmap.fill(tiny_skia::Color::WHITE);
-    resvg::render(&t, tiny_skia::Transform::from_scale(2.0, 2.0), &mut pixmap.as_mut());
-    pixmap.encode_png().map_err(|e| anyhow!("cannot encode a figure as PNG: {e}"))
+    resvg::render(&t, tiny_skia::Transform::from_scale(scale, scale), &mut pixmap.as_mut());
+    let mut out = Vec::new();
+    let mut enc = png::Encoder::new(&mut out, w, h);
+    enc.set_color(png::ColorType::Rgba);
+    enc.set_depth(png::BitDepth::Eight);
+    if let Some(dpi) = dpi {
+        let per_metre = (dpi as f64 / 0.0254).round() as u32;
+        enc.set_pixel_dims(Some(png::PixelDimensions { xppu: per_metre, yppu: per_metre, unit: png::Unit::Meter }));
+    }
+    // The background is opaque white, so the premultiplied pixels are the straight ones.
+    let encoded = enc.write_header().and_then(|mut wr| wr.write_image_data(pixmap.data()));
+    encoded.map_err(|e| anyhow!("cannot encode a figure as PNG: {e}"))?;
+    Ok(out)
 }
 
-/// The figure as PDF (text as outlines of the carried font).
+/// The figure as PDF, one point per unit of the SVG, its text as text in the carried font
+/// (embedded).
 pub fn pdf(svg: &str) -> Result<Vec<u8>> {
     svg2pdf::to_pdf(&tree(svg)?, svg2pdf::ConversionOptions::default(), svg2pdf::PageOptions::default())
         .map(sorted_resources)

@@ -1,6 +1,7 @@
 //! `manifest.json`: what a result folder holds and how it was made, for a run and for a merge.
 
 use crate::engine::Backend;
+use crate::report::ReportOptions;
 use crate::run::integrity::FileRecord;
 use crate::run::shard::Shard;
 use crate::spec::Experiment;
@@ -79,6 +80,9 @@ pub struct Manifest {
     pub trial_range: [u64; 2],
     #[serde(flatten)]
     pub origin: Origin,
+    /// How its statistics and figures were made (absent before 0.4: the defaults).
+    #[serde(default)]
+    pub report: ReportOptions,
     /// Every other file of the folder as it was written (`report`, `merge` and `--resume`
     /// check them before they read).
     pub files: Vec<FileRecord>,
@@ -92,6 +96,7 @@ impl Manifest {
         shard: Option<Shard>,
         trial_range: [u64; 2],
         origin: Origin,
+        report: ReportOptions,
         files: Vec<FileRecord>,
     ) -> Manifest {
         Manifest {
@@ -104,6 +109,7 @@ impl Manifest {
             shard,
             trial_range,
             origin,
+            report,
             files,
         }
     }

@@ -3,15 +3,14 @@
 //! exact accumulators merged with the parallel formula, and the statistics rebuilt.
 
 use crate::error::InputError;
-use crate::report::tables::{
-    read_each, trial_keys, write_header, write_rows, write_table, CurveRow, Layout, Record, TrialRow,
-};
-use crate::report::ReportOptions;
+use crate::report::tables::{read_each, trial_keys, write_header, write_rows, CurveRow, Layout, Record, TrialRow};
+use crate::report::ReportChoices;
 use crate::run::checkpoint::{same_experiment, Accumulators, ACCUMULATORS};
 use crate::run::integrity::{verify, FileRecord};
 use crate::run::json::{read_json, write_json};
 use crate::run::manifest::{Manifest, MergedShard, Origin, MANIFEST};
 use crate::run::output::{write_atomic, write_files, Staged};
+use crate::run::progress::say;
 use crate::run::rebuild::read_manifest;
 use crate::run::shard::Shard;
 use crate::spec::Experiment;
@@ -83,7 +82,8 @@ fn check_set(parts: &mut [Part]) -> Result<(), InputError> {
 }
 
 /// Merges the shard folders `dirs` into `target`.
-pub fn merge(dirs: &[PathBuf], target: &Path, force: bool, report: ReportOptions) -> Result<PathBuf> {
+/// The report is made as the first shard's was, but where `choices` say otherwise.
+pub fn merge(dirs: &[PathBuf], target: &Path, force: bool, choices: ReportChoices) -> Result<PathBuf> {
     let started = SystemTime::now();
     if dirs.is_empty() {
         return Err(InputError::new("merge: give the shard folders to merge").into());
@@ -93,6 +93,7 @@ pub fn merge(dirs: &[PathBuf], target: &Path, force: bool, report: ReportOptions
     let exp: Experiment =
         serde_json::from_value(parts[0].acc.experiment.clone()).context("the shards' experiment does not read back")?;
     let plan = exp.plan();
+    let report = choices.over(parts[0].manifest.report);
     let out = Staged::begin(target, force, false)?;
     let mut curves = parts[0].acc.curves.clone();
     for p in &parts[1..] {
@@ -121,8 +122,8 @@ pub fn merge(dirs: &[PathBuf], target: &Path, force: bool, report: ReportOptions
         }
         write_rows(w, &rows)
     })?;
-    write_atomic(&out.path(CurveRow::FILE), |w| write_table(w, &layout.sweep, &curves.rows(&layout.cells)))?;
-    write_files(out.stage(), &crate::report::build(out.stage(), &exp, plan.trials.clone(), report)?)?;
+    write_atomic(&out.path(CurveRow::FILE), |w| curves.write(w, &layout.sweep, &layout.cells))?;
+    write_files(out.stage(), &crate::report::build(out.stage(), &exp, plan.trials.clone(), report, &say)?)?;
     let acc = Accumulators {
         experiment: parts[0].acc.experiment.clone(),
         shard: None,
@@ -136,7 +137,7 @@ pub fn merge(dirs: &[PathBuf], target: &Path, force: bool, report: ReportOptions
         .map(|p| MergedShard { dir: p.dir.display().to_string(), shard: p.shard, engine: p.manifest.engine().cloned() })
         .collect();
     let records = FileRecord::all(out.stage(), &[MANIFEST])?;
-    let manifest = Manifest::new(started, &exp, None, [0, exp.trials], Origin::Merge { merged_from }, records);
+    let manifest = Manifest::new(started, &exp, None, [0, exp.trials], Origin::Merge { merged_from }, report, records);
     write_json(&out.path(MANIFEST), &manifest, true)?;
     out.commit()
 }

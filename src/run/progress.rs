@@ -47,6 +47,11 @@ fn line(done: u64, before: u64, total: u64, elapsed: Duration) -> String {
     format!("{done}/{total} trials ({pct:.0} %), {}, ETA {eta}", rate_words(rate))
 }
 
+/// One stage of the statistics and figures, on stderr: what runs after the progress bar.
+pub fn say(stage: &str) {
+    eprintln!("report: {stage}");
+}
+
 /// Runs `body` while stderr shows how many of `total` trials are done (`before` of them at the
 /// start); nothing when `quiet`.
 pub fn watch<T>(quiet: bool, total: u64, before: u64, body: impl FnOnce() -> T) -> T {

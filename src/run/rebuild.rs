@@ -4,12 +4,13 @@
 
 use crate::error::InputError;
 use crate::report::tables::{CurveRow, Record, TrialRow};
-use crate::report::{OutFile, ReportOptions};
+use crate::report::{OutFile, ReportChoices};
 use crate::run::integrity::{verify, FileRecord};
 use crate::run::json::{read_json, write_json};
 use crate::run::lock::FolderLock;
 use crate::run::manifest::{Manifest, MANIFEST};
 use crate::run::output::write_files;
+use crate::run::progress::say;
 use anyhow::Result;
 use std::fs::remove_file;
 use std::io::ErrorKind;
@@ -27,13 +28,16 @@ pub fn read_manifest(dir: &Path) -> Result<Manifest> {
     read_json(&dir.join(MANIFEST))
 }
 
-/// Rebuilds `summary.csv`, `pairs.csv`, the figures and `report.html` of `dir`. Figures the
-/// manifest lists that the rebuild no longer draws (an older version's) are removed.
-pub fn rebuild(dir: &Path, report: ReportOptions) -> Result<()> {
+/// Rebuilds `summary.csv`, `pairs.csv`, the figures and `report.html` of `dir`, as the
+/// manifest says they were made but where `choices` say otherwise. Figures the manifest lists
+/// that the rebuild no longer draws (an older version's) are removed.
+pub fn rebuild(dir: &Path, choices: ReportChoices) -> Result<()> {
     let _lock = FolderLock::acquire(dir)?;
     let mut m = read_manifest(dir)?;
+    let report = choices.over(m.report);
+    m.report = report;
     verify(dir, &m.files, &[TrialRow::FILE, CurveRow::FILE], "its manifest.json")?;
-    let files = crate::report::build(dir, &m.experiment, m.trial_range[0]..m.trial_range[1], report)?;
+    let files = crate::report::build(dir, &m.experiment, m.trial_range[0]..m.trial_range[1], report, &say)?;
     let stale: Vec<String> = m
         .files
         .iter()

@@ -11,14 +11,14 @@ use crate::model::params::CONVERGED_PER_SPACING;
 use crate::model::plan::Plan;
 use crate::model::real::Precision;
 use crate::report::curves::Curves;
-use crate::report::tables::{write_header, write_rows, write_table, CurveRow, Layout, Record, TrialRow};
+use crate::report::tables::{write_header, write_rows, CurveRow, Layout, Record, TrialRow};
 use crate::report::ReportOptions;
 use crate::run::checkpoint::{same_experiment, Accumulators, Checkpoint, ACCUMULATORS, CHECKPOINT};
 use crate::run::integrity::{digest, hex, FileRecord};
 use crate::run::json::{read_json, write_json};
 use crate::run::manifest::{EngineInfo, Manifest, Origin, MANIFEST};
 use crate::run::output::{write_atomic, write_files, Staged};
-use crate::run::progress::watch;
+use crate::run::progress::{say, watch};
 use crate::run::shard::{chunks_from, describe, shard_plan, Shard};
 use crate::spec::Experiment;
 use anyhow::{Context, Result};
@@ -113,7 +113,10 @@ pub fn run_chunks(
 /// What a finished run reports back.
 pub struct RunReport {
     pub out: PathBuf,
+    /// Seconds of simulation.
     pub wall_s: f64,
+    /// Seconds in all, the statistics and figures included.
+    pub total_s: f64,
     pub robot_steps: u64,
 }
 
@@ -263,7 +266,9 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
     }
     let total = plan.trials.end - plan.trials.start;
     let fault: Option<usize> = std::env::var(FAULT_AFTER_CHUNK).ok().and_then(|v| v.parse().ok());
-    let (mut chunks_done, mut done) = (0usize, next_trial);
+    let (mut chunks_done, mut done, mut saved) = (0usize, next_trial, next_trial);
+    // When the last checkpoint ended and how long it took to write.
+    let mut last_save: Option<(Instant, f64)> = None;
     let begun = Instant::now();
     let result = watch(opts.quiet, total, next_trial - plan.trials.start, || {
         run_chunks(&engine, &plan, next_trial, exp.precision, &opts, |chunk| {
@@ -279,6 +284,14 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
             trials.append(&bytes, rows.len() as u64)?;
             chunk.iter().for_each(|t| curves.add(t));
             done = chunk.last().map_or(done, |t| t.trial + 1);
+            // A checkpoint holds every curve aggregate (115 MB for 500 α): written after every
+            // chunk unless that would spend more than a tenth of the run writing them.
+            let due = last_save.is_none_or(|(at, took)| took <= at.elapsed().as_secs_f64() / 10.0);
+            if !due && fault != Some(chunks_done + 1) && out.kept() {
+                chunks_done += 1;
+                return Ok(());
+            }
+            let writing = Instant::now();
             // The rows reach the disk before the checkpoint that counts them.
             trials.sync()?;
             let c = Checkpoint {
@@ -292,6 +305,8 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
             };
             write_json(&out.path(CHECKPOINT), &c, false)?;
             out.keep_on_failure();
+            saved = done;
+            last_save = Some((Instant::now(), writing.elapsed().as_secs_f64()));
             chunks_done += 1;
             if fault == Some(chunks_done) {
                 anyhow::bail!("injected fault after chunk {chunks_done} ({FAULT_AFTER_CHUNK})");
@@ -300,7 +315,7 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
         })
     });
     let engine_info = result.map_err(|e| {
-        let kept = (done - plan.trials.start, total, out.stage().display());
+        let kept = (saved - plan.trials.start, total, out.stage().display());
         let stopped = e.chain().find_map(|c| c.downcast_ref::<Stopped>()).copied();
         match (stopped, out.kept()) {
             (Some(stopped), true) => Interrupted {
@@ -314,7 +329,7 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
             (Some(stopped), false) => Interrupted { stopped, kept: "no chunk had finished, so nothing is kept".into() }.into(),
             (None, true) => e.context(format!(
                 "the run stopped after trial {} of {}..{}; the finished chunks are kept in {}: rerun the same command with --resume to finish it",
-                done,
+                saved,
                 plan.trials.start,
                 plan.trials.end,
                 kept.2
@@ -325,9 +340,16 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
     let wall_s = begun.elapsed().as_secs_f64();
     trials.sync()?;
     drop(trials);
-    write_atomic(&out.path(CurveRow::FILE), |w| write_table(w, &layout.sweep, &curves.rows(&layout.cells)))?;
-    let files =
-        with_threads(opts.threads, || crate::report::build(out.stage(), exp, plan.trials.clone(), opts.report))??;
+    write_atomic(&out.path(CurveRow::FILE), |w| curves.write(w, &layout.sweep, &layout.cells))?;
+    let quiet = opts.quiet;
+    let tell = |s: &str| {
+        if !quiet {
+            say(s)
+        }
+    };
+    let files = with_threads(opts.threads, || {
+        crate::report::build(out.stage(), exp, plan.trials.clone(), opts.report, &tell)
+    })??;
     write_files(out.stage(), &files)?;
     let acc = Accumulators { experiment, shard, first_trial: plan.trials.start, end_trial: plan.trials.end, curves };
     write_json(&out.path(ACCUMULATORS), &acc, false)?;
@@ -343,8 +365,9 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
         robot_steps_per_s: if wall_s > 0.0 { robot_steps as f64 / wall_s } else { 0.0 },
     };
     let records = FileRecord::all(out.stage(), &[MANIFEST])?;
-    let manifest = Manifest::new(started, exp, shard, [plan.trials.start, plan.trials.end], origin, records);
+    let manifest =
+        Manifest::new(started, exp, shard, [plan.trials.start, plan.trials.end], origin, opts.report, records);
     write_json(&out.path(MANIFEST), &manifest, true)?;
     let out = out.commit()?;
-    Ok(RunReport { out, wall_s, robot_steps })
+    Ok(RunReport { out, wall_s, total_s: begun.elapsed().as_secs_f64(), robot_steps })
 }

@@ -5,6 +5,8 @@
 use super::Experiment;
 use crate::error::InputError;
 use crate::model::params::ChannelModel;
+use crate::model::params::SwarmParams;
+use crate::model::real::fmt_num;
 use crate::spec::check::Res;
 use crate::spec::sweep::SweepValue;
 use std::str::FromStr;
@@ -36,7 +38,18 @@ impl FromStr for Set {
     }
 }
 
+impl std::fmt::Display for Set {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}={}", self.path.join("."), self.value)
+    }
+}
+
 impl Set {
+    /// Whether it sets what the experiment is called or how it is described, not what it runs.
+    pub fn is_label(&self) -> bool {
+        matches!(self.path.as_slice(), [k] if k == "name" || k == "description")
+    }
+
     /// Sets the key in `doc`, making the tables on its way.
     pub fn apply(&self, doc: &mut Table) -> Res<()> {
         let (last, tables) = self.path.split_last().expect("a key has a name");
@@ -65,6 +78,44 @@ fn value_of(key: &str, v: &SweepValue) -> Value {
     }
 }
 
+/// The lengths whose default follows the swarm (MODEL.md §1): each as the point's swarm
+/// derives it.
+type Derived = fn(&SwarmParams) -> (f64, f64);
+const DERIVED: [(&str, Derived); 2] = [
+    ("init_side", |s| (s.init_side, SwarmParams::defaults(s.robots).init_side * s.spacing)),
+    ("min_separation", |s| (s.min_separation, SwarmParams::defaults(s.robots).min_separation * s.spacing)),
+];
+
+/// Whether `key` is left out of the file so that each point derives it: where it differs
+/// between points and every point has its derived default (a sweep over robots moves
+/// init_side with it). Where all points share one value, writing it reproduces them.
+fn stays_derived(exp: &Experiment, key: &str, derived: Derived) -> bool {
+    let swept = exp.sweep.iter().any(|a| a.column() == key);
+    let values: Vec<(f64, f64)> = exp.points.iter().map(|p| derived(&p.swarm)).collect();
+    !swept && values.iter().any(|v| v.0 != values[0].0) && values.iter().all(|v| v.0 == v.1)
+}
+
+/// The points as comments: their numbers (`trace --point`) and what each resolves to where a
+/// sweep moves a key that the file does not list.
+fn point_comments(exp: &Experiment) -> String {
+    if exp.sweep.is_empty() {
+        return String::new();
+    }
+    let mut out = String::from("\n# The points, as trace --point numbers them:\n");
+    for (k, p) in exp.points.iter().enumerate() {
+        let values: Vec<String> = exp.sweep.iter().zip(&p.values).map(|(a, v)| format!("{} = {v}", a.key)).collect();
+        let s = &p.swarm;
+        out += &format!(
+            "#   {k}: {} (steps = {}, init_side = {}, min_separation = {})\n",
+            values.join(", "),
+            s.steps,
+            fmt_num(s.init_side),
+            fmt_num(s.min_separation)
+        );
+    }
+    out
+}
+
 /// The experiment as an experiment file.
 pub fn to_toml(exp: &Experiment) -> String {
     let mut doc = Table::new();
@@ -87,9 +138,16 @@ pub fn to_toml(exp: &Experiment) -> String {
     {
         swarm.insert(k.into(), Value::Float(v));
     }
-    swarm.insert("steps".into(), Value::Integer(w.steps as i64));
-    swarm.insert("init_side".into(), Value::Float(w.init_side));
-    swarm.insert("min_separation".into(), Value::Float(w.min_separation));
+    match w.duration {
+        Some(t) => swarm.insert("duration".into(), Value::Float(t)),
+        None => swarm.insert("steps".into(), Value::Integer(w.steps as i64)),
+    };
+    for (key, derived) in DERIVED {
+        let value = if key == "init_side" { w.init_side } else { w.min_separation };
+        if !stays_derived(exp, key, derived) {
+            swarm.insert(key.into(), Value::Float(value));
+        }
+    }
     swarm.insert("frame".into(), s(w.frame.name()));
     if let Some(h) = w.conceal_horizon {
         swarm.insert("conceal_horizon".into(), Value::Integer(h.into()));
@@ -122,5 +180,9 @@ pub fn to_toml(exp: &Experiment) -> String {
         }
         doc.insert("sweep".into(), Value::Table(sweep));
     }
-    toml::to_string(&doc).expect("a TOML table serialises")
+    if !exp.report.is_default() {
+        let report = toml::Table::try_from(&exp.report).expect("[report] serialises");
+        doc.insert("report".into(), Value::Table(report));
+    }
+    toml::to_string(&doc).expect("a TOML table serialises") + &point_comments(exp)
 }

@@ -4,13 +4,14 @@
 
 pub mod check;
 pub mod document;
+pub mod report;
 pub mod sweep;
 
 use crate::engine::Backend;
 use crate::error::InputError;
 use crate::model::params::{Channel, ChannelModel, Frame, SwarmParams};
 use crate::model::plan::{Cell, Plan, Point};
-use crate::model::real::Precision;
+use crate::model::real::{fmt_num, Precision};
 use crate::model::rng;
 use crate::model::scheme::Scheme;
 use check::{
@@ -18,6 +19,7 @@ use check::{
     MAX_STEPS, MIN_ROBOTS,
 };
 use document::Set;
+use report::{Look, ReportSpec};
 use serde::{Deserialize, Serialize, Serializer};
 use std::path::{Path, PathBuf};
 use sweep::{Axis, SweepPoint};
@@ -46,6 +48,9 @@ pub struct Experiment {
     pub sweep: Vec<Axis>,
     /// Every combination of the swept values, resolved (the base alone without a sweep).
     pub points: Vec<SweepPoint>,
+    /// How the report shows the statistics (absent before 0.4: the defaults).
+    #[serde(default, skip_serializing_if = "ReportSpec::is_default")]
+    pub report: ReportSpec,
 }
 
 fn scheme_names<S: Serializer>(v: &[Scheme], s: S) -> Result<S::Ok, S::Error> {
@@ -74,6 +79,15 @@ struct FileSpec {
     channel: FileChannel,
     #[serde(default)]
     sweep: Option<toml::Table>,
+    #[serde(default)]
+    report: FileReport,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct FileReport {
+    figures: Option<String>,
+    pairs: Option<Vec<Vec<String>>>,
 }
 
 #[derive(Deserialize, Default)]
@@ -91,6 +105,7 @@ pub(crate) struct FileSwarm {
     conceal_horizon: Option<i64>,
     range: Option<f64>,
     diverge_limit: Option<f64>,
+    duration: Option<f64>,
 }
 
 #[derive(Deserialize, Default)]
@@ -118,13 +133,23 @@ pub(crate) fn swarm_params(f: &FileSwarm) -> Res<SwarmParams> {
         int_in("swarm.robots", f.robots.unwrap_or(10).into(), MIN_ROBOTS as i128, MAX_ROBOTS as i128)? as usize;
     let d = SwarmParams::defaults(robots);
     let spacing = length("swarm.spacing", f.spacing.unwrap_or(d.spacing), false)?;
+    let dt = positive("swarm.dt", f.dt.unwrap_or(d.dt))?;
+    let steps = match (f.steps, f.duration) {
+        (Some(_), Some(_)) => {
+            return Err(InputError::new(
+                "swarm.steps and swarm.duration are both given: give one (steps = duration / dt)",
+            ))
+        }
+        (_, Some(t)) => steps_of(positive("swarm.duration", t)?, dt)?,
+        (s, None) => int_in("swarm.steps", s.unwrap_or(d.steps as i64).into(), 1, MAX_STEPS as i128)? as usize,
+    };
     Ok(SwarmParams {
         robots,
         spacing,
         gain_distance: non_negative("swarm.gain_distance", f.gain_distance.unwrap_or(d.gain_distance))?,
         gain_angle: non_negative("swarm.gain_angle", f.gain_angle.unwrap_or(d.gain_angle))?,
-        dt: positive("swarm.dt", f.dt.unwrap_or(d.dt))?,
-        steps: int_in("swarm.steps", f.steps.unwrap_or(d.steps as i64).into(), 1, MAX_STEPS as i128)? as usize,
+        dt,
+        steps,
         init_side: length("swarm.init_side", f.init_side.unwrap_or(d.init_side * spacing), false)?,
         min_separation: length("swarm.min_separation", f.min_separation.unwrap_or(d.min_separation * spacing), true)?,
         frame: f.frame.unwrap_or_default(),
@@ -134,7 +159,29 @@ pub(crate) fn swarm_params(f: &FileSwarm) -> Res<SwarmParams> {
             .transpose()?,
         range: f.range.map(|r| length("swarm.range", r, false)).transpose()?,
         diverge_limit: length("swarm.diverge_limit", f.diverge_limit.unwrap_or(d.diverge_limit), false)?,
+        duration: f.duration,
     })
+}
+
+/// The steps of `duration` seconds at `dt`: a whole number of them, 1 ..= MAX_STEPS.
+fn steps_of(duration: f64, dt: f64) -> Res<usize> {
+    let k = (duration / dt).round();
+    if !(1.0..=MAX_STEPS as f64).contains(&k) {
+        return Err(InputError::new(format!(
+            "swarm.duration = {duration} is out of range at dt = {dt}: allowed dt ≤ duration ≤ {MAX_STEPS} × dt"
+        )));
+    }
+    if (k * dt - duration).abs() > 1e-9 * duration {
+        let below = (duration / dt).floor().max(1.0);
+        let near = |k: f64| crate::model::real::fmt_num(k * dt);
+        return Err(InputError::new(format!(
+            "swarm.duration = {duration} is not a whole number of steps of dt = {dt}: allowed a multiple of dt, \
+             e.g. {} or {}",
+            near(below),
+            near(below + 1.0)
+        )));
+    }
+    Ok(k as usize)
 }
 
 /// `[channel]` but its α, checked against the α list.
@@ -202,6 +249,63 @@ fn schemes(names: Option<Vec<String>>) -> Res<Vec<Scheme>> {
     Ok(v)
 }
 
+/// "n = 10 robots", or the range a sweep gives them.
+fn describe_robots(points: &[SweepPoint]) -> String {
+    let (lo, hi) = points.iter().fold((usize::MAX, 0), |(a, b), p| (a.min(p.swarm.robots), b.max(p.swarm.robots)));
+    if lo == hi {
+        format!("n = {lo} robots")
+    } else {
+        format!("n = {lo} to {hi} robots")
+    }
+}
+
+/// `[report]`, its pairs checked against the experiment's schemes.
+fn report_spec(f: &FileReport, schemes: &[Scheme]) -> Res<ReportSpec> {
+    let mut pairs = Vec::new();
+    for (i, names) in f.pairs.iter().flatten().enumerate() {
+        let field = format!("report.pairs[{i}]");
+        let [a, b] = names.as_slice() else {
+            return Err(InputError::new(format!("{field} must name two schemes, e.g. [\"ee\", \"eef\"]")));
+        };
+        let scheme = |n: &String| -> Res<Scheme> {
+            let s: Scheme = n.parse().map_err(|e| InputError::new(format!("{field}: {e}")))?;
+            if !schemes.contains(&s) {
+                return Err(InputError::new(format!(
+                    "{field}: {n} is not one of the experiment's schemes ({})",
+                    schemes.iter().map(|s| s.name()).collect::<Vec<_>>().join(", ")
+                )));
+            }
+            Ok(s)
+        };
+        let pair = (scheme(a)?, scheme(b)?);
+        if pair.0 == pair.1 {
+            return Err(InputError::new(format!("{field} = [\"{a}\", \"{b}\"] pairs a scheme with itself: name two")));
+        }
+        if pairs.iter().any(|&(x, y)| (x, y) == pair || (y, x) == pair) {
+            return Err(InputError::new(format!(
+                "{field} = [\"{a}\", \"{b}\"] repeats an earlier pair: list each once"
+            )));
+        }
+        pairs.push(pair);
+    }
+    if f.pairs.as_ref().is_some_and(Vec::is_empty) {
+        return Err(InputError::new(
+            "report.pairs = [] is empty: list pairs such as [[\"ee\", \"eef\"]], or leave it out for every pair",
+        ));
+    }
+    let figures = match f.figures.as_deref() {
+        None => None,
+        Some("screen") => Some(Look::Screen),
+        Some("paper") => Some(Look::Paper),
+        Some(other) => {
+            return Err(InputError::new(format!(
+                "report.figures = \"{other}\" is not allowed: \"screen\" or \"paper\""
+            )))
+        }
+    };
+    Ok(ReportSpec { figures, pairs })
+}
+
 impl Experiment {
     /// Parses and validates an experiment; `origin` names it in messages, `default_name` is
     /// used when the file has no `name`.
@@ -228,9 +332,24 @@ impl Experiment {
         let trials = check_trials(f.trials.unwrap_or(1000).into())?;
         let seed = check_seed("seed", f.seed.unwrap_or(2015).into())?;
         let (sweep, points) = sweep::points(f.sweep.as_ref(), &doc, &alphas, (&swarm, &channel))?;
+        let report = report_spec(&f.report, &schemes)?;
+        let mut description = f.description.unwrap_or_default();
+        let changes: Vec<String> = sets.iter().filter(|s| !s.is_label()).map(|s| s.to_string()).collect();
+        if !changes.is_empty() && !sets.iter().any(|s| s.is_label() && s.to_string().starts_with("description=")) {
+            // The file's words describe the file, not what --set made of it.
+            description = format!(
+                "{}, {} steps of T = {} s, alpha {}, {} schemes: {origin} with --set {}",
+                describe_robots(&points),
+                swarm.steps,
+                fmt_num(swarm.dt),
+                alphas.iter().map(|&a| fmt_num(a)).collect::<Vec<_>>().join(", "),
+                schemes.len(),
+                changes.join(" --set ")
+            );
+        }
         Ok(Experiment {
             name,
-            description: f.description.unwrap_or_default(),
+            description,
             trials,
             seed,
             schemes,
@@ -242,6 +361,7 @@ impl Experiment {
             swarm,
             sweep,
             points,
+            report,
         })
     }
 

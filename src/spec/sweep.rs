@@ -16,7 +16,7 @@ use std::fmt;
 pub const MAX_POINTS: usize = 1024;
 
 /// The keys a sweep may vary.
-const SWARM_KEYS: [&str; 12] = [
+const SWARM_KEYS: [&str; 13] = [
     "robots",
     "spacing",
     "gain_distance",
@@ -29,6 +29,7 @@ const SWARM_KEYS: [&str; 12] = [
     "conceal_horizon",
     "range",
     "diverge_limit",
+    "duration",
 ];
 const CHANNEL_KEYS: [&str; 3] = ["model", "burst", "noise"];
 
