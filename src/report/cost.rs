@@ -34,7 +34,7 @@ mod scheme_name {
 pub fn to_csv(costs: &[SchemeCost]) -> Result<Vec<u8>> {
     let mut w = csv::Writer::from_writer(Vec::new());
     costs.iter().try_for_each(|c| w.serialize(c))?;
-    Ok(w.into_inner().context("writing cost.csv")?)
+    w.into_inner().context("writing cost.csv")
 }
 
 /// The folder's `cost.csv`, where bench wrote one.

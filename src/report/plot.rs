@@ -753,7 +753,7 @@ fn draw_panel(area: &Area, p: &Panel, frame: Frame) -> Fallible {
     if p.discrete {
         draw_bars(&root, look, p, &to_px)?;
     } else {
-        draw_lines(&root, &plot, look, p, &y, &xv, &to_px)?;
+        draw_lines(&root, plot, look, p, &y, &xv, &to_px)?;
     }
     if p.scatter {
         name_points(&root, look, p, &to_px)?;
