@@ -367,7 +367,7 @@ fn trace(a: TraceArgs) -> Result<()> {
         Ok(())
     })?;
     if let (Some(svg), [svg_path, png_path]) = (svg, drawings.as_slice()) {
-        let png = crate::report::render::png(&svg, Look::Screen.png_scale(), None)?;
+        let png = crate::report::render::png(&svg, Look::Screen)?;
         write_atomic(svg_path, |w| Ok(w.write_all(svg.as_bytes())?))?;
         write_atomic(png_path, |w| Ok(w.write_all(&png)?))?;
     }

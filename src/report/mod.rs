@@ -19,9 +19,7 @@ use plot::Look;
 use std::ops::Range;
 use std::path::Path;
 use summary::Stats;
-use tables::{
-    read_each, step_keys, write_table, ClaimRow, CurveRow, GroupKey, Layout, PairRow, Record, SummaryRow, TrialRow,
-};
+use tables::{read_each, step_keys, write_table, ClaimRow, CurveRow, Layout, PairRow, Record, SummaryRow, TrialRow};
 
 /// The centre of the per-trial values that the α and sweep figures draw.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
@@ -108,7 +106,7 @@ pub fn build(
     let drawn = figures::drawn_groups(exp, &layout);
     let mut curves: Vec<CurveRow> = Vec::new();
     read_each(&dir.join(CurveRow::FILE), &layout.sweep, step_keys(&layout.cells, &layout.steps), |r: CurveRow| {
-        if drawn.contains(&GroupKey::of(&r.cell)) {
+        if drawn.iter().any(|g| g.alpha == r.cell.alpha && g.sweep == r.cell.sweep) {
             curves.push(r);
         }
         Ok(())
@@ -134,10 +132,7 @@ pub fn figure_files(figures: &[figures::Named], look: Look) -> Result<Vec<OutFil
     let mut files = Vec::new();
     for f in figures {
         let svg = f.figure.svg(look);
-        files.push(OutFile {
-            name: format!("{}.png", f.stem),
-            bytes: render::png(&svg, look.png_scale(), look.png_dpi())?,
-        });
+        files.push(OutFile { name: format!("{}.png", f.stem), bytes: render::png(&svg, look)? });
         files.push(OutFile { name: format!("{}.pdf", f.stem), bytes: render::pdf(&svg)? });
         files.push(OutFile { name: format!("{}.svg", f.stem), bytes: svg.into_bytes() });
     }

@@ -9,7 +9,7 @@ use crate::model::real::fmt_num;
 use crate::report::claims::{p_words, Claim, Question, Verdict};
 use crate::report::figures::Named;
 use crate::report::summary::Stats;
-use crate::report::tables::Describe;
+use crate::report::tables::{Describe, SummaryRow};
 use crate::spec::Experiment;
 use maud::{html, Markup, PreEscaped, DOCTYPE};
 
@@ -76,25 +76,21 @@ fn described(exp: &Experiment) -> String {
     };
     let c = &exp.channel;
     let swept = |key: &str| exp.sweep.iter().any(|a| a.key == format!("channel.{key}"));
+    let alphas = list(exp.alphas.iter().map(|&a| fmt_num(a)).collect());
     let channel = match (c.model, c.burst) {
         (ChannelModel::GilbertElliott, Some(b)) => format!(
             "packets are lost in bursts by a Gilbert–Elliott channel (per link a two-state Markov chain whose Bad \
-             state loses every packet), with mean loss α ∈ {{{}}} and {}",
-            list(exp.alphas.iter().map(|&a| fmt_num(a)).collect()),
+             state loses every packet), with mean loss α ∈ {{{alphas}}} and {}",
             if swept("burst") {
                 "the mean burst length swept".into()
             } else {
                 format!("mean burst length {} steps", fmt_num(b))
             }
         ),
-        _ if swept("model") => format!(
-            "the loss model is swept (Bernoulli and Gilbert–Elliott), with mean loss α ∈ {{{}}}",
-            list(exp.alphas.iter().map(|&a| fmt_num(a)).collect())
-        ),
-        _ => format!(
-            "packets are lost independently (a Bernoulli channel) with probability α ∈ {{{}}}",
-            list(exp.alphas.iter().map(|&a| fmt_num(a)).collect())
-        ),
+        _ if swept("model") => {
+            format!("the loss model is swept (Bernoulli and Gilbert–Elliott), with mean loss α ∈ {{{alphas}}}")
+        }
+        _ => format!("packets are lost independently (a Bernoulli channel) with probability α ∈ {{{alphas}}}"),
     };
     let noise = if swept("noise") {
         " and the sensor noise is swept".to_string()
@@ -192,11 +188,11 @@ fn tally_words((s, c, u): (usize, usize, usize)) -> String {
 /// The summary a reader sees first: per point and α the scheme of lowest l_mean IQM with its
 /// interval and the runner-up, and how the claims at that point and α came out.
 fn glance(exp: &Experiment, stats: &Stats, claims: &[Claim]) -> Markup {
-    let groups: Vec<&crate::report::tables::SummaryRow> = stats.summary.iter().filter(|r| r.rank == 1).collect();
-    let by_rank = |r: &crate::report::tables::SummaryRow, k: usize| {
+    let groups: Vec<&SummaryRow> = stats.summary.iter().filter(|r| r.rank == 1).collect();
+    let by_rank = |r: &SummaryRow, k: usize| {
         stats.summary.iter().find(|o| o.cell.sweep == r.cell.sweep && o.cell.alpha == r.cell.alpha && o.rank == k)
     };
-    let at = |claim: &Claim, r: &crate::report::tables::SummaryRow| {
+    let at = |claim: &Claim, r: &SummaryRow| {
         claim.rows.iter().any(|row| row.sweep == r.cell.sweep && row.alpha == Some(r.cell.alpha))
     };
     let iqm = |d: &Describe| with_interval(d.iqm, d.iqm_ci_low, d.iqm_ci_high);

@@ -166,6 +166,24 @@ enum Text {
     Note,
 }
 
+/// A look's fixed sizes, in its units (pixels on screen, points on paper).
+pub struct Sizes {
+    /// A strip beneath a panel.
+    strip_h: u32,
+    /// Room beside the panels for the legend (none on paper: it goes beneath them).
+    legend_w: u32,
+    title_h: u32,
+    line_w: u32,
+    /// Pixels per unit of the PNG copy: twice the screen's pixels, 300 dpi of the paper's points.
+    pub png_scale: f32,
+    /// The PNG copy's dots per inch, recorded in the file (none for a screen figure).
+    pub png_dpi: Option<u32>,
+}
+
+const SCREEN: Sizes = Sizes { strip_h: 150, legend_w: 190, title_h: 36, line_w: 2, png_scale: 2.0, png_dpi: None };
+const PAPER: Sizes =
+    Sizes { strip_h: 72, legend_w: 0, title_h: 0, line_w: 1, png_scale: 300.0 / 72.0, png_dpi: Some(300) };
+
 /// A paper figure's width at most (7.16 in, an IEEE page's two columns).
 pub const PAPER_MAX_W: u32 = 516;
 /// One IEEE column (3.5 in).
@@ -211,55 +229,11 @@ impl Look {
         }
     }
 
-    fn strip_h(self) -> u32 {
+    /// Its fixed sizes.
+    pub fn sizes(self) -> &'static Sizes {
         match self {
-            Look::Screen => 150,
-            Look::Paper => 72,
-        }
-    }
-
-    /// Room beside the panels for the legend (on paper it goes beneath them).
-    fn legend_w(self) -> u32 {
-        match self {
-            Look::Screen => 190,
-            Look::Paper => 0,
-        }
-    }
-
-    fn title_h(self) -> u32 {
-        match self {
-            Look::Screen => 36,
-            Look::Paper => 0,
-        }
-    }
-
-    fn line_w(self) -> u32 {
-        match self {
-            Look::Screen => 2,
-            Look::Paper => 1,
-        }
-    }
-
-    /// Pixels per unit of the PNG copy: twice the screen's pixels, 300 dpi of the paper's points.
-    pub fn png_scale(self) -> f32 {
-        match self {
-            Look::Screen => 2.0,
-            Look::Paper => 300.0 / 72.0,
-        }
-    }
-
-    /// The PNG copy's dots per inch, recorded in the file (none for a screen figure).
-    pub fn png_dpi(self) -> Option<u32> {
-        match self {
-            Look::Screen => None,
-            Look::Paper => Some(300),
-        }
-    }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Look::Screen => "screen",
-            Look::Paper => "paper",
+            Look::Screen => &SCREEN,
+            Look::Paper => &PAPER,
         }
     }
 }
@@ -400,7 +374,7 @@ fn shape(m: Marker, c: (i32, i32), r: i32) -> Vec<(i32, i32)> {
 fn marker(area: &Area, look: Look, m: Marker, c: (i32, i32), colour: RGBColor) -> Fallible {
     let (x, y) = c;
     let r = look.len(4);
-    let stroke = ShapeStyle::from(&colour).stroke_width(look.line_w());
+    let stroke = ShapeStyle::from(&colour).stroke_width(look.sizes().line_w);
     match m {
         Marker::Circle => area.draw(&Circle::new(c, r, colour.filled()))?,
         Marker::Cross => {
@@ -418,7 +392,7 @@ fn marker(area: &Area, look: Look, m: Marker, c: (i32, i32), colour: RGBColor) -
 
 /// Draws a line through pixel points in a style (dashes are cut along the path).
 fn line(area: &Area, look: Look, pts: &[(i32, i32)], style: &Style) -> Fallible {
-    let stroke = ShapeStyle::from(&style.colour).stroke_width(look.line_w());
+    let stroke = ShapeStyle::from(&style.colour).stroke_width(look.sizes().line_w);
     let (on, off) = match style.dash {
         Dash::Solid => return Ok(area.draw(&PathElement::new(pts.to_vec(), stroke))?),
         Dash::Dashed => (9.0, 5.0),
@@ -598,8 +572,8 @@ impl Frame {
 
 impl Panel {
     fn values(&self) -> impl Iterator<Item = (f64, f64)> + Clone + '_ {
-        let band = |s: &'_ Series| s.band.iter().flat_map(|b| [(b.0, b.1), (b.0, b.2)]).collect::<Vec<_>>();
-        self.series.iter().flat_map(move |s| s.points.iter().copied().chain(band(s)))
+        let band = |b: &(f64, f64, f64)| [(b.0, b.1), (b.0, b.2)];
+        self.series.iter().flat_map(move |s| s.points.iter().copied().chain(s.band.iter().flat_map(band)))
     }
 
     fn y_axis(&self, log: bool) -> Axis {
@@ -832,7 +806,7 @@ fn draw_bars(root: &Area, look: Look, p: &Panel, to_px: &ToPx) -> Fallible {
     let cap = look.len(3);
     for (k, s) in p.series.iter().enumerate() {
         let dx = ((k as f64 - (n - 1.0) / 2.0) * step).round() as i32;
-        let stroke = ShapeStyle::from(&s.style.colour).stroke_width(look.line_w());
+        let stroke = ShapeStyle::from(&s.style.colour).stroke_width(look.sizes().line_w);
         for b in &s.band {
             if let (Some(lo), Some(hi)) = (to_px(b.0, b.1), to_px(b.0, b.2)) {
                 let x = lo.0 + dx;
@@ -938,7 +912,7 @@ impl Figure {
 
     fn row_height(look: Look, cols: u32, row: &[Panel]) -> u32 {
         if row.iter().all(|p| p.strip) {
-            look.strip_h()
+            look.sizes().strip_h
         } else {
             look.panel(cols).1
         }
@@ -961,11 +935,11 @@ impl Figure {
 
     /// The figure's size in the look's units (pixels on screen, points on paper).
     pub fn size(&self, look: Look) -> (u32, u32) {
-        let cols = self.columns();
+        let (cols, z) = (self.columns(), look.sizes());
         let h: u32 = self.rows.iter().map(|r| Figure::row_height(look, cols, r)).sum();
         let w = cols * look.panel(cols).0;
-        let legend_h = if look.legend_w() == 0 { legend_rows(look, self, w).1 } else { 0 };
-        (w + look.legend_w(), look.title_h() + h.max(look.strip_h()) + legend_h)
+        let legend_h = if z.legend_w == 0 { legend_rows(look, self, w).1 } else { 0 };
+        (w + z.legend_w, z.title_h + h.max(z.strip_h) + legend_h)
     }
 
     /// The figure as a self-contained SVG document.
@@ -984,13 +958,13 @@ impl Figure {
     fn draw(&self, root: &Area, look: Look) -> Fallible {
         root.fill(&WHITE)?;
         let (w, _) = root.dim_in_pixel();
-        let cols = self.columns();
-        let (top, rest) = root.split_vertically(look.title_h());
-        if look.title_h() > 0 {
+        let (cols, z) = (self.columns(), look.sizes());
+        let (top, rest) = root.split_vertically(z.title_h);
+        if z.title_h > 0 {
             let title_font = look.style(Text::Title, &BLACK).pos(Pos::new(HPos::Center, VPos::Center));
-            top.draw_text(&self.title, &title_font, ((w - look.legend_w()) as i32 / 2, look.title_h() as i32 / 2))?;
+            top.draw_text(&self.title, &title_font, ((w - z.legend_w) as i32 / 2, z.title_h as i32 / 2))?;
         }
-        let (grid, legend) = rest.split_horizontally(w - look.legend_w());
+        let (grid, legend) = rest.split_horizontally(w - z.legend_w);
         let frame = Frame::of(look, self.rows.iter().flatten(), self.y_log());
         let (panel_w, mut y) = (look.panel(cols).0, 0u32);
         for row in &self.rows {
@@ -1000,7 +974,7 @@ impl Figure {
             }
             y += rh;
         }
-        if look.legend_w() > 0 {
+        if z.legend_w > 0 {
             return draw_legend(&legend, look, self);
         }
         let (at, _) = legend_rows(look, self, w);
@@ -1034,17 +1008,17 @@ pub fn snapshots_svg(title: &str, shots: &[Snapshot]) -> String {
     }
     let span = (x1 - x0).max(y1 - y0).max(1e-9) * 1.1;
     let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
-    let (cell, n) = (340u32, shots.len().max(1) as u32);
+    let (cell, n, title_h) = (340u32, shots.len().max(1) as u32, Look::Screen.sizes().title_h);
     let mut out = String::new();
     {
-        let root = SVGBackend::with_string(&mut out, (cell * n, cell + Look::Screen.title_h())).into_drawing_area();
+        let root = SVGBackend::with_string(&mut out, (cell * n, cell + title_h)).into_drawing_area();
         let draw = || -> Fallible {
             root.fill(&WHITE)?;
-            let (top, rest) = root.split_vertically(Look::Screen.title_h());
+            let (top, rest) = root.split_vertically(title_h);
             top.draw_text(
                 title,
                 &(FONT, 14).into_font().color(&BLACK).pos(Pos::new(HPos::Left, VPos::Center)),
-                (10, Look::Screen.title_h() as i32 / 2),
+                (10, title_h as i32 / 2),
             )?;
             let panels = rest.split_evenly((1, n as usize));
             let (ideal, lossy) = (RGBColor(0, 114, 178), RGBColor(213, 94, 0));

@@ -3,6 +3,7 @@
 //! svg2pdf with the font the binary carries (DejaVu Sans as the sans-serif family), so that no
 //! system font is needed and the three files show the same figure.
 
+use crate::report::plot::Look;
 use anyhow::{anyhow, Result};
 use resvg::{tiny_skia, usvg};
 use std::sync::{Arc, OnceLock};
@@ -23,9 +24,9 @@ fn tree(svg: &str) -> Result<usvg::Tree> {
     usvg::Tree::from_str(svg, options()).map_err(|e| anyhow!("a figure's SVG does not parse: {e}"))
 }
 
-/// The figure as PNG, `scale` pixels per unit of the SVG, with its resolution recorded when
-/// `dpi` is given.
-pub fn png(svg: &str, scale: f32, dpi: Option<u32>) -> Result<Vec<u8>> {
+/// The figure as PNG at the look's scale, with its resolution recorded where the look has one.
+pub fn png(svg: &str, look: Look) -> Result<Vec<u8>> {
+    let (scale, dpi) = (look.sizes().png_scale, look.sizes().png_dpi);
     let t = tree(svg)?;
     let size = t.size();
     let (w, h) = ((size.width() * scale).ceil() as u32, (size.height() * scale).ceil() as u32);

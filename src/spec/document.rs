@@ -40,14 +40,19 @@ impl FromStr for Set {
 
 impl std::fmt::Display for Set {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}={}", self.path.join("."), self.value)
+        write!(f, "{}={}", self.key(), self.value)
     }
 }
 
 impl Set {
+    /// The dotted key it sets.
+    pub fn key(&self) -> String {
+        self.path.join(".")
+    }
+
     /// Whether it sets what the experiment is called or how it is described, not what it runs.
     pub fn is_label(&self) -> bool {
-        matches!(self.path.as_slice(), [k] if k == "name" || k == "description")
+        matches!(self.key().as_str(), "name" | "description")
     }
 
     /// Sets the key in `doc`, making the tables on its way.
@@ -78,8 +83,8 @@ fn value_of(key: &str, v: &SweepValue) -> Value {
     }
 }
 
-/// The lengths whose default follows the swarm (MODEL.md §1): each as the point's swarm
-/// derives it.
+/// The lengths whose default follows the swarm (MODEL.md §1): (the swarm's value, the value
+/// its robots and spacing derive).
 type Derived = fn(&SwarmParams) -> (f64, f64);
 const DERIVED: [(&str, Derived); 2] = [
     ("init_side", |s| (s.init_side, SwarmParams::defaults(s.robots).init_side * s.spacing)),
@@ -143,9 +148,8 @@ pub fn to_toml(exp: &Experiment) -> String {
         None => swarm.insert("steps".into(), Value::Integer(w.steps as i64)),
     };
     for (key, derived) in DERIVED {
-        let value = if key == "init_side" { w.init_side } else { w.min_separation };
         if !stays_derived(exp, key, derived) {
-            swarm.insert(key.into(), Value::Float(value));
+            swarm.insert(key.into(), Value::Float(derived(w).0));
         }
     }
     swarm.insert("frame".into(), s(w.frame.name()));

@@ -335,7 +335,7 @@ impl Experiment {
         let report = report_spec(&f.report, &schemes)?;
         let mut description = f.description.unwrap_or_default();
         let changes: Vec<String> = sets.iter().filter(|s| !s.is_label()).map(|s| s.to_string()).collect();
-        if !changes.is_empty() && !sets.iter().any(|s| s.is_label() && s.to_string().starts_with("description=")) {
+        if !changes.is_empty() && !sets.iter().any(|s| s.key() == "description") {
             // The file's words describe the file, not what --set made of it.
             description = format!(
                 "{}, {} steps of T = {} s, alpha {}, {} schemes: {origin} with --set {}",
