@@ -124,7 +124,7 @@ pub fn scheme_costs(calls: usize) -> Vec<SchemeCost> {
 /// (SVG, PNG, PDF) and `cost.csv` to `dir`, rebuilds its report (whose cost claim now quotes
 /// the measurement) and returns the figure's path.
 pub fn write_cost_plot(dir: &Path, costs: &[SchemeCost]) -> Result<PathBuf> {
-    add_files(dir, |m| {
+    add_files(dir, &[SummaryRow::FILE], |m| {
         let layout = Layout::of(&m.experiment);
         let summary: Vec<SummaryRow> =
             read_all(&dir.join(SummaryRow::FILE), &layout.sweep, layout.cells.iter().cloned())?;

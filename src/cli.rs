@@ -10,6 +10,7 @@ use crate::model::params::{Consts, SwarmParams};
 use crate::model::real::{fmt_num, Precision, Real};
 use crate::model::scheme::Scheme;
 use crate::report::plot::Look;
+use crate::report::summary::MAX_BOOTSTRAP;
 use crate::report::{Centre, ReportChoices, ReportOptions};
 use crate::run::output::write_atomic;
 use crate::run::runner::{run_experiment, with_threads, RunOptions, RunRequest};
@@ -206,13 +207,19 @@ fn run(a: RunArgs) -> Result<()> {
         chunk: a.chunk,
         threads,
         quiet: a.quiet,
-        report: a.stats.choices().over(ReportOptions::of(&exp)),
+        report: a.stats.choices()?.over(ReportOptions::of(&exp)),
         cpu_engine: a.engine,
         ..a.gpu.options()?
     };
     let report =
         run_experiment(RunRequest { exp: &exp, target: &target, force: a.force, resume: a.resume, shard, opts })?;
-    if !a.quiet {
+    if report.reused && !a.quiet {
+        eprintln!(
+            "{} already holds this result whole (the same experiment and shard, every file as its manifest records): nothing was run; open {}",
+            report.out.display(),
+            report.out.join("report.html").display()
+        );
+    } else if !a.quiet {
         eprintln!(
             "wrote {}: {} trials, {:.3e} robot-steps simulated in {:.2} s ({:.3e} robot-steps/s), {:.2} s in all \
              with the statistics and figures; open {}",
@@ -274,6 +281,13 @@ fn predict(a: PredictArgs) -> Result<()> {
         ))
         .into());
     }
+    if let Some(x) = a.samples.iter().find(|x| a.precision == Precision::F32 && x.abs() > f32::MAX as f64) {
+        return Err(InputError::new(format!(
+            "predict: sample {x:e} is outside f32's range (|x| ≤ {:e}): give --precision f64, or a smaller sample",
+            f32::MAX
+        ))
+        .into());
+    }
     fn predict_in<R: Real>(scheme: Scheme, samples: &[f64]) -> String {
         let k = Consts::<R>::new(&SwarmParams::defaults(10));
         let xs: Vec<R> = samples.iter().map(|&x| R::c(x)).collect();
@@ -305,10 +319,10 @@ pub struct TraceArgs {
     /// The sweep point, as `swarmplc show` numbers them (0: the first combination).
     #[arg(long, default_value_t = 0)]
     point: usize,
-    /// The CSV file to write.
+    /// The CSV file to write, or - for standard output.
     #[arg(long)]
     out: PathBuf,
-    /// Replace existing files.
+    /// Replace existing files (regular files only: never a link, a device or a FIFO).
     #[arg(long)]
     force: bool,
     /// Float type. Default: the experiment's.
@@ -318,6 +332,25 @@ pub struct TraceArgs {
     /// .png (FILE without its extension).
     #[arg(long, value_delimiter = ',')]
     snapshot: Vec<usize>,
+}
+
+/// Refuses a file `trace` may not write: a folder, anything but a regular file (a link, a
+/// device such as /dev/null, a FIFO; --force included), or a file that exists without --force.
+fn check_file_target(path: &Path, force: bool) -> Result<(), InputError> {
+    let Ok(m) = path.symlink_metadata() else { return Ok(()) };
+    let p = path.display();
+    if m.is_dir() {
+        return Err(InputError::new(format!("{p} is a folder: give --out a file path such as trace.csv")));
+    }
+    if !m.is_file() {
+        return Err(InputError::new(format!(
+            "{p} is not a regular file (a link, device or FIFO): trace replaces only regular files, --force included; give another path, or --out - for standard output"
+        )));
+    }
+    if !force {
+        return Err(InputError::new(format!("{p} exists: pass --force to replace it")));
+    }
+    Ok(())
 }
 
 /// Where `trace --out FILE --snapshot …` draws: FILE's stem with `.snapshots.svg` and `.png`.
@@ -344,15 +377,14 @@ fn trace(a: TraceArgs) -> Result<()> {
         .into());
     }
     check_alpha("--alpha", a.alpha)?;
+    let to_stdout = a.out.as_os_str() == "-";
+    if to_stdout && !a.snapshot.is_empty() {
+        let msg = "--snapshot draws into files named after --out: give --out a file path, not -";
+        return Err(InputError::new(msg).into());
+    }
     let drawings = if a.snapshot.is_empty() { Vec::new() } else { snapshot_paths(&a.out).to_vec() };
-    for path in std::iter::once(&a.out).chain(&drawings) {
-        if path.is_dir() {
-            let msg = format!("{} is a folder: give --out a file path such as trace.csv", path.display());
-            return Err(InputError::new(msg).into());
-        }
-        if path.exists() && !a.force {
-            return Err(InputError::new(format!("{} exists: pass --force to replace it", path.display())).into());
-        }
+    for path in std::iter::once(&a.out).filter(|_| !to_stdout).chain(&drawings) {
+        check_file_target(path, a.force)?;
     }
     let steps = exp.points[a.point].swarm.steps;
     if let Some(&s) = a.snapshot.iter().find(|&&s| s > steps) {
@@ -362,6 +394,12 @@ fn trace(a: TraceArgs) -> Result<()> {
     let mut svg = None;
     let request =
         crate::trace::TraceRequest { exp: &exp, point: a.point, trial: a.trial, alpha: a.alpha, scheme: a.scheme };
+    if to_stdout {
+        let mut w = std::io::BufWriter::new(std::io::stdout().lock());
+        crate::trace::write_trace(&mut w, &request, p, &[])?;
+        std::io::Write::flush(&mut w)?;
+        return Ok(());
+    }
     write_atomic(&a.out, |w| {
         svg = crate::trace::write_trace(w, &request, p, &a.snapshot)?;
         Ok(())
@@ -397,7 +435,7 @@ pub struct BenchArgs {
     /// Worker threads of the CPU engine, 1 to 4 × the cores. Default: every core.
     #[arg(long)]
     threads: Option<usize>,
-    /// Repetitions; the best is printed.
+    /// Repetitions, 1 to 1000; the best is printed.
     #[arg(long, default_value_t = 3)]
     repeat: usize,
     /// Instead: what each scheme costs (ns per concealment and per arrival, memory per
@@ -414,6 +452,7 @@ pub struct BenchArgs {
 
 fn bench_command(a: BenchArgs) -> Result<()> {
     let sizes: Vec<u64> = a.trials.into_iter().map(check_trials).collect::<Result<_, _>>()?;
+    crate::spec::check::int_in("--repeat", a.repeat as i128, 1, 1000)?;
     let opts = RunOptions { threads: check_threads(a.threads)?, ..a.gpu.options()? };
     if a.schemes {
         return bench_schemes(sizes[0], a.precision, &opts, a.repeat, a.accuracy.as_deref());
@@ -539,7 +578,7 @@ pub struct MergeArgs {
 }
 
 fn merge(a: MergeArgs) -> Result<()> {
-    let done = crate::run::merge::merge(&a.dirs, &a.out, a.force, a.stats.choices())?;
+    let done = crate::run::merge::merge(&a.dirs, &a.out, a.force, a.stats.choices()?)?;
     eprintln!("merged {} shards into {}; open {}", a.dirs.len(), done.display(), done.join("report.html").display());
     Ok(())
 }
@@ -556,9 +595,10 @@ pub struct ReportArgs {
 /// folder was made with (report, merge) or the experiment file's `[report]` (run).
 #[derive(Args)]
 pub struct StatsArgs {
-    /// Bootstrap resamples of the intervals in summary.csv and pairs.csv (0: none).
+    /// Bootstrap resamples of the intervals in summary.csv and pairs.csv, 0 to 100000 (0: no
+    /// intervals). Default: 2000.
     #[arg(long)]
-    bootstrap: Option<usize>,
+    bootstrap: Option<u64>,
     /// The centre the α and sweep figures draw, with its bootstrap interval. Default: iqm.
     #[arg(long, value_enum)]
     centre: Option<Centre>,
@@ -569,13 +609,18 @@ pub struct StatsArgs {
 }
 
 impl StatsArgs {
-    fn choices(&self) -> ReportChoices {
-        ReportChoices { bootstrap: self.bootstrap, centre: self.centre, look: self.figures }
+    fn choices(&self) -> Result<ReportChoices, InputError> {
+        if let Some(b) = self.bootstrap.filter(|&b| b > MAX_BOOTSTRAP as u64) {
+            return Err(InputError::new(format!(
+                "--bootstrap {b} is out of range: allowed 0 ≤ resamples ≤ {MAX_BOOTSTRAP} (0: no intervals)"
+            )));
+        }
+        Ok(ReportChoices { bootstrap: self.bootstrap.map(|b| b as usize), centre: self.centre, look: self.figures })
     }
 }
 
 fn report(a: ReportArgs) -> Result<()> {
-    crate::run::rebuild::rebuild(&a.dir, a.stats.choices())?;
+    crate::run::rebuild::rebuild(&a.dir, a.stats.choices()?)?;
     eprintln!(
         "rebuilt the statistics, figures and report of {}; open {}",
         a.dir.display(),
@@ -585,6 +630,7 @@ fn report(a: ReportArgs) -> Result<()> {
 }
 
 fn adapters() -> Result<()> {
+    crate::engine::gpu::check_backend_env().map_err(|e| InputError::new(e.to_string()))?;
     let all = list_adapters();
     if all.is_empty() {
         println!("no adapters found (for a software adapter: apt-get install mesa-vulkan-drivers libvulkan1)");
@@ -612,7 +658,7 @@ fn adapters() -> Result<()> {
 pub struct ValidateArgs {
     #[command(flatten)]
     experiment: ExperimentArgs,
-    /// Trials to compare.
+    /// Trials to compare, 1 to 4096 (every trial of both engines is held at once).
     #[arg(long, default_value_t = 256)]
     trials: i128,
     #[command(flatten)]
@@ -621,7 +667,8 @@ pub struct ValidateArgs {
 
 fn validate(a: ValidateArgs) -> Result<()> {
     let exp = a.experiment.load()?;
-    let trials = check_trials(a.trials)?;
+    let most = crate::validate::MAX_TRIALS;
+    let trials = crate::spec::check::int_in("--trials", a.trials, 1, most.into())? as u64;
     let g = Gpu::open(a.gpu.adapter.as_deref(), false)
         .map_err(|e| InputError::new(format!("validate needs a GPU adapter: {e}")))?;
     let v = crate::validate::validate(&g, &exp, trials)?;

@@ -4,13 +4,15 @@
 //!
 //! The folders depend downwards only: `model` on nothing, `engine` on `model`, `spec` on both,
 //! `report` on `model` and `spec`, `run` on all of them; the commands (`cli`, `bench`, `trace`,
-//! `validate`) sit on top; `simd` (the run-time choice of instruction set) serves any of them.
+//! `validate`) sit on top; `simd` (the run-time choice of instruction set) and `read` (bounded
+//! reads of regular files) serve any of them.
 
 pub mod bench;
 pub mod cli;
 pub mod engine;
 pub mod error;
 pub mod model;
+pub mod read;
 pub mod report;
 pub mod run;
 pub mod simd;

@@ -19,21 +19,30 @@ struct Recorder<'a, R> {
     /// The spacing d_u: positions are written in its units, as every length swarmplc reports.
     du: R,
     rows: Vec<TraceRow<R>>,
+    /// The step the cell froze from and the step whose values it holds (MODEL.md §6).
+    freeze: Option<(usize, usize)>,
 }
 
 impl<R: Real> Observer<R> for Recorder<'_, R> {
     fn step(&mut self, s: usize, pos: &[V2<R>], neighbors: Option<&[Neighbors]>) {
         let n = pos.len();
         let du = |v: V2<R>| [v[0] / self.du, v[1] / self.du];
+        let frozen = self.freeze.filter(|&(from, _)| s >= from);
+        let at = frozen.map_or(s, |(_, held)| held);
         for (i, p) in pos.iter().enumerate() {
             self.rows.push(TraceRow {
                 step: s,
                 robot: i,
-                ideal: du(self.ideal[s * n + i]),
+                ideal: du(self.ideal[at * n + i]),
                 lossy: du(*p),
                 neighbors: neighbors.and_then(|nb| nb[i]),
+                frozen: frozen.is_some(),
             });
         }
+    }
+
+    fn frozen(&mut self, from: usize, held: usize) {
+        self.freeze = Some((from, held));
     }
 }
 
@@ -55,7 +64,7 @@ pub fn trace<R: Real>(req: &TraceRequest) -> Result<Vec<TraceRow<R>>> {
     let t = req.trial as u32;
     let pos0 = initial_positions(plan.key, t, point.swarm.robots, &k).map_err(|e| InputError::new(e.to_string()))?;
     let ideal = ideal_twin(point, &k, &pos0);
-    let mut rec = Recorder { ideal: &ideal, du: R::c(point.swarm.spacing), rows: Vec::new() };
+    let mut rec = Recorder { ideal: &ideal, du: R::c(point.swarm.spacing), rows: Vec::new(), freeze: None };
     lossy_run(&plan, &k, cell, t, &pos0, &ideal, &mut rec);
     Ok(rec.rows)
 }

@@ -3,6 +3,7 @@
 
 use crate::engine::gpu::{Gpu, StepLink, StepState};
 use crate::engine::reference::{self, LossyState};
+use crate::engine::DEFAULT_GPU_MEMORY_MIB;
 use crate::model::conceal::{predict_after, LinkMemory};
 use crate::model::outcome::TrialResult;
 use crate::model::params::Consts;
@@ -13,6 +14,7 @@ use crate::model::scheme::{with_memory, Scheme};
 use crate::model::start::initial_positions;
 use crate::model::step::V2;
 use crate::report::curves::Curves;
+use crate::run::shard::chunks_from;
 use crate::spec::Experiment;
 use anyhow::Result;
 
@@ -43,18 +45,32 @@ pub const SCHEME_CASES: usize = 10_000;
 pub const STEP_STATES: [usize; 4] = [0, 50, 100, 200];
 pub const NEAR_TIE: f64 = 1e-5;
 
+/// The most trials `validate` compares: it holds every trial's series of both engines (and a
+/// second GPU run) at once, about 100 KB a trial for the default experiment.
+pub const MAX_TRIALS: u64 = 4096;
+
+/// The plan's trials on the GPU, in chunks that fit its default memory budget, as `run` does.
+fn gpu_trials(gpu: &Gpu, plan: &Plan) -> Result<Vec<TrialResult>> {
+    let chunk = gpu.max_chunk(plan, DEFAULT_GPU_MEMORY_MIB << 20)?;
+    let mut all = Vec::new();
+    for range in chunks_from(plan, plan.trials.start, chunk) {
+        all.extend(gpu.run_chunk(plan, range)?.0);
+    }
+    Ok(all)
+}
+
 /// Runs every check on `trials` trials of `exp` (trial numbers 0 … trials − 1).
 pub fn validate(gpu: &Gpu, exp: &Experiment, trials: u64) -> Result<Validation> {
     let mut exp = exp.clone();
     exp.trials = trials;
     let plan = exp.plan();
     let mut checks = vec![philox(gpu)?, schemes(gpu, &plan)?, one_step(gpu, &plan)?];
-    let (g, _) = gpu.run_chunk(&plan, 0..trials)?;
+    let g = gpu_trials(gpu, &plan)?;
     let c = reference::run_chunk(&plan, Precision::F32, 0..trials).map_err(|e| anyhow::anyhow!("{e}"))?;
     checks.push(draws(&g, &c));
     checks.push(early_steps(&g, &c));
     checks.push(curves(&plan, &g, &c));
-    let (again, _) = gpu.run_chunk(&plan, 0..trials)?;
+    let again = gpu_trials(gpu, &plan)?;
     checks.push(Check {
         name: "same adapter, same bytes",
         passed: again == g,

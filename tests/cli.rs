@@ -161,8 +161,8 @@ fn an_existing_output_folder_is_refused_unless_forced_and_replaced_whole() {
 #[test]
 fn bad_experiment_files_are_refused() {
     refused("trials = [", &[], &["e.toml", "line 1"]);
-    refused("trails = 5\n", &[], &["unknown field", "trails"]);
-    refused("[swarm]\nrobotz = 5\n", &[], &["unknown field", "robotz"]);
+    refused("trails = 5\n", &[], &["unknown key", "trails"]);
+    refused("[swarm]\nrobotz = 5\n", &[], &["unknown key", "robotz"]);
     refused("[channel]\nalpha = [0.2, 1.5]\n", &[], &["channel.alpha[1]", "0 ≤ α ≤ 1"]);
     refused("[channel]\nalpha = [-0.1]\n", &[], &["channel.alpha[0]", "0 ≤ α ≤ 1"]);
     refused("[channel]\nalpha = [nan]\n", &[], &["channel.alpha[0] = NaN", "0 ≤ α ≤ 1"]);
@@ -268,7 +268,7 @@ fn trace_writes_every_robot_at_every_step() {
     );
     assert!(o.status.success(), "{}", stderr(&o));
     let text = fs::read_to_string(dir.path().join("t.csv")).unwrap();
-    assert!(text.starts_with("step,robot,x_ideal,y_ideal,x_lossy,y_lossy,n1,n2\n"), "the documented header");
+    assert!(text.starts_with("step,robot,x_ideal,y_ideal,x_lossy,y_lossy,n1,n2,frozen\n"), "the documented header");
     let rows: Vec<TraceRow<f32>> = read_all(&dir.path().join("t.csv"), &[], robot_keys(30, 10)).unwrap();
     // Step 0 is the common start; the last step has no neighbors.
     assert_eq!(rows[0].ideal, rows[0].lossy);

@@ -1,6 +1,7 @@
 //! The shipped Slurm script on a real cluster (`.ci/slurm-up` starts a one-node one in CI):
 //! a small sweep that diverges at α = 0.9, in 3 shards, merged by the dependent job, must be
-//! the unsharded run byte for byte. Fails under CI=true when no cluster answers; skips with a
+//! the unsharded run byte for byte, and a requeued task of a complete shard succeeds without
+//! recomputing. Fails under CI=true when no cluster answers; skips with a
 //! notice elsewhere.
 
 mod common;
@@ -62,14 +63,19 @@ fn the_shipped_sbatch_script_merges_to_the_unsharded_run() {
     let d = dir.path();
     fs::write(d.join("sweep.toml"), EXP).unwrap();
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/experiments/slurm/alpha_sweep.sbatch");
-    let o = Command::new("bash")
-        .arg(script)
-        .current_dir(d)
-        .env("SHARDS", "3")
-        .env("EXPERIMENT", "sweep.toml")
-        .env("SWARMPLC", env!("CARGO_BIN_EXE_swarmplc"))
-        .output()
-        .unwrap();
+    // The script with the sweep's settings, run by `program` (bash, or sbatch for one task).
+    let script_by = |program: &str, args: &[&str]| {
+        Command::new(program)
+            .args(args)
+            .arg(script)
+            .current_dir(d)
+            .env("SHARDS", "3")
+            .env("EXPERIMENT", "sweep.toml")
+            .env("SWARMPLC", env!("CARGO_BIN_EXE_swarmplc"))
+            .output()
+            .unwrap()
+    };
+    let o = script_by("bash", &[]);
     let said = String::from_utf8_lossy(&o.stdout).into_owned();
     assert!(o.status.success(), "{said}{}", String::from_utf8_lossy(&o.stderr));
     // "submitted array job A (…) and merge job M (…)"
@@ -93,4 +99,11 @@ fn the_shipped_sbatch_script_merges_to_the_unsharded_run() {
     }
     let rows = common::trials_of(&merged);
     assert!(rows.iter().any(|r| r.summary.diverge_step.is_some()), "the sweep diverges at α = 0.9");
+    // A requeued task whose shard is complete succeeds without recomputing, so a dependent
+    // merge would run.
+    let shard = d.join("results/sweep.shard-0-of-3/manifest.json");
+    let before = fs::read(&shard).unwrap();
+    let o = script_by("sbatch", &["--wait", "--array=0", "--export=ALL"]);
+    assert!(o.status.success(), "the rerun failed: {}{}", String::from_utf8_lossy(&o.stderr), logs(d));
+    assert_eq!(fs::read(&shard).unwrap(), before, "the complete shard is left as it was");
 }

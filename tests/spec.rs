@@ -107,7 +107,7 @@ fn bad_sweeps_and_sets_are_refused() {
         ("swarm..robots=3", "--set swarm..robots=3 is not allowed"),
         ("trials.x=3", "--set trials.x: trials is not a table"),
         ("swarm.robots=2", "swarm.robots = 2 is out of range"),
-        ("swarm.robotz=2", "with --set: unknown field `robotz`"),
+        ("swarm.robotz=2", "--set swarm.robotz=2: unknown key `robotz`"),
     ] {
         let o = swarmplc(dir.path(), &["run", "--quiet", "--set", set]);
         assert_eq!(o.status.code(), Some(2), "{set}: {}", stderr(&o));

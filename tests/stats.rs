@@ -353,7 +353,7 @@ fn a_verdict_takes_its_direction_from_the_ranks_not_the_mean() {
         eef.l_mean.push(l + 0.002);
         ekf.l_mean.push(if t == 5 { 50.0 } else { l });
     }
-    let stats = Stats { summary: Vec::new(), pairs: Vec::new(), columns: vec![eef, ekf] };
+    let stats = Stats { summary: Vec::new(), pairs: Vec::new(), columns: vec![eef, ekf], resamples: 0 };
     let claims = claims(&exp, &stats, None);
     let find = |what: &str| claims.iter().find(|c| c.claim.starts_with(what)).unwrap();
     let closer = find("eef keeps the swarm closer to its lossless twin than ekf");

@@ -221,11 +221,16 @@ fn resume_refuses_a_checkpoint_that_does_not_match_its_table() {
             .unwrap();
         assert_eq!(o.status.code(), Some(1));
     };
+    // An edit that also reseals the checkpoint (its own hash recomputed, as a hostile user
+    // could): the checks against the table must still refuse it.
     let edit = |out: &str, key: &str, value: serde_json::Value| {
+        use sha2::Digest;
         let path = d.join(format!(".{out}.partial/checkpoint.json"));
         let mut c: serde_json::Value = serde_json::from_str(&fs::read_to_string(&path).unwrap()).unwrap();
-        c[key] = value;
-        fs::write(&path, serde_json::to_string(&c).unwrap()).unwrap();
+        c["content"][key] = value;
+        let content = serde_json::to_string(&c["content"]).unwrap();
+        let sha = swarmplc::run::integrity::hex(sha2::Sha256::digest(content.as_bytes()));
+        fs::write(&path, format!("{{\"content\":{content},\"sha256\":\"{sha}\"}}")).unwrap();
     };
     let resume = |out: &str| {
         vec!["run", "sw.toml", "--quiet", "--backend", "cpu", "--out", out, "--resume"]

@@ -25,6 +25,8 @@ pub type Neighbors = Option<(usize, usize)>;
 pub trait Observer<R> {
     /// Positions at step s, and the neighbors each robot chose at step s (None at s = S).
     fn step(&mut self, s: usize, pos: &[V2<R>], neighbors: Option<&[Neighbors]>);
+    /// The cell froze (MODEL.md §6): from step `from` on, its values are those of step `held`.
+    fn frozen(&mut self, _from: usize, _held: usize) {}
 }
 
 impl<R> Observer<R> for () {
@@ -327,6 +329,7 @@ pub fn lossy_run_from<R: Real, M: LinkMemory<R>>(
                 Transition::Discarded => {
                     state.undo();
                     obs.step(s, &state.pos, None);
+                    obs.frozen(s + 1, s);
                     run.diverge_step = Some(s + 1);
                 }
                 verdict => {
@@ -336,6 +339,7 @@ pub fn lossy_run_from<R: Real, M: LinkMemory<R>>(
                     run.packets += c.drawn as u64;
                     (l, f) = (l1, f1);
                     if verdict == Transition::Diverged {
+                        obs.frozen(s + 1, s + 1);
                         run.diverge_step = Some(s + 1);
                     }
                 }

@@ -43,7 +43,7 @@ pub fn read(dir: &Path) -> Result<Option<Vec<SchemeCost>>> {
     if !path.is_file() {
         return Ok(None);
     }
-    let mut r = csv::Reader::from_path(&path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut r = csv::Reader::from_reader(std::io::BufReader::new(crate::read::open(&path)?));
     let rows = r.deserialize().collect::<Result<Vec<SchemeCost>, _>>();
     Ok(Some(rows.with_context(|| format!("{} does not read as a cost table", path.display()))?))
 }

@@ -439,18 +439,24 @@ impl Centre {
     }
 
     /// The figures' note on the bands.
-    fn note(self) -> String {
-        format!("Bands: paired 95 % bootstrap interval of the {}.", self.short())
+    fn note(self, resamples: usize) -> String {
+        match resamples {
+            0 => "No bands: made with --bootstrap 0.".into(),
+            _ => format!("Bands: paired 95 % bootstrap interval of the {}.", self.short()),
+        }
     }
 }
 
 fn summaries(exp: &Experiment, stats: &Stats, centre: Centre) -> Vec<Named> {
     let mut out = Vec::new();
-    let (short, bands) = (centre.short(), centre.note());
-    let band_words = format!(
-        "bands the 95 % percentile-bootstrap interval of the {short}, resampling the trials of each α (and point) \
-         together for every scheme (paired, stratified)"
-    );
+    let (short, bands) = (centre.short(), centre.note(stats.resamples));
+    let band_words = match stats.resamples {
+        0 => "no bands (made with --bootstrap 0, which makes no intervals)".to_string(),
+        b => format!(
+            "bands the 95 % percentile-bootstrap interval of the {short} ({b} resamples), resampling the trials of \
+             each α (and point) together for every scheme (paired, stratified)"
+        ),
+    };
     for vs in versus(exp) {
         let l = against(exp, stats, &vs, &format!("mean l_α (d_u), {short}"), &|r| centre.of(&r.l_mean));
         let x = if vs.axis.is_none() { "α".to_string() } else { vs.name.clone() };

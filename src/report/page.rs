@@ -8,7 +8,7 @@ use crate::model::params::ChannelModel;
 use crate::model::real::fmt_num;
 use crate::report::claims::{p_words, Claim, Question, Verdict};
 use crate::report::figures::Named;
-use crate::report::summary::Stats;
+use crate::report::summary::{interval_words, Stats};
 use crate::report::tables::{Describe, SummaryRow};
 use crate::spec::Experiment;
 use maud::{html, Markup, PreEscaped, DOCTYPE};
@@ -201,7 +201,7 @@ fn glance(exp: &Experiment, stats: &Stats, claims: &[Claim]) -> Markup {
             b { "The paper's claims, tested here: " } (tally_words(tally(claims.iter()))) "."
             @if exp.schemes.len() > 1 {
                 " The table gives, for each " (if exp.sweep.is_empty() { "α" } else { "point and α" })
-                ", the scheme whose trials kept l_mean lowest by IQM (the mean of the middle half of the trials) with its                  95 % bootstrap interval, and the next one; overlapping intervals are not a test (the claims and pairs.csv are)."
+                ", the scheme whose trials kept l_mean lowest by IQM (the mean of the middle half of the trials) with its interval, and the next one (" (interval_words(stats.resamples)) "); overlapping intervals are not a test (the claims and pairs.csv are)."
             }
         }
         (folded(groups.len(), html! {
@@ -315,7 +315,7 @@ pub fn page(exp: &Experiment, stats: &Stats, claims: &[Claim], figures: &[Named]
                 }
                 (claims_tables(claims))
                 h2 { "Every cell" }
-                p.muted { "Per cell over " (exp.trials) " trials; intervals are 95 % percentile bootstraps. Every column: summary.csv." }
+                p.muted { "Per cell over " (exp.trials) " trials; " (interval_words(stats.resamples)) ". Every column: summary.csv." }
                 (folded(stats.summary.len(), summary_table(exp, stats)))
                 h2 { "Paired comparisons" }
                 p.muted {

@@ -44,6 +44,19 @@ pub struct Stats {
     pub summary: Vec<SummaryRow>,
     pub pairs: Vec<PairRow>,
     pub columns: Vec<Column>,
+    /// Bootstrap resamples of every interval (0: none was made).
+    pub resamples: usize,
+}
+
+/// The most bootstrap resamples an interval may take (`--bootstrap`).
+pub const MAX_BOOTSTRAP: usize = 100_000;
+
+/// What the intervals are, for the page and the captions.
+pub fn interval_words(resamples: usize) -> String {
+    match resamples {
+        0 => "no intervals (made with --bootstrap 0)".into(),
+        b => format!("95 % percentile-bootstrap intervals ({b} resamples)"),
+    }
 }
 
 /// Every cell's column of the trials `trials` in `trials.csv`.
@@ -190,5 +203,5 @@ pub fn stats(trials_csv: &Path, exp: &Experiment, trials: Range<u64>, resamples:
             p.p_holm = adjusted.next();
         }
     }
-    Ok(Stats { summary, pairs, columns: all })
+    Ok(Stats { summary, pairs, columns: all, resamples })
 }

@@ -11,7 +11,7 @@ use crate::model::real::{fmt_num, Real};
 use crate::model::scheme::Scheme;
 use crate::spec::sweep::SweepValue;
 use crate::spec::Experiment;
-use anyhow::{Context, Result};
+use anyhow::Result;
 use std::fmt;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -165,11 +165,7 @@ pub fn read_each<T: Record>(
     mut each: impl FnMut(T) -> Result<()>,
 ) -> Result<()> {
     let file = path.display().to_string();
-    let mut r = csv::ReaderBuilder::new()
-        .flexible(true)
-        .from_path(path)
-        .with_context(|| format!("cannot read {file}"))
-        .map_err(|e| InputError::new(format!("{e:#}")))?;
+    let mut r = csv::ReaderBuilder::new().flexible(true).from_reader(std::io::BufReader::new(crate::read::open(path)?));
     let head = r.headers().map_err(|e| InputError::new(format!("{file}: {e}")))?.clone();
     let columns: Vec<(String, usize)> = columns::<T>(sweep)
         .into_iter()
@@ -797,6 +793,9 @@ pub struct TraceRow<R> {
     pub lossy: [R; 2],
     /// The lossy robot's neighbors at this step (None at the last step or when it stood still).
     pub neighbors: Option<(usize, usize)>,
+    /// From the cell's `diverge_step` on (MODEL.md §6): both positions are held at the step
+    /// whose values the frozen cell keeps, so their distance is the l_α trials.csv counts.
+    pub frozen: bool,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -818,7 +817,8 @@ pub fn robot_keys(steps: usize, robots: usize) -> impl Iterator<Item = RobotKey>
 
 impl<R: Real> Record for TraceRow<R> {
     const FILE: &'static str = "trace";
-    const COLUMNS: &'static [&'static str] = &["step", "robot", "x_ideal", "y_ideal", "x_lossy", "y_lossy", "n1", "n2"];
+    const COLUMNS: &'static [&'static str] =
+        &["step", "robot", "x_ideal", "y_ideal", "x_lossy", "y_lossy", "n1", "n2", "frozen"];
     type Key = RobotKey;
     fn key(&self) -> RobotKey {
         RobotKey { step: self.step, robot: self.robot }
@@ -834,13 +834,15 @@ impl<R: Real> Record for TraceRow<R> {
             ideal: [r.real("x_ideal")?, r.real("y_ideal")?],
             lossy: [r.real("x_lossy")?, r.real("y_lossy")?],
             neighbors,
+            frozen: r.int::<u8>("frozen")? == 1,
         })
     }
     fn fields(&self) -> Vec<String> {
         let (n1, n2) = self.neighbors.map(|(a, b)| (a.to_string(), b.to_string())).unwrap_or_default();
         let [xi, yi] = self.ideal.map(fmt_num);
         let [xl, yl] = self.lossy.map(fmt_num);
-        vec![self.step.to_string(), self.robot.to_string(), xi, yi, xl, yl, n1, n2]
+        let frozen = u8::from(self.frozen).to_string();
+        vec![self.step.to_string(), self.robot.to_string(), xi, yi, xl, yl, n1, n2, frozen]
     }
 }
 

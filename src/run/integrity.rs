@@ -31,7 +31,7 @@ pub fn csv_rows(bytes: &[u8]) -> u64 {
 
 /// Size, line count and hash of the first `limit` bytes of `path` (all of it when None).
 pub fn digest(path: &Path, limit: Option<u64>) -> Result<(u64, u64, Sha256)> {
-    let f = std::fs::File::open(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let f = crate::read::open(path)?;
     let mut r = f.take(limit.unwrap_or(u64::MAX));
     let (mut hasher, mut bytes, mut lines) = (Sha256::new(), 0u64, 0u64);
     let mut buf = vec![0u8; 1 << 16];

@@ -4,9 +4,11 @@
 //! names the first field that is not finite.
 
 use crate::error::InputError;
+use crate::run::integrity::hex;
 use crate::run::output::write_atomic;
 use anyhow::{Context, Result};
 use serde::ser::{self, Serialize};
+use sha2::{Digest, Sha256};
 use std::fmt;
 use std::path::Path;
 
@@ -24,12 +26,71 @@ pub fn write_json<T: Serialize>(path: &Path, value: &T, pretty: bool) -> Result<
 }
 
 pub fn read_json<T: for<'de> serde::Deserialize<'de>>(path: &Path) -> Result<T> {
-    let text =
-        std::fs::read_to_string(path).map_err(|e| InputError::new(format!("cannot read {}: {e}", path.display())))?;
-    serde_json::from_str(&text).map_err(|e| {
+    let name = path.file_name().unwrap_or_default().to_string_lossy();
+    let text = crate::read::text(path, crate::read::STATE_BYTES, &name)?;
+    parse(path, &text)
+}
+
+fn parse<'a, T: serde::Deserialize<'a>>(path: &Path, text: &'a str) -> Result<T> {
+    serde_json::from_str(text).map_err(|e| {
         let name = path.file_name().unwrap_or_default().to_string_lossy();
         InputError::new(format!("{} is not a valid {name}: {e}", path.display())).into()
     })
+}
+
+/// A JSON file that carries the SHA-256 of its own content, so that any edit is refused.
+#[derive(serde::Deserialize)]
+struct Sealed<'a> {
+    #[serde(borrow)]
+    content: &'a serde_json::value::RawValue,
+    sha256: String,
+}
+
+/// Writes `value` (checked finite) as `{"content": VALUE, "sha256": "…"}`, the hash of
+/// VALUE's bytes as written: streamed, so no copy of a large value is made.
+pub fn write_sealed<T: Serialize>(path: &Path, value: &T) -> Result<()> {
+    finite_check(value).with_context(|| format!("refusing to write {}", path.display()))?;
+    write_atomic(path, |w| {
+        w.write_all(b"{\"content\":")?;
+        let mut tee = Hashing { inner: &mut *w, hasher: Sha256::new() };
+        serde_json::to_writer(&mut tee, value)?;
+        let digest = hex(tee.hasher.finalize());
+        write!(w, ",\"sha256\":\"{digest}\"}}")?;
+        Ok(())
+    })
+}
+
+/// Reads a file `write_sealed` wrote, refusing it (exit 2) when its content is not what was
+/// written.
+pub fn read_sealed<T: for<'de> serde::Deserialize<'de>>(path: &Path) -> Result<T> {
+    let name = path.file_name().unwrap_or_default().to_string_lossy();
+    let text = crate::read::text(path, crate::read::STATE_BYTES, &name)?;
+    let sealed: Sealed = parse(path, &text)?;
+    if hex(Sha256::digest(sealed.content.get().as_bytes())) != sealed.sha256 {
+        return Err(InputError::new(format!(
+            "{} changed after it was written (its content does not hash to its recorded SHA-256); start over with --force",
+            path.display()
+        ))
+        .into());
+    }
+    parse(path, sealed.content.get())
+}
+
+/// Passes bytes on and hashes them.
+struct Hashing<'a> {
+    inner: &'a mut dyn std::io::Write,
+    hasher: Sha256,
+}
+
+impl std::io::Write for Hashing<'_> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let k = self.inner.write(buf)?;
+        self.hasher.update(&buf[..k]);
+        Ok(k)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
 }
 
 /// Ok when every floating-point number in `value` is finite; else the path of the first one.

@@ -9,7 +9,7 @@ use crate::run::checkpoint::{same_experiment, Accumulators, ACCUMULATORS};
 use crate::run::integrity::{verify, FileRecord};
 use crate::run::json::{read_json, write_json};
 use crate::run::manifest::{Manifest, MergedShard, Origin, MANIFEST};
-use crate::run::output::{write_atomic, write_files, Staged};
+use crate::run::output::{resolve, write_atomic, write_files, Staged};
 use crate::run::progress::say;
 use crate::run::rebuild::read_manifest;
 use crate::run::shard::Shard;
@@ -94,7 +94,7 @@ pub fn merge(dirs: &[PathBuf], target: &Path, force: bool, choices: ReportChoice
         serde_json::from_value(parts[0].acc.experiment.clone()).context("the shards' experiment does not read back")?;
     let plan = exp.plan();
     let report = choices.over(parts[0].manifest.report);
-    let out = Staged::begin(target, force, false)?;
+    let out = Staged::begin(&resolve(target, "--out")?, force, false)?;
     let mut curves = parts[0].acc.curves.clone();
     for p in &parts[1..] {
         curves.merge(&p.acc.curves);

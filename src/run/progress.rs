@@ -91,9 +91,16 @@ pub fn watch<T>(quiet: bool, total: u64, before: u64, body: impl FnOnce() -> T) 
                 }
             }
         });
-        let out = body();
-        finished.store(true, Ordering::Relaxed);
-        out
+        // Set when `body` returns or unwinds: a panic must not leave the watcher (and the
+        // scope that joins it) waiting forever.
+        struct Finish<'a>(&'a AtomicBool);
+        impl Drop for Finish<'_> {
+            fn drop(&mut self) {
+                self.0.store(true, Ordering::Relaxed);
+            }
+        }
+        let _finish = Finish(&finished);
+        body()
     })
 }
 

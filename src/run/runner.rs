@@ -4,7 +4,7 @@
 //! hash), so an interrupted run resumes to the same bytes, and a tampered one is refused.
 
 use crate::engine::gpu::GpuTiming;
-use crate::engine::{CpuEngine, Engine, EngineRequest, Stopped, DEFAULT_GPU_MEMORY_MIB};
+use crate::engine::{check_stop, CpuEngine, Engine, EngineRequest, Stopped, DEFAULT_GPU_MEMORY_MIB};
 use crate::error::InputError;
 use crate::model::outcome::TrialResult;
 use crate::model::params::CONVERGED_PER_SPACING;
@@ -12,13 +12,15 @@ use crate::model::plan::Plan;
 use crate::model::real::Precision;
 use crate::report::curves::Curves;
 use crate::report::tables::{write_header, write_rows, CurveRow, Layout, Record, TrialRow};
-use crate::report::ReportOptions;
+use crate::report::{ReportChoices, ReportOptions};
 use crate::run::checkpoint::{same_experiment, Accumulators, Checkpoint, ACCUMULATORS, CHECKPOINT};
-use crate::run::integrity::{digest, hex, FileRecord};
-use crate::run::json::{read_json, write_json};
+use crate::run::integrity::{digest, hex, verify, FileRecord};
+use crate::run::json::{read_sealed, write_json, write_sealed};
+use crate::run::lock::FolderLock;
 use crate::run::manifest::{EngineInfo, Manifest, Origin, MANIFEST};
-use crate::run::output::{write_atomic, write_files, Staged};
+use crate::run::output::{resolve, write_atomic, write_files, Staged};
 use crate::run::progress::{say, watch};
+use crate::run::rebuild::{read_manifest, rebuild};
 use crate::run::shard::{chunks_from, describe, shard_plan, Shard};
 use crate::spec::Experiment;
 use anyhow::{Context, Result};
@@ -30,7 +32,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Instant, SystemTime};
 
 /// Tests set this to a chunk number to make a run fail right after that chunk's checkpoint,
-/// as a lost device would.
+/// as a lost device would (`panic-N`: panic there, as a bug would).
 pub const FAULT_AFTER_CHUNK: &str = "SWARMPLC_FAULT_AFTER_CHUNK";
 
 #[derive(Clone, Debug)]
@@ -118,6 +120,8 @@ pub struct RunReport {
     /// Seconds in all, the statistics and figures included.
     pub total_s: f64,
     pub robot_steps: u64,
+    /// The folder already held this result whole: nothing was run.
+    pub reused: bool,
 }
 
 /// A run as the command line asks for it.
@@ -149,7 +153,7 @@ struct TrialsFile {
 
 impl TrialsFile {
     fn append(&mut self, bytes: &[u8], rows: u64) -> Result<()> {
-        self.file.write_all(bytes)?;
+        self.file.write_all(bytes).context("cannot write trials.csv")?;
         self.hasher.update(bytes);
         self.bytes += bytes.len() as u64;
         self.rows += rows;
@@ -158,9 +162,21 @@ impl TrialsFile {
 
     /// Everything written so far, on disk.
     fn sync(&mut self) -> Result<()> {
-        self.file.flush()?;
-        self.file.get_mut().sync_data()?;
+        self.file.flush().context("cannot write trials.csv")?;
+        self.file.get_mut().sync_data().context("cannot write trials.csv")?;
         Ok(())
+    }
+
+    /// Syncs the rows, then writes the checkpoint that counts them.
+    fn checkpoint(&mut self, out: &Staged, c: Checkpoint) -> Result<()> {
+        self.sync()?;
+        let c = Checkpoint {
+            trials_csv_bytes: self.bytes,
+            trials_csv_rows: self.rows,
+            trials_csv_sha256: hex(self.hasher.clone().finalize()),
+            ..c
+        };
+        write_sealed(&out.path(CHECKPOINT), &c)
     }
 }
 
@@ -212,7 +228,7 @@ fn start(
     let path = out.path(TrialRow::FILE);
     let checkpoint = out.path(CHECKPOINT);
     if out.resuming() && checkpoint.exists() {
-        let c: Checkpoint = read_json(&checkpoint)?;
+        let c: Checkpoint = read_sealed(&checkpoint)?;
         same_experiment("the interrupted run", &c.experiment, experiment)?;
         if c.shard != shard {
             return Err(InputError::new(format!(
@@ -241,14 +257,54 @@ fn start(
     Ok(Start { next_trial: plan.trials.start, trials, curves, resumed: false })
 }
 
+/// The manifest of `target` when it already holds this experiment's (or shard's) finished
+/// result, every file as its manifest records: a rerun (a requeued cluster task) then has
+/// nothing to simulate.
+fn finished_already(target: &Path, experiment: &serde_json::Value, shard: Option<Shard>) -> Result<Option<Manifest>> {
+    if !target.join(MANIFEST).is_file() {
+        return Ok(None);
+    }
+    let _lock = FolderLock::acquire(target)?;
+    let m = read_manifest(target)?;
+    if serde_json::to_value(&m.experiment)? != *experiment || m.shard != shard {
+        return Ok(None);
+    }
+    let names: Vec<&str> = m.files.iter().map(|r| r.name.as_str()).collect();
+    verify(target, &m.files, &names, "its manifest.json")?;
+    Ok(Some(m))
+}
+
+/// Says how a stop after the last chunk left the run: every trial kept, the statistics not made.
+fn stopped_after_trials(stopped: Stopped, total: u64, stage: &Path) -> anyhow::Error {
+    let kept = format!(
+        "all {total} trials are done and kept in {}, the statistics were not made; rerun the same command with --resume to make them (no trial is rerun)",
+        stage.display()
+    );
+    Interrupted { stopped, kept }.into()
+}
+
 /// Runs the experiment (or one shard of it) and writes `trials.csv`, `curves.csv`, the
 /// statistics, figures and `report.html`, `accumulators.json` and `manifest.json` into the
 /// folder `target`, which appears only when the run has succeeded. A run that fails or is
-/// interrupted after its first chunk keeps its finished chunks for `--resume`.
+/// interrupted after its first chunk keeps its finished chunks for `--resume`; a signal after
+/// the last chunk keeps them all. A target that already holds this very result is left as it
+/// is (its report rebuilt if other report options are asked for).
 pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
     let RunRequest { exp, target, force, resume, shard, opts } = req;
     let started = SystemTime::now();
     crate::run::interrupt::install();
+    let target = &resolve(target, "--out")?;
+    let experiment = serde_json::to_value(exp)?;
+    if let Some(m) = if force { None } else { finished_already(target, &experiment, shard)? } {
+        if m.report != opts.report {
+            let r = opts.report;
+            rebuild(
+                target,
+                ReportChoices { bootstrap: Some(r.bootstrap), centre: Some(r.centre), look: Some(r.look) },
+            )?;
+        }
+        return Ok(RunReport { out: target.clone(), wall_s: 0.0, total_s: 0.0, robot_steps: 0, reused: true });
+    }
     let mut out = Staged::begin(target, force, resume)?;
     let engine = Engine::open(&EngineRequest {
         backend: exp.backend,
@@ -258,17 +314,35 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
         quiet: opts.quiet,
     })?;
     let plan = shard_plan(exp, shard);
-    let experiment = serde_json::to_value(exp)?;
     let layout = Layout::of(exp);
     let Start { next_trial, mut trials, mut curves, resumed } = start(&out, &plan, &layout, &experiment, shard)?;
     if resumed {
         out.keep_on_failure();
     }
     let total = plan.trials.end - plan.trials.start;
-    let fault: Option<usize> = std::env::var(FAULT_AFTER_CHUNK).ok().and_then(|v| v.parse().ok());
+    let fault_var = std::env::var(FAULT_AFTER_CHUNK).unwrap_or_default();
+    let panics = fault_var.starts_with("panic-");
+    let fault: Option<usize> = fault_var.trim_start_matches("panic-").parse().ok();
     let (mut chunks_done, mut done, mut saved) = (0usize, next_trial, next_trial);
     // When the last checkpoint ended and how long it took to write.
     let mut last_save: Option<(Instant, f64)> = None;
+    // The checkpoint after trial `done`; `TrialsFile::checkpoint` fills in what it holds.
+    fn checkpoint<'a>(
+        experiment: &'a serde_json::Value,
+        shard: Option<Shard>,
+        done: u64,
+        curves: &'a Curves,
+    ) -> Checkpoint<'a> {
+        Checkpoint {
+            experiment: Cow::Borrowed(experiment),
+            shard,
+            next_trial: done,
+            trials_csv_bytes: 0,
+            trials_csv_rows: 0,
+            trials_csv_sha256: String::new(),
+            curves: Cow::Borrowed(curves),
+        }
+    }
     let begun = Instant::now();
     let result = watch(opts.quiet, total, next_trial - plan.trials.start, || {
         run_chunks(&engine, &plan, next_trial, exp.precision, &opts, |chunk| {
@@ -292,23 +366,13 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
                 return Ok(());
             }
             let writing = Instant::now();
-            // The rows reach the disk before the checkpoint that counts them.
-            trials.sync()?;
-            let c = Checkpoint {
-                experiment: Cow::Borrowed(&experiment),
-                shard,
-                next_trial: done,
-                trials_csv_bytes: trials.bytes,
-                trials_csv_rows: trials.rows,
-                trials_csv_sha256: hex(trials.hasher.clone().finalize()),
-                curves: Cow::Borrowed(&curves),
-            };
-            write_json(&out.path(CHECKPOINT), &c, false)?;
+            trials.checkpoint(&out, checkpoint(&experiment, shard, done, &curves))?;
             out.keep_on_failure();
             saved = done;
             last_save = Some((Instant::now(), writing.elapsed().as_secs_f64()));
             chunks_done += 1;
             if fault == Some(chunks_done) {
+                assert!(!panics, "injected panic after chunk {chunks_done} ({FAULT_AFTER_CHUNK})");
                 anyhow::bail!("injected fault after chunk {chunks_done} ({FAULT_AFTER_CHUNK})");
             }
             Ok(())
@@ -338,9 +402,15 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
         }
     })?;
     let wall_s = begun.elapsed().as_secs_f64();
-    trials.sync()?;
+    // Every trial is done: from here a failure, or a signal, keeps them all for --resume.
+    if saved != done {
+        trials.checkpoint(&out, checkpoint(&experiment, shard, done, &curves))?;
+    }
     drop(trials);
+    out.keep_on_failure();
+    let stop = |out: &Staged| check_stop().map_err(|s| stopped_after_trials(s, total, out.stage()));
     write_atomic(&out.path(CurveRow::FILE), |w| curves.write(w, &layout.sweep, &layout.cells))?;
+    stop(&out)?;
     let quiet = opts.quiet;
     let tell = |s: &str| {
         if !quiet {
@@ -350,10 +420,10 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
     let files = with_threads(opts.threads, || {
         crate::report::build(out.stage(), exp, plan.trials.clone(), opts.report, &tell)
     })??;
+    stop(&out)?;
     write_files(out.stage(), &files)?;
     let acc = Accumulators { experiment, shard, first_trial: plan.trials.start, end_trial: plan.trials.end, curves };
     write_json(&out.path(ACCUMULATORS), &acc, false)?;
-    std::fs::remove_file(out.path(CHECKPOINT)).ok();
     let robot_steps = Plan { trials: next_trial..plan.trials.end, ..plan.clone() }.robot_steps();
     let origin = Origin::Run {
         precision: exp.precision.name().into(),
@@ -364,10 +434,15 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
         robot_steps,
         robot_steps_per_s: if wall_s > 0.0 { robot_steps as f64 / wall_s } else { 0.0 },
     };
-    let records = FileRecord::all(out.stage(), &[MANIFEST])?;
+    let records = FileRecord::all(out.stage(), &[MANIFEST, CHECKPOINT])?;
     let manifest =
         Manifest::new(started, exp, shard, [plan.trials.start, plan.trials.end], origin, opts.report, records);
     write_json(&out.path(MANIFEST), &manifest, true)?;
-    let out = out.commit()?;
-    Ok(RunReport { out, wall_s, total_s: begun.elapsed().as_secs_f64(), robot_steps })
+    stop(&out)?;
+    let kept = format!(
+        "all {total} trials are kept in {}: rerun the same command with --resume to finish (no trial is rerun)",
+        out.stage().display()
+    );
+    let out = out.commit().map_err(|e| e.context(kept))?;
+    Ok(RunReport { out, wall_s, total_s: begun.elapsed().as_secs_f64(), robot_steps, reused: false })
 }

@@ -48,12 +48,12 @@ pub fn length(field: &str, v: f64, zero: bool) -> Res<f64> {
     Ok(v)
 }
 
-/// A probability of loss: 0 ≤ α ≤ 1.
+/// A probability of loss: 0 ≤ α ≤ 1, with −0 read as 0 (one α, one label).
 pub fn check_alpha(field: &str, a: f64) -> Res<f64> {
     if !(0.0..=1.0).contains(&a) {
         return Err(InputError::new(format!("{field} = {a} is out of range: allowed 0 ≤ α ≤ 1")));
     }
-    Ok(a)
+    Ok(if a == 0.0 { 0.0 } else { a })
 }
 
 /// Trials run: 1 ≤ trials ≤ 2³² (trial numbers are a 32-bit counter word).

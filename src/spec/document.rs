@@ -12,6 +12,10 @@ use crate::spec::sweep::SweepValue;
 use std::str::FromStr;
 use toml::{Table, Value};
 
+/// The most dotted parts a `--set` key may have: every key of an experiment file has at most
+/// 3, and a deeper one would only nest tables without end.
+const MAX_KEY_DEPTH: usize = 8;
+
 /// One `--set KEY=VALUE`: a dotted key of the experiment file and a TOML value (a bare word
 /// that is not one reads as a string: `--set swarm.frame=global`).
 #[derive(Clone, Debug, PartialEq)]
@@ -29,11 +33,29 @@ impl FromStr for Set {
         if path.iter().any(|p| p.is_empty() || !p.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')) {
             return Err(bad());
         }
+        if path.len() > MAX_KEY_DEPTH {
+            return Err(format!(
+                "--set {}…: a key has at most {MAX_KEY_DEPTH} dotted parts (the deepest is sweep.swarm.dt)",
+                path[..3].join(".")
+            ));
+        }
         let text = text.trim();
-        let value = toml::from_str::<Table>(&format!("v = {text}"))
-            .ok()
-            .and_then(|mut t| t.remove("v"))
-            .unwrap_or_else(|| Value::String(text.to_string()));
+        let parsed = toml::from_str::<Table>(&format!("v = {text}")).ok().and_then(|mut t| t.remove("v"));
+        // A bare word is a string (`--set swarm.frame=global`); what starts as a number, a
+        // list, a table or a quoted string must be one.
+        let meant_toml = text.starts_with(|c: char| c.is_ascii_digit() || "+-[{\"'".contains(c));
+        let value = match parsed {
+            Some(v) => v,
+            None if meant_toml => {
+                let integer = text.trim_start_matches(['+', '-']).bytes().all(|b| b.is_ascii_digit());
+                return Err(if integer {
+                    format!("{text} is out of range: a whole number is −2^63 … 2^63 − 1")
+                } else {
+                    format!("{text} is not a TOML value (quote a string: KEY=\"…\")")
+                });
+            }
+            None => Value::String(text.to_string()),
+        };
         Ok(Set { path, value })
     }
 }

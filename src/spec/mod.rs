@@ -120,11 +120,46 @@ pub(crate) struct FileChannel {
 /// The TOML error as one line: where, and what (toml's own message names the key).
 fn toml_error(origin: &str, text: Option<&str>, e: toml::de::Error) -> InputError {
     let line = text.zip(e.span()).map(|(t, s)| t[..s.start.min(t.len())].matches('\n').count() + 1);
-    let msg = e.message().trim().replace('\n', " ");
+    let msg = plain(e.message().trim()).replace('\n', " ");
     match line {
         Some(l) => InputError::new(format!("{origin}, line {l}: {msg}")),
         None => InputError::new(format!("{origin}: {msg}")),
     }
+}
+
+/// serde's message in the words of an experiment file: "got a whole number (3), expected a
+/// table", not "invalid type: integer `3`, expected struct FileSwarm".
+fn plain(msg: &str) -> String {
+    let Some(rest) = msg.strip_prefix("invalid type: ") else {
+        return msg.replace("unknown field", "unknown key").replace("unknown variant", "unknown value");
+    };
+    let (got, want) = rest.split_once(", expected ").unwrap_or((rest, ""));
+    let value = got.split('`').nth(1).map(|v| format!(" ({v})")).unwrap_or_default();
+    let got = match got.split([' ', '`']).next().unwrap_or("") {
+        "integer" => "a whole number",
+        "floating" => "a number",
+        "string" => "a string",
+        "boolean" => "true or false",
+        "sequence" => "a list",
+        "map" => "a table",
+        _ => "a value of another kind",
+    };
+    let value = if value.is_empty() {
+        rest.split('"').nth(1).map(|v| format!(" (\"{v}\")")).unwrap_or_default()
+    } else {
+        value
+    };
+    let want = match want {
+        w if w.starts_with("struct ") || w == "a map" => "a table",
+        "i64" | "u64" | "i32" | "u32" | "usize" => "a whole number",
+        "f64" | "f32" => "a number",
+        "a sequence" => "a list [ … ]",
+        "a boolean" => "true or false",
+        w if w.contains("string") => "a quoted string",
+        "" => "another kind of value",
+        w => w,
+    };
+    format!("got {got}{value}, expected {want}")
 }
 
 /// `[swarm]` with MODEL.md §1's defaults, checked.
@@ -218,12 +253,13 @@ pub(crate) fn channel(f: &FileChannel, alphas: &[f64]) -> Res<Channel> {
 }
 
 fn alphas(f: &FileChannel) -> Res<Vec<f64>> {
-    let alphas = f.alpha.clone().unwrap_or_else(|| vec![0.2, 0.5]);
+    let mut alphas = f.alpha.clone().unwrap_or_else(|| vec![0.2, 0.5]);
     if alphas.is_empty() {
         return Err(InputError::new("channel.alpha = [] is empty: list at least one α in [0, 1]"));
     }
-    for (i, &a) in alphas.iter().enumerate() {
-        check_alpha(&format!("channel.alpha[{i}]"), a)?;
+    for i in 0..alphas.len() {
+        let a = check_alpha(&format!("channel.alpha[{i}]"), alphas[i])?;
+        alphas[i] = a;
         if alphas[..i].contains(&a) {
             return Err(InputError::new(format!(
                 "channel.alpha[{i}] = {a} repeats an earlier value: list each α once"
@@ -316,12 +352,22 @@ impl Experiment {
     /// `parse` with `--set KEY=VALUE` overrides applied to the file first.
     pub fn parse_with(text: &str, origin: &str, default_name: &str, sets: &[Set]) -> Res<Experiment> {
         let mut doc: toml::Table = toml::from_str(text).map_err(|e| toml_error(origin, Some(text), e))?;
+        let file_doc = doc.clone();
         sets.iter().try_for_each(|s| s.apply(&mut doc))?;
         // From the text when it is all there is, so that messages can say the line.
         let f: FileSpec = if sets.is_empty() {
             toml::from_str(text).map_err(|e| toml_error(origin, Some(text), e))?
         } else {
-            doc.clone().try_into().map_err(|e| toml_error(&format!("{origin} with --set"), None, e))?
+            doc.clone().try_into().map_err(|e| {
+                // The first --set after which the file no longer reads is the one to name.
+                let reads = |k: usize| {
+                    let mut d = file_doc.clone();
+                    sets[..k].iter().all(|s| s.apply(&mut d).is_ok()) && d.try_into::<FileSpec>().is_ok()
+                };
+                let culprit = (1..=sets.len()).find(|&k| !reads(k));
+                let origin = culprit.map_or(format!("{origin} with --set"), |k| format!("--set {}", sets[k - 1]));
+                toml_error(&origin, None, e)
+            })?
         };
         let name = f.name.unwrap_or_else(|| default_name.to_string());
         check_name(&name)?;
@@ -367,8 +413,7 @@ impl Experiment {
 
     /// Reads an experiment file (with `--set` overrides); the name defaults to the file's stem.
     pub fn load(path: &Path, sets: &[Set]) -> Res<Experiment> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| InputError::new(format!("cannot read experiment file {}: {e}", path.display())))?;
+        let text = crate::read::text(path, crate::read::EXPERIMENT_BYTES, "an experiment file")?;
         let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("experiment");
         Experiment::parse_with(&text, &path.display().to_string(), stem, sets)
     }

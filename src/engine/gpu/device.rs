@@ -54,6 +54,19 @@ fn instance() -> wgpu::Instance {
     wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env())
 }
 
+/// Refuses a WGPU_BACKEND that names no backend: wgpu would ignore the word and find no
+/// adapter, which reads as missing drivers.
+pub fn check_backend_env() -> Result<(), GpuUnavailable> {
+    const NAMES: [&str; 11] =
+        ["vulkan", "vk", "dx12", "d3d12", "metal", "mtl", "opengl", "gles", "gl", "webgpu", "noop"];
+    let Ok(v) = std::env::var("WGPU_BACKEND") else { return Ok(()) };
+    let words: Vec<String> = v.to_lowercase().split(',').map(|w| w.trim().to_string()).collect();
+    match words.iter().find(|w| !NAMES.contains(&w.as_str())) {
+        Some(w) => Err(GpuUnavailable::BadBackend(format!("WGPU_BACKEND={v}: \"{w}\" is not a backend wgpu knows (vulkan, gl, metal, dx12; comma-separated); unset it or fix it"))),
+        None => Ok(()),
+    }
+}
+
 fn adapters() -> Vec<wgpu::Adapter> {
     let inst = instance();
     pollster::block_on(inst.enumerate_adapters(wgpu::Backends::all()))
@@ -83,6 +96,8 @@ fn rank(t: wgpu::DeviceType) -> u8 {
 pub enum GpuUnavailable {
     #[error("no GPU adapter found (wgpu sees none; for a software adapter install Mesa's lavapipe: apt-get install mesa-vulkan-drivers libvulkan1)")]
     NoAdapter,
+    #[error("{0}")]
+    BadBackend(String),
     #[error("no hardware GPU adapter found (only software adapters: {0})")]
     NoHardware(String),
     #[error("no adapter matches \"{wanted}\"; adapters: {have}")]
@@ -157,6 +172,7 @@ impl Gpu {
     /// else the best one: discrete, integrated, virtual, then software. `hardware_only` refuses
     /// software adapters (for `--backend auto`).
     pub fn open(name: Option<&str>, hardware_only: bool) -> Result<Gpu, GpuUnavailable> {
+        check_backend_env()?;
         let mut all = adapters();
         if all.is_empty() {
             return Err(GpuUnavailable::NoAdapter);

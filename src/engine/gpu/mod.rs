@@ -13,5 +13,5 @@ mod probe;
 mod run;
 pub mod shader;
 
-pub use device::{list_adapters, AdapterSummary, Gpu, GpuTiming, GpuUnavailable};
+pub use device::{check_backend_env, list_adapters, AdapterSummary, Gpu, GpuTiming, GpuUnavailable};
 pub use run::{StepLink, StepState, MAX_CHUNK};
