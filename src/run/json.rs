@@ -1,7 +1,8 @@
 //! The JSON files of a result folder (manifest, checkpoint, accumulators), written only when
 //! every number in them is finite: serde_json would silently write NaN and ±inf as `null`,
 //! which no reader can take back. `finite_check` walks the value before it is written and
-//! names the first field that is not finite.
+//! names the first field that is not finite. The checkpoint is written sealed: it carries the
+//! SHA-256 of its own content (`write_sealed`, `read_sealed`).
 
 use crate::error::InputError;
 use crate::run::integrity::hex;
@@ -26,9 +27,13 @@ pub fn write_json<T: Serialize>(path: &Path, value: &T, pretty: bool) -> Result<
 }
 
 pub fn read_json<T: for<'de> serde::Deserialize<'de>>(path: &Path) -> Result<T> {
+    parse(path, &state_text(path)?)
+}
+
+/// The text of a state file, bounded (`crate::read`).
+fn state_text(path: &Path) -> Result<String> {
     let name = path.file_name().unwrap_or_default().to_string_lossy();
-    let text = crate::read::text(path, crate::read::STATE_BYTES, &name)?;
-    parse(path, &text)
+    Ok(crate::read::text(path, crate::read::STATE_BYTES, &name)?)
 }
 
 fn parse<'a, T: serde::Deserialize<'a>>(path: &Path, text: &'a str) -> Result<T> {
@@ -63,8 +68,7 @@ pub fn write_sealed<T: Serialize>(path: &Path, value: &T) -> Result<()> {
 /// Reads a file `write_sealed` wrote, refusing it (exit 2) when its content is not what was
 /// written.
 pub fn read_sealed<T: for<'de> serde::Deserialize<'de>>(path: &Path) -> Result<T> {
-    let name = path.file_name().unwrap_or_default().to_string_lossy();
-    let text = crate::read::text(path, crate::read::STATE_BYTES, &name)?;
+    let text = state_text(path)?;
     let sealed: Sealed = parse(path, &text)?;
     if hex(Sha256::digest(sealed.content.get().as_bytes())) != sealed.sha256 {
         return Err(InputError::new(format!(

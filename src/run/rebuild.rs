@@ -18,6 +18,17 @@ use std::fs::remove_file;
 use std::io::ErrorKind;
 use std::path::{Path, PathBuf};
 
+/// Refuses a folder without a manifest: not a result.
+fn has_manifest(dir: &Path) -> Result<(), InputError> {
+    if !dir.join(MANIFEST).is_file() {
+        return Err(InputError::new(format!(
+            "{} is not a swarmplc result folder: it has no {MANIFEST}",
+            dir.display()
+        )));
+    }
+    Ok(())
+}
+
 /// What `accumulators.json` says it is of (its aggregates are skipped, not kept).
 #[derive(serde::Deserialize)]
 struct AccumulatorsOf {
@@ -30,13 +41,7 @@ struct AccumulatorsOf {
 /// The manifest of the result folder `dir`, cross-checked with its `accumulators.json` (which
 /// its own record covers): an edited manifest that describes other data is refused.
 pub fn read_manifest(dir: &Path) -> Result<Manifest> {
-    if !dir.join(MANIFEST).is_file() {
-        return Err(InputError::new(format!(
-            "{} is not a swarmplc result folder: it has no {MANIFEST}",
-            dir.display()
-        ))
-        .into());
-    }
+    has_manifest(dir)?;
     let m: Manifest = read_json(&dir.join(MANIFEST))?;
     verify(dir, &m.files, &[ACCUMULATORS], "its manifest.json")?;
     let acc: AccumulatorsOf = read_json(&dir.join(ACCUMULATORS))?;
@@ -87,9 +92,7 @@ pub fn rebuild(dir: &Path, choices: ReportChoices) -> Result<()> {
 /// The staging copy of the result folder `dir`, by its real path (so `report .` works), after
 /// checking that it is one.
 fn stage(dir: &Path) -> Result<(Staged, PathBuf)> {
-    if !dir.join(MANIFEST).is_file() {
-        read_manifest(dir)?;
-    }
+    has_manifest(dir)?;
     let real = dir.canonicalize().with_context(|| format!("cannot read {}", dir.display()))?;
     Ok((Staged::rebuild(&real)?, real))
 }
