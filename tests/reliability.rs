@@ -87,13 +87,14 @@ fn what_fails_at_the_end_is_refused_at_the_start_or_kept_for_resume() {
     let d = dir.path();
     std::os::unix::fs::symlink("nowhere", d.join("dangling")).unwrap();
     refused(&run(d, "dangling", &[]), &["dangling is a symbolic link to nowhere, which does not exist"]);
-    let long = "x".repeat(245);
+    // `.NAME.lock` fits in 255 bytes, `.NAME.old-PID` never does.
+    let long = "x".repeat(249);
     let o = run(d, &long, &[]);
     refused(&o, &["beside it", "shorter"]);
     assert!(!d.join(format!(".{long}.partial")).exists());
     // A folder that appears while the run works is not replaced: the run says so and keeps
     // every trial for --resume, which then runs none again.
-    let long_exp = "name = \"long\"\ntrials = 600\nschemes = [\"eef\", \"ekf\"]\n[channel]\nalpha = [0.2]\n";
+    let long_exp = "name = \"long\"\ntrials = 6000\nschemes = [\"eef\", \"ekf\"]\n[channel]\nalpha = [0.2]\n";
     fs::write(d.join("long.toml"), long_exp).unwrap();
     let child = bin()
         .current_dir(d)
@@ -118,7 +119,7 @@ fn what_fails_at_the_end_is_refused_at_the_start_or_kept_for_resume() {
     let m = read_manifest(&d.join("late")).unwrap();
     match m.origin {
         swarmplc::run::manifest::Origin::Run { resumed_at_trial, robot_steps, .. } => {
-            assert_eq!((resumed_at_trial, robot_steps), (Some(600), 0), "no trial rerun")
+            assert_eq!((resumed_at_trial, robot_steps), (Some(6000), 0), "no trial rerun")
         }
         _ => panic!("a run"),
     }
