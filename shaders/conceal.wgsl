@@ -176,24 +176,11 @@ fn kfcv_update(m: ptr<function, Mem>, y: f32) {
     (*m).w[4] = p11 - k1 * p01;
 }
 
-// LinkMemory::start.
-fn memory_start(scheme: u32, x: f32) -> Mem {
-    switch scheme {
-        case SCHEME_EKF: { return ekf_first(x); }
-        case SCHEME_KFCV: { return kfcv_first(x); }
-        default: {
-            var m: Mem;
-            m.w[3] = x;
-            return m;
-        }
-    }
-}
-
 // A filter predicts every step and updates on arrival, restarting rather than going NaN
-// (conceal::filter_advance).
+// (conceal::filter_step).
 fn filter_advance(scheme: u32, m: ptr<function, Mem>, received: bool, x: f32) -> f32 {
     let last = (*m).w[0];
-    if (scheme == SCHEME_EKF) { ekf_predict(m); } else { kfcv_predict(m); }
+    filter_predict(scheme, m);
     if (!mem_is_finite(m)) {
         *m = memory_start(scheme, last);
     }
@@ -201,7 +188,7 @@ fn filter_advance(scheme: u32, m: ptr<function, Mem>, received: bool, x: f32) ->
     if (!received) {
         return prior;
     }
-    if (scheme == SCHEME_EKF) { ekf_update(m, x); } else { kfcv_update(m, x); }
+    filter_update(scheme, m, x);
     if (!mem_is_finite(m)) {
         *m = memory_start(scheme, x);
     }
@@ -210,7 +197,7 @@ fn filter_advance(scheme: u32, m: ptr<function, Mem>, received: bool, x: f32) ->
 
 // LinkMemory::advance: `len` is the history's valid length (samples since the link started, at most 4).
 fn memory_advance(scheme: u32, m: ptr<function, Mem>, received: bool, x: f32, len: u32) -> f32 {
-    if (scheme == SCHEME_EKF || scheme == SCHEME_KFCV) {
+    if (is_filter(scheme)) {
         return filter_advance(scheme, m, received, x);
     }
     let h = array<f32, 4>((*m).w[0], (*m).w[1], (*m).w[2], (*m).w[3]);

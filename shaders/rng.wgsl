@@ -40,21 +40,12 @@ fn bits24(w: u32) -> u32 {
     return w >> 8u;
 }
 
-fn uniform24(w: u32) -> f32 {
-    return f32(bits24(w)) * (1.0 / 16777216.0);
-}
-
 fn run_key() -> vec2<u32> {
     return vec2<u32>(P.key0, P.key1);
 }
 
 fn loss_words(trial: u32, step: u32, receiver: u32, group: u32) -> vec4<u32> {
     return philox4x32_10(vec4<u32>(trial, step, receiver, group), run_key());
-}
-
-fn placement_words(trial: u32, robot: u32, attempt: u32) -> vec2<u32> {
-    let w = philox4x32_10(vec4<u32>(trial, INIT_STREAM_C1, robot, INIT_STREAM_C3 + attempt), run_key());
-    return w.xy;
 }
 
 // model::rng::ln_u24: ln(a·2⁻²⁴) for 1 ≤ a ≤ 2²⁴, a = m·2ᵉ with m in [√½, √2).

@@ -26,15 +26,12 @@ fn distance(j: u32) -> f32 {
 struct Selection {
     n1: u32,
     n2: u32,
-    margin: f32,
     found: bool,
 }
 
-// The result of an argmin scan: the index (found false when every robot was skipped) and the
-// gap to the runner-up.
+// The result of an argmin scan: the index (found false when every robot was skipped).
 struct Argmin {
     at: u32,
-    gap: f32,
     found: bool,
 }
 
@@ -48,26 +45,22 @@ fn score(j: u32, r1: vec2<f32>, perimeter: bool) -> f32 {
 }
 
 // The smallest score of robots 0..n, skipping `skip0` and `skip1` (strict <, so ties go to the
-// lower index), with its gap to the runner-up. The scan starts from the largest float.
+// lower index). The scan starts from the largest float. (The CPU's scan also keeps the gap to
+// the runner-up, for `validate`'s near-tie diagnosis; the GPU needs only the winner.)
 fn argmin_except(skip0: u32, skip1: u32, r1: vec2<f32>, perimeter: bool) -> Argmin {
     var best = BIG;
-    var second = BIG;
-    var r = Argmin(0u, 0.0, false);
+    var r = Argmin(0u, false);
     for (var j = 0u; j < N; j++) {
         if (j == skip0 || j == skip1) {
             continue;
         }
         let v = score(j, r1, perimeter);
         if (v < best) {
-            second = best;
             best = v;
             r.at = j;
             r.found = true;
-        } else if (v < second) {
-            second = v;
         }
     }
-    r.gap = second - best;
     return r;
 }
 
@@ -82,14 +75,12 @@ fn smallest_perimeter(me: u32, n1: u32) -> Argmin {
 }
 
 fn select_neighbors(me: u32) -> Selection {
-    var sel = Selection(0u, 0u, 0.0, false);
     let a = nearest(me);
     if (!a.found) {
-        return sel;
+        return Selection(0u, 0u, false);
     }
     let b = smallest_perimeter(me, a.at);
-    sel = Selection(a.at, b.at, min(a.gap, b.gap), b.found);
-    return sel;
+    return Selection(a.at, b.at, b.found);
 }
 
 // Zero when |t| = 0 (Rust: None).

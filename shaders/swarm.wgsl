@@ -17,8 +17,8 @@
 // that reduction: its later series are its frozen values; the robots' later steps, which no
 // longer reach any table, are computed and ignored.
 
-// Per cell of this program's scheme SCHEME, in the host's order: (loss threshold, the cell's
-// index in the plan, Gilbert–Elliott recover and fall thresholds).
+// Per cell of this program's scheme SCHEME, in the host's order: (the cell's index in the
+// plan, its channel chain's three thresholds: `Cell`).
 @group(0) @binding(1) var<storage, read> cells: array<vec4<u32>>;
 // Per cell and trial, cell·T + t: (diverge step + 1, or 0 while live; l_α and form_err of the
 // last state that stands, as bits; packets drawn while live).
@@ -46,16 +46,10 @@ var<private> bel: array<vec2<f32>, N>;
 var<private> dist: array<f32, N>;
 // Link j, coordinate c at 2j + c.
 var<private> mem: array<Mem, 2 * N>;
-// Per link: history length (bits 0–2), FRESH (out of range since its last packet), the
-// Gilbert–Elliott state (bits 4–5: 0 not started, GOOD, BAD) and consecutive losses (8–31).
+// Per link: history length (LEN_MASK), FRESH (out of range since its last packet), the
+// channel chain's state (STATE_MASK from STATE_SHIFT; 0 not started) and consecutive losses
+// (from RUN_SHIFT): model::channel::flags, generated into the header.
 var<private> flags: array<u32, N>;
-
-const LEN_MASK: u32 = 7u;
-const FRESH: u32 = 8u;
-const BURST_SHIFT: u32 = 4u;
-const GOOD: u32 = 1u;
-const BAD: u32 = 2u;
-const RUN_SHIFT: u32 = 8u;
 const NOT_FINITE: u32 = 0x80000000u;
 
 // What the step into a state reported, kept for that state's terms.
@@ -74,11 +68,11 @@ fn pack_counts(c: Counts) -> f32 {
     return bitcast<f32>(bits);
 }
 
+// A cell: its index in the plan and its channel chain's thresholds (model::channel; t[0] is
+// the loss threshold of α, 0 when the cell loses nothing).
 struct Cell {
-    threshold: u32,
     index: u32,
-    recover: u32,
-    fall: u32,
+    t: array<u32, 3>,
 }
 
 // The lossless step of the ideal twin (engine::reference::ideal_twin_into) for robot i.
@@ -98,31 +92,20 @@ fn in_range(truth: vec2<f32>) -> bool {
     return P.has_range == 0u || vnorm(truth) <= P.range;
 }
 
-// Whether packet j → i is lost under the cell's channel; advances the link's Gilbert–Elliott
-// chain (which starts from its stationary law: bad with probability α).
+// Whether packet j → i is lost under the cell's channel; moves the link's chain
+// (model::channel::channel_step; `channel_next` is generated from the chains).
 fn channel_loses(cell: Cell, bits: u32, fl: ptr<function, u32>) -> bool {
-    if (P.burst == 0u) {
-        return bits < cell.threshold;
+    let next = channel_next(cell, (*fl >> STATE_SHIFT) & STATE_MASK, bits);
+    if (chain_remembers()) {
+        *fl = (*fl & ~(STATE_MASK << STATE_SHIFT)) | (next << STATE_SHIFT);
     }
-    let was = (*fl >> BURST_SHIFT) & 3u;
-    var bad = bits < cell.threshold;
-    if (was == BAD) {
-        bad = bits >= cell.recover;
-    } else if (was == GOOD) {
-        bad = bits < cell.fall;
-    }
-    var now = GOOD;
-    if (bad) {
-        now = BAD;
-    }
-    *fl = (*fl & ~(3u << BURST_SHIFT)) | (now << BURST_SHIFT);
-    return bad;
+    return chain_loses(next);
 }
 
 // One coordinate of an estimate: the scheme's prediction, or hold past the conceal horizon. A
 // history is shifted in place (copying the whole memory cost 9 % on llvmpipe).
 fn conceal(k: u32, received: bool, x: f32, len: u32, hold: bool) -> f32 {
-    if (SCHEME == SCHEME_EKF || SCHEME == SCHEME_KFCV) {
+    if (is_filter(SCHEME)) {
         // Past the horizon a filter returns its estimate without predicting (Memory::hold).
         if (hold) {
             return mem[k].w[0];
@@ -150,9 +133,9 @@ fn conceal(k: u32, received: bool, x: f32, len: u32, hold: bool) -> f32 {
 // link memories and flags, and its new position; `counts` gets what the step reports, `near`
 // the scan of form_err at step s (the step sees every p_j − p_i anyway: one loop less).
 fn lossy_step(cell: Cell, base: u32, i: u32, me: vec2<f32>, trial: u32, s: u32, counts: ptr<function, Counts>, near: ptr<function, Nearest>) -> vec2<f32> {
-    let draws = s > 0u && cell.threshold > 0u;
+    let draws = s > 0u && cell.t[0] > 0u;
     // A run that never loses a packet believes what it receives: its memories cannot matter.
-    let remembers = cell.threshold > 0u;
+    let remembers = cell.t[0] > 0u;
     var group = 0xffffffffu;
     var w = vec4<u32>(0u);
     var c = Counts(0.0, 0u, 0u, true);
@@ -206,7 +189,7 @@ fn lossy_step(cell: Cell, base: u32, i: u32, me: vec2<f32>, trial: u32, s: u32, 
             let hold = lost && run > P.horizon;
             b.x = conceal(2u * j, !lost, seen.x, len, hold);
             b.y = conceal(2u * j + 1u, !lost, seen.y, len, hold);
-            fl = (fl & (3u << BURST_SHIFT)) | (run << RUN_SHIFT) | min(len + 1u, 4u);
+            fl = (fl & (STATE_MASK << STATE_SHIFT)) | (run << RUN_SHIFT) | min(len + 1u, 4u);
         }
         flags[j] = fl;
         var r = b;
@@ -340,10 +323,10 @@ fn swarm(@builtin(workgroup_id) wid: vec3<u32>, @builtin(local_invocation_index)
     let live = t < P.trials;
     let trial = P.trial_base + t;
     let g = run * P.groups * WG + (w % P.groups) * WG + lid;
-    var cell = Cell(0u, 0u, 0u, 0u);
+    var cell = Cell(0u, array<u32, 3>(0u, 0u, 0u));
     if (run > 0u) {
         let c = cells[run - 1u];
-        cell = Cell(c.x, c.y, c.z, c.w);
+        cell = Cell(c.x, array<u32, 3>(c.y, c.z, c.w));
     }
     var me = vec2<f32>(0.0, 0.0);
     var counts = Counts(0.0, 0u, 0u, true);

@@ -27,8 +27,7 @@ use std::path::{Path, PathBuf};
     name = "swarmplc",
     version,
     about = "Packet loss concealment experiments for robot swarm pattern formation",
-    after_help = "Schemes: zoh, linear, ee, eee, eef, eeef, ekf, kf-cv. Experiment files: experiments/; \
-                  every key and default: swarmplc show."
+    after_help = format!("Schemes: {}. Experiment files: experiments/; every key and default: swarmplc show.", Scheme::names())
 )]
 pub struct Cli {
     #[command(subcommand)]
@@ -248,8 +247,7 @@ fn show(a: ShowArgs) -> Result<()> {
 
 #[derive(Args)]
 pub struct PredictArgs {
-    /// A scheme (zoh, linear, ee, eee, eef, eeef, ekf, kf-cv), or "all".
-    #[arg(long)]
+    #[arg(long, help = format!("A scheme ({}), or \"all\"", Scheme::names()))]
     scheme: String,
     /// Float type of the prediction.
     #[arg(long, value_enum, default_value = "f64")]

@@ -380,7 +380,7 @@ fn bench_schemes_plots_cost_against_accuracy() {
         swarmplc(dir.path(), &["bench", "--schemes", "--trials", "4", "--repeat", "1", "--accuracy", "results/small"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let out = stdout(&o);
-    for s in ["zoh", "linear", "ee", "eee", "eef", "eeef", "ekf", "kf-cv"] {
+    for s in swarmplc::model::scheme::Scheme::ALL.map(|s| s.name()) {
         assert!(out.lines().any(|l| l.split_whitespace().next() == Some(s)), "{s} missing:\n{out}");
     }
     let out = dir.path().join("results/small");

@@ -68,7 +68,7 @@ fn eef_is_exact_on_exponential_plus_line() {
 
 #[test]
 fn errata_check_values() {
-    // ERRATA.md: A = 2, q = 0.6 gives 0.8, 1.28 → 1.568 (the printed (18) gives 0.608).
+    // The errata of docs/model.md §3: A = 2, q = 0.6 gives 0.8, 1.28 → 1.568 (the printed (18) gives 0.608).
     assert!((ee(0.8, 1.28, EPS) - 1.568).abs() < 1e-12);
     // A = 1.5, q = 0.7, C = 0.3, D = −2 → −0.43985.
     let x = |t: i32| 1.5 * 0.7f64.powi(t) + 0.3 * t as f64 - 2.0;

@@ -118,7 +118,7 @@ fn simd_and_reference_engines_write_the_same_bytes() {
     // Every scheme, both frames and precisions, every channel and swarm feature, divergence
     // (by the limit and by overflow), trial counts that leave a partial block, a sweep whose
     // points change the twin, and the smallest and a large swarm.
-    let all = r#"schemes = ["zoh", "linear", "ee", "eee", "eef", "eeef", "ekf", "kf-cv"]"#;
+    let all = common::every_scheme();
     let cases = [
         format!("trials = 13\n{all}\n[swarm]\nsteps = 60\n[channel]\nalpha = [0.2, 0.7]\n"),
         format!("trials = 11\n{all}\n[swarm]\nsteps = 60\nframe = \"global\"\n[channel]\nalpha = [0.5]\n"),

@@ -7,8 +7,9 @@ use common::swarmplc;
 use std::fs;
 
 use swarmplc::engine::reference::run_chunk;
+use swarmplc::model::channel::{channel_step, ChannelModel};
 use swarmplc::model::outcome::TrialResult;
-use swarmplc::model::plan::{burst_thresholds, Plan};
+use swarmplc::model::plan::Plan;
 use swarmplc::model::real::Precision;
 use swarmplc::model::rng::{self, key_of};
 use swarmplc::spec::Experiment;
@@ -126,13 +127,17 @@ fn sensor_noise_is_standard_normal_and_reaches_the_swarm() {
 }
 
 /// The two-state chain of the given thresholds, run directly: loss fraction and mean burst.
+/// The engines' `channel_step` on the model's chain loses the same packets.
 fn chain(alpha: f64, burst: f64, steps: u32) -> (f64, f64) {
-    let (recover, fall) = burst_thresholds(alpha, burst);
     let start = rng::loss_threshold(alpha);
+    let model = ChannelModel::GilbertElliott { burst };
+    let thresholds = model.thresholds(alpha, start);
+    let [_, recover, fall] = thresholds;
     let key = key_of(9);
     let (mut lost, mut bursts, mut total) = (0u64, 0u64, 0u64);
     for link in 0..200u32 {
         let mut bad: Option<bool> = None;
+        let mut state = 0u32;
         for s in 1..steps {
             let bits = rng::bits24(rng::loss_words(key, link, s, 0, 0)[0]);
             let now = match bad {
@@ -140,6 +145,7 @@ fn chain(alpha: f64, burst: f64, steps: u32) -> (f64, f64) {
                 Some(true) => bits >= recover,
                 Some(false) => bits < fall,
             };
+            assert_eq!(channel_step(model.chain(), &thresholds, &mut state, bits, true), now);
             if now && bad != Some(true) {
                 bursts += 1;
             }

@@ -348,7 +348,7 @@ fn the_gpu_run_is_the_reference_run_in_the_global_frame_at_overflow_and_for_thre
     let Some(g) = gpu("the_gpu_run_is_the_reference_run_in_the_global_frame_at_overflow_and_for_three_robots") else {
         return;
     };
-    let all = r#"schemes = ["zoh", "linear", "ee", "eee", "eef", "eeef", "ekf", "kf-cv"]"#;
+    let all = common::every_scheme();
     let cases = [
         format!("trials = 5\n{all}\n[swarm]\nsteps = 60\nframe = \"global\"\n[channel]\nalpha = [0.5]\n"),
         "trials = 6\nschemes = [\"linear\", \"eeef\"]\n[swarm]\ndiverge_limit = 1e9\n[channel]\nalpha = [0.95]\n"

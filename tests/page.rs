@@ -12,13 +12,14 @@ use std::collections::HashSet;
 use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use swarmplc::model::scheme::Scheme;
 
 const DICTIONARY: &str = "/usr/share/dict/words";
 
-/// The project's words that no English dictionary has.
-const VOCABULARY: [&str; 24] = [
-    "zoh", "ee", "eee", "eef", "eeef", "ekf", "kf", "cv", "lossless", "lossy", "swarmplc", "wilcoxon", "holm", "iqm",
-    "png", "svg", "pdf", "csv", "html", "readme", "toml", "dt", "philox", "rliable",
+/// The project's words that no English dictionary has, besides the schemes' names.
+const VOCABULARY: [&str; 16] = [
+    "lossless", "lossy", "swarmplc", "wilcoxon", "holm", "iqm", "png", "svg", "pdf", "csv", "html", "readme", "toml",
+    "dt", "philox", "rliable",
 ];
 
 /// Runs in the page after load: what the checks need, as JSON in a <pre id="page-check">.
@@ -54,6 +55,7 @@ fn tools(test: &str) -> Option<(PathBuf, HashSet<String>)> {
         Some((b, words)) => {
             let mut dict: HashSet<String> = words.lines().map(|w| w.trim().to_lowercase()).collect();
             dict.extend(VOCABULARY.iter().map(|w| w.to_string()));
+            dict.extend(Scheme::ALL.iter().flat_map(|s| s.name().split('-')).map(str::to_string));
             Some((b, dict))
         }
         None if std::env::var("CI").as_deref() == Ok("true") => {

@@ -92,7 +92,7 @@ impl CpuEngine {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Backend {
-    /// The CPU reference engine.
+    /// The CPU engine `--engine` names (simd unless told).
     Cpu,
     /// The GPU engine on any adapter, software ones included.
     Gpu,

@@ -3,12 +3,13 @@
 
 use crate::engine::{check_stop, TRIALS_DONE};
 use crate::error::InputError;
+use crate::model::channel::channel_step;
 use crate::model::conceal::LinkMemory;
 use crate::model::diverge::{judge, Transition};
 use crate::model::num::Num;
 use crate::model::outcome::{CellRun, TrialResult};
 use crate::model::params::{Consts, Frame};
-use crate::model::plan::{burst_thresholds, Cell, Plan, Point};
+use crate::model::plan::{Cell, Plan, Point};
 use crate::model::real::{Precision, Real};
 use crate::model::rng;
 use crate::model::scheme::with_memory;
@@ -147,7 +148,8 @@ pub struct StepCounts<R> {
 pub struct LinkState {
     pub lost_run: u32,
     pub fresh: bool,
-    pub burst: Option<bool>,
+    /// The channel chain's state (0: not started).
+    pub chain: u32,
 }
 
 /// The lossy swarm of one cell between steps: positions and link memories. A run is a
@@ -164,8 +166,8 @@ pub struct LossyState<R, M> {
     lost_run: Vec<u32>,
     /// Links without memory (out of range since their last packet): they restart on arrival.
     fresh: Vec<bool>,
-    /// Gilbert–Elliott state of each link: Some(bad) once its chain has started.
-    burst_state: Vec<Option<bool>>,
+    /// The channel chain's state of each link (`model::channel`; 0: not started).
+    chain: Vec<u32>,
     next: Vec<V2<R>>,
     rel: Beliefs<R, bool>,
     words: Vec<u32>,
@@ -181,7 +183,7 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
             margins: vec![R::infinity(); n],
             lost_run: vec![0; n * n],
             fresh: vec![true; n * n],
-            burst_state: vec![None; n * n],
+            chain: vec![0; n * n],
             next: pos0.to_vec(),
             rel: Beliefs::new(n),
             words: vec![0; n.div_ceil(4) * 4],
@@ -195,7 +197,7 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
         let n = self.pos.len();
         let frame = point.swarm.frame;
         let draws = s > 0 && cell.threshold > 0;
-        let burst = point.channel.burst.map(|b| burst_thresholds(cell.alpha, b));
+        let (chain, thresholds) = (point.channel.model.chain(), plan.thresholds(cell));
         let noise = point.channel.noise;
         let mut err = R::zero();
         let (mut lost_count, mut drawn) = (0u32, 0u32);
@@ -229,28 +231,14 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
                 // A new link (step 0, or back in range) starts on an arriving packet.
                 let fresh = s == 0 || (k.range.is_some() && self.fresh[l]);
                 let bits = rng::bits24(self.words[j]);
-                let lost = !fresh
-                    && draws
-                    && match burst {
-                        None => bits < cell.threshold,
-                        // The chain starts from its stationary law (bad with probability α).
-                        Some((recover, fall)) => {
-                            let bad = match self.burst_state[l] {
-                                None => bits < cell.threshold,
-                                Some(true) => bits >= recover,
-                                Some(false) => bits < fall,
-                            };
-                            self.burst_state[l] = Some(bad);
-                            bad
-                        }
-                    };
+                let lost = channel_step(chain, &thresholds, &mut self.chain[l], bits, !fresh && draws);
                 drawn += u32::from(!fresh && s > 0);
                 let belief = if fresh {
                     link[0] = M::start(seen[0], k);
                     link[1] = M::start(seen[1], k);
                     self.fresh[l] = false;
                     self.lost_run[l] = 0;
-                    self.burst_state[l] = None;
+                    self.chain[l] = 0;
                     seen
                 } else if !lost {
                     self.lost_run[l] = 0;
@@ -286,10 +274,10 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
     }
 
     /// What link l = i·n + j carries besides its memory: the consecutive losses, whether it
-    /// is out of range since its last packet, its Gilbert–Elliott state (GPU agreement checks
+    /// is out of range since its last packet, its channel chain state (GPU agreement checks
     /// load it with the memories).
     pub fn link_state(&self, l: usize) -> LinkState {
-        LinkState { lost_run: self.lost_run[l], fresh: self.fresh[l], burst: self.burst_state[l] }
+        LinkState { lost_run: self.lost_run[l], fresh: self.fresh[l], chain: self.chain[l] }
     }
 
     /// Positions before the last step.

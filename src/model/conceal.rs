@@ -1,4 +1,5 @@
-//! The concealment schemes of MODEL.md §3 and ERRATA.md, one small pure function each, and the
+//! The concealment schemes of MODEL.md §3 with the paper's misprints corrected (the errata of
+//! docs/model.md §3), one small pure function each, and the
 //! per-link memories that feed them (model::scheme declares which scheme uses which).
 //! `shaders/conceal.wgsl` mirrors this file name for name.
 //!
@@ -321,7 +322,12 @@ pub trait Filter<R: Real, T: Num<R>>: Copy + Send + Sync {
 /// Predicts every step, updates on every arrival. A state driven out of the float range
 /// (histories near ±f32::MAX) restarts from the last finite value instead of going NaN.
 #[inline(always)]
-fn filter_step<R: Real, T: Num<R>, F: Filter<R, T>>(f: &mut F, seen: T, arrived: T::Mask, k: &Consts<R>) -> T {
+pub(crate) fn filter_step<R: Real, T: Num<R>, F: Filter<R, T>>(
+    f: &mut F,
+    seen: T,
+    arrived: T::Mask,
+    k: &Consts<R>,
+) -> T {
     let last = f.estimate();
     let mut predicted = *f;
     predicted.predict(k);
@@ -333,36 +339,38 @@ fn filter_step<R: Real, T: Num<R>, F: Filter<R, T>>(f: &mut F, seen: T, arrived:
     T::select(arrived, seen, predicted.estimate())
 }
 
-/// The memory of a filter type (a blanket impl would overlap `History`'s).
+/// The memory of a filter type (a blanket impl would overlap `History`'s); the scheme registry
+/// applies it to every filter it lists.
 macro_rules! filter_memory {
     ($t:ident) => {
-        impl<R: Real, T: Num<R> + Send + Sync> Memory<R, T> for $t<T> {
-            const WORDS: usize = <Self as Filter<R, T>>::WORDS;
+        impl<R: $crate::model::real::Real, T: $crate::model::num::Num<R> + Send + Sync>
+            $crate::model::conceal::Memory<R, T> for $crate::model::conceal::$t<T>
+        {
+            const WORDS: usize = <Self as $crate::model::conceal::Filter<R, T>>::WORDS;
             #[inline(always)]
-            fn start(x: T, k: &Consts<R>) -> Self {
-                <Self as Filter<R, T>>::first(x, k)
+            fn start(x: T, k: &$crate::model::params::Consts<R>) -> Self {
+                <Self as $crate::model::conceal::Filter<R, T>>::first(x, k)
             }
             #[inline(always)]
-            fn step(&mut self, seen: T, arrived: T::Mask, k: &Consts<R>) -> T {
-                filter_step(self, seen, arrived, k)
+            fn step(&mut self, seen: T, arrived: T::Mask, k: &$crate::model::params::Consts<R>) -> T {
+                $crate::model::conceal::filter_step(self, seen, arrived, k)
             }
             /// The current estimate, without predicting further.
             #[inline(always)]
             fn hold(&mut self) -> T {
-                self.estimate()
+                <Self as $crate::model::conceal::Filter<R, T>>::estimate(self)
             }
             #[inline(always)]
             fn select(m: T::Mask, a: Self, b: Self) -> Self {
-                <Self as Filter<R, T>>::choose(m, a, b)
+                <Self as $crate::model::conceal::Filter<R, T>>::choose(m, a, b)
             }
             fn to_words(&self, out: &mut [T]) {
-                Filter::to_words(self, out)
+                $crate::model::conceal::Filter::to_words(self, out)
             }
         }
     };
 }
-filter_memory!(Ekf);
-filter_memory!(KfCv);
+pub(crate) use filter_memory;
 
 /// The scheme's next value after `samples` (oldest first): the first starts the memory, each
 /// later one arrives, then one packet is lost. This is `swarmplc predict`.

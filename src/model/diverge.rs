@@ -1,6 +1,6 @@
-//! Divergence (MODEL.md §6): what a transition s → s + 1 of a live cell means. The CPU engine
-//! (`engine::reference::lossy_run_from`, `engine::lanes` per lane) and the GPU's `reduce_metrics` (`judge` in
-//! shaders/kernels.wgsl) apply the same rule.
+//! Divergence (MODEL.md §6): what a transition s → s + 1 of a live cell means. The CPU engines
+//! (`engine::reference::lossy_run_from`, `engine::lanes` per lane) and the GPU's reduction
+//! (`judge` in shaders/swarm.wgsl) apply the same rule.
 //!
 //! MODEL.md freezes a cell "at its step-s values" when a value turns non-finite; those values
 //! cannot be kept (they are not finite), so the step is discarded and the cell frozen at the

@@ -80,29 +80,6 @@ impl SwarmParams {
     }
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
-pub enum ChannelModel {
-    /// Each packet lost independently with probability α.
-    #[default]
-    Bernoulli,
-    /// Bursty loss: per link a two-state chain whose Bad state loses every packet, with mean
-    /// loss α and mean burst length `burst`.
-    GilbertElliott,
-}
-
-/// How packets travel: the loss model and the sensor noise on what arrives.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
-pub struct Channel {
-    pub model: ChannelModel,
-    /// Mean burst length (Gilbert–Elliott only), in steps.
-    #[serde(default)]
-    pub burst: Option<f64>,
-    /// Standard deviation of Gaussian noise on each received coordinate, in length units.
-    #[serde(default)]
-    pub noise: f64,
-}
-
 /// Filter constants of MODEL.md §3 (units d_u²).
 pub const EKF_Q: [f64; 3] = [1e-4, 1e-4, 1e-4];
 pub const EKF_R: f64 = 1e-4;

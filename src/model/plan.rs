@@ -5,7 +5,8 @@
 //! Every cell of a trial uses the trial's own counters, so cells of every point pair by trial;
 //! the cells of one point share its ideal twin.
 
-use crate::model::params::{Channel, Consts, SwarmParams};
+use crate::model::channel::{Channel, Thresholds};
+use crate::model::params::{Consts, SwarmParams};
 use crate::model::real::Real;
 use crate::model::rng;
 use crate::model::scheme::Scheme;
@@ -50,13 +51,6 @@ pub struct Plan {
     pub trials: Range<u64>,
 }
 
-/// Integer thresholds of a Gilbert–Elliott link at loss α and mean burst L: recover (Bad → Good)
-/// iff 24 random bits < round(2²⁴/L); fall (Good → Bad) iff < round(2²⁴·α/(L(1 − α))).
-pub fn burst_thresholds(alpha: f64, burst: f64) -> (u32, u32) {
-    let fall = if alpha >= 1.0 { 1.0 } else { (alpha / (burst * (1.0 - alpha))).min(1.0) };
-    (rng::loss_threshold(1.0 / burst), rng::loss_threshold(fall))
-}
-
 impl Plan {
     /// A plan of one point.
     pub fn single(swarm: SwarmParams, channel: Channel, cells: Vec<Cell>, key: [u32; 2], trials: Range<u64>) -> Plan {
@@ -66,6 +60,11 @@ impl Plan {
     /// The point a cell runs at.
     pub fn point(&self, cell: &Cell) -> &Point {
         &self.points[cell.point]
+    }
+
+    /// The thresholds of a cell's channel chain (`model::channel`).
+    pub fn thresholds(&self, cell: &Cell) -> Thresholds {
+        self.point(cell).channel.model.thresholds(cell.alpha, cell.threshold)
     }
 
     /// Steps of a cell's runs.

@@ -1,11 +1,14 @@
 //! The concealment schemes of MODEL.md §3, declared once. Each entry gives the enum variant and
 //! its code (its place in `Scheme::ALL` and the number the shaders know it by), its name, the
-//! samples it needs, and for a history scheme its prediction from h = [x(s−4) .. x(s−1)] in Rust
-//! and in WGSL; a filter names its memory type. Everything else about a scheme is derived here:
-//! the enum, the name list, `needs`, the memory words, `predict_history` in both languages and
-//! `with_memory!`, which runs a generic function monomorphised for the scheme's memory.
+//! samples it needs, its style in every figure, and for a history scheme its prediction from
+//! h = [x(s−4) .. x(s−1)] in Rust and in WGSL; a filter names its memory type (a `Filter`) and
+//! the prefix of its WGSL functions (`PREFIX_first`, `PREFIX_predict`, `PREFIX_update`).
+//! Everything else about a scheme is derived here: the enum, the name list, `needs`, the memory
+//! words, `predict_history` and the filter switches in both languages (the WGSL ones by
+//! `engine::gpu::shader`), the filters' `Memory`, and `with_memory!`, which runs a generic
+//! function monomorphised for the scheme's memory.
 
-use crate::model::conceal::{ee, eee, eeef, eef, linear, zoh, LinkMemory};
+use crate::model::conceal::{ee, eee, eeef, eef, filter_memory, linear, zoh, LinkMemory};
 use crate::model::num::Num;
 use crate::model::real::Real;
 use std::fmt;
@@ -17,8 +20,9 @@ macro_rules! schemes {
     (
         $d:tt
         history { $( $(#[$hdoc:meta])* $hv:ident = $hc:literal, $hname:literal, needs $needs:literal,
-                     $predict:expr, wgsl $wgsl:literal; )* }
-        filters { $( $(#[$fdoc:meta])* $fv:ident = $fc:literal, $fname:literal, $filter:ident; )* }
+                     style $hstyle:expr, $predict:expr, wgsl $wgsl:literal; )* }
+        filters { $( $(#[$fdoc:meta])* $fv:ident = $fc:literal, $fname:literal, $filter:ident,
+                     style $fstyle:expr, wgsl $fwgsl:literal; )* }
     ) => {
         #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
         #[repr(u8)]
@@ -46,6 +50,14 @@ macro_rules! schemes {
                 }
             }
 
+            /// Its colour, line pattern and marker in every figure.
+            pub fn style(self) -> Style {
+                match self {
+                    $(Scheme::$hv => $hstyle,)*
+                    $(Scheme::$fv => $fstyle,)*
+                }
+            }
+
             /// The WGSL expression of a history scheme's prediction from `h` and `eps` (None for
             /// a filter, which keeps its own state).
             pub fn wgsl_prediction(self) -> Option<&'static str> {
@@ -54,7 +66,22 @@ macro_rules! schemes {
                     $(Scheme::$fv => None,)*
                 }
             }
+
+            /// The prefix of a filter's WGSL functions (None for a history scheme).
+            pub fn wgsl_filter(self) -> Option<&'static str> {
+                match self {
+                    $(Scheme::$hv => None,)*
+                    $(Scheme::$fv => Some($fwgsl),)*
+                }
+            }
+
+            /// Whether the scheme keeps its own state (a Kalman-type filter) rather than a history.
+            pub fn is_filter(self) -> bool {
+                self.wgsl_filter().is_some()
+            }
         }
+
+        $(filter_memory!($filter);)*
 
         /// The prediction of a history scheme from a full enough h (oldest first).
         #[inline(always)]
@@ -82,31 +109,72 @@ macro_rules! schemes {
     };
 }
 
+// Styles: Okabe and Ito's colour-blind-safe palette (yellow darkened to read on white), with a
+// line pattern and a marker each, so that schemes differ in greyscale too.
 schemes! {
     $
     history {
         /// Zero-order hold: the last value.
-        Zoh = 0, "zoh", needs 1, |h: &[T; 4], _eps: T| zoh(h[3]), wgsl "zoh(h[3])";
+        Zoh = 0, "zoh", needs 1, style look([0, 0, 0], Solid, Circle),
+            |h: &[T; 4], _eps: T| zoh(h[3]), wgsl "zoh(h[3])";
         /// Linear extrapolation.
-        Linear = 1, "linear", needs 2, |h: &[T; 4], _eps: T| linear(h[2], h[3]), wgsl "linear(h[2], h[3])";
+        Linear = 1, "linear", needs 2, style look([230, 159, 0], Dashed, Square),
+            |h: &[T; 4], _eps: T| linear(h[2], h[3]), wgsl "linear(h[2], h[3])";
         /// Exponential extrapolation (eq. (9) and the corrected (18)).
-        Ee = 2, "ee", needs 2, |h: &[T; 4], eps: T| ee(h[2], h[3], eps), wgsl "ee(h[2], h[3], eps)";
+        Ee = 2, "ee", needs 2, style look([86, 180, 233], Solid, Triangle),
+            |h: &[T; 4], eps: T| ee(h[2], h[3], eps), wgsl "ee(h[2], h[3], eps)";
         /// Extended exponential extrapolation: `ee` reflected about the last value.
-        Eee = 3, "eee", needs 2, |h: &[T; 4], eps: T| eee(h[2], h[3], eps), wgsl "eee(h[2], h[3], eps)";
+        Eee = 3, "eee", needs 2, style look([0, 158, 115], Dashed, Diamond),
+            |h: &[T; 4], eps: T| eee(h[2], h[3], eps), wgsl "eee(h[2], h[3], eps)";
         /// Exponential plus first-degree polynomial.
-        Eef = 4, "eef", needs 4, |h: &[T; 4], eps: T| eef(h[0], h[1], h[2], h[3], eps),
-            wgsl "eef(h[0], h[1], h[2], h[3], eps)";
+        Eef = 4, "eef", needs 4, style look([213, 94, 0], Solid, TriangleDown),
+            |h: &[T; 4], eps: T| eef(h[0], h[1], h[2], h[3], eps), wgsl "eef(h[0], h[1], h[2], h[3], eps)";
         /// `eef` reflected about the last value.
-        Eeef = 5, "eeef", needs 4, |h: &[T; 4], eps: T| eeef(h[0], h[1], h[2], h[3], eps),
-            wgsl "eeef(h[0], h[1], h[2], h[3], eps)";
+        Eeef = 5, "eeef", needs 4, style look([204, 121, 167], Dashed, Cross),
+            |h: &[T; 4], eps: T| eeef(h[0], h[1], h[2], h[3], eps), wgsl "eeef(h[0], h[1], h[2], h[3], eps)";
     }
     filters {
         /// Extended Kalman filter on the exponential-convergence model.
-        Ekf = 6, "ekf", Ekf;
+        Ekf = 6, "ekf", Ekf, style look([0, 114, 178], Dotted, Plus), wgsl "ekf";
         /// Constant-velocity Kalman predictor.
-        KfCv = 7, "kf-cv", KfCv;
+        KfCv = 7, "kf-cv", KfCv, style look([140, 110, 0], Dotted, Star), wgsl "kfcv";
     }
 }
+
+/// Line patterns of figures.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Dash {
+    Solid,
+    Dashed,
+    Dotted,
+}
+
+/// Marker shapes, drawn every few points.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Marker {
+    Circle,
+    Square,
+    Triangle,
+    Diamond,
+    TriangleDown,
+    Cross,
+    Plus,
+    Star,
+}
+
+/// A scheme's look in every figure: colour (RGB), line pattern, marker.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Style {
+    pub rgb: [u8; 3],
+    pub dash: Dash,
+    pub marker: Marker,
+}
+
+const fn look(rgb: [u8; 3], dash: Dash, marker: Marker) -> Style {
+    Style { rgb, dash, marker }
+}
+use Dash::*;
+use Marker::*;
 
 impl Scheme {
     /// The scheme a code stands for (the const parameter of `History`).

@@ -1,7 +1,7 @@
 //! The geometry of one step and the metrics of a swarm (MODEL.md §2, §5).
 //! `shaders/step.wgsl` mirrors the geometry (`nearest` to `l_alpha`) function for function, in
-//! the same order; `received` and `in_range` belong to the receive step, `robot_step` in
-//! `shaders/kernels.wgsl`.
+//! the same order; `received` and `in_range` belong to the receive step, `lossy_step` and
+//! `in_range` in `shaders/swarm.wgsl`.
 //!
 //! Every robot computes in coordinates relative to itself: a believed neighbor is the vector
 //! r_j = ĉ_j − p_i. All formulas of §2 subtract p_i before they use ĉ_j, so this is the same

@@ -4,7 +4,7 @@
 //! grouped by the question they answer, and the summary and paired comparisons in compact
 //! tables. Every string from the experiment is escaped by the template (maud).
 
-use crate::model::params::ChannelModel;
+use crate::model::channel::ChannelModel;
 use crate::model::real::fmt_num;
 use crate::report::claims::{p_words, Claim, Question, Verdict};
 use crate::report::figures::Named;
@@ -77,8 +77,8 @@ fn described(exp: &Experiment) -> String {
     let c = &exp.channel;
     let swept = |key: &str| exp.sweep.iter().any(|a| a.key == format!("channel.{key}"));
     let alphas = list(exp.alphas.iter().map(|&a| fmt_num(a)).collect());
-    let channel = match (c.model, c.burst) {
-        (ChannelModel::GilbertElliott, Some(b)) => format!(
+    let channel = match c.model {
+        ChannelModel::GilbertElliott { burst: b } => format!(
             "packets are lost in bursts by a Gilbert–Elliott channel (per link a two-state Markov chain whose Bad \
              state loses every packet), with mean loss α ∈ {{{alphas}}} and {}",
             if swept("burst") {

@@ -1,5 +1,5 @@
 //! Figures on plotters: a `Figure` is a grid of `Panel`s with one legend. Every scheme keeps
-//! one colour, line pattern and marker in every figure (`style_of`); a y axis turns
+//! one colour, line pattern and marker in every figure (`style_of`, from the scheme registry); a y axis turns
 //! logarithmic when its positive values span more than two decades, and says so; tick labels
 //! switch to scientific notation where plain digits would run long, and the label areas are
 //! sized to them; the end of every line carries its name, spread apart where curves nearly
@@ -7,6 +7,7 @@
 //! Text is measured with DejaVu Sans, which the binary carries (`render` draws with it too).
 
 use crate::model::scheme::Scheme;
+pub use crate::model::scheme::{Dash, Marker};
 pub use crate::spec::report::Look;
 use plotters::coord::cartesian::Cartesian2d;
 use plotters::coord::types::RangedCoordf64;
@@ -35,28 +36,6 @@ pub fn register_font() {
     });
 }
 
-/// How a line is drawn.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Dash {
-    Solid,
-    Dashed,
-    Dotted,
-}
-
-/// Marker shapes, drawn every few points.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Marker {
-    Circle,
-    Square,
-    Triangle,
-    Diamond,
-    TriangleDown,
-    Cross,
-    Plus,
-    Star,
-}
-
-/// What a series looks like: the same for a scheme in every figure.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Style {
     pub colour: RGBColor,
@@ -64,20 +43,10 @@ pub struct Style {
     pub marker: Marker,
 }
 
-/// Okabe and Ito's colour-blind-safe palette (yellow darkened to read on white), with a line
-/// pattern and a marker each, so that schemes differ in greyscale too.
+/// A scheme's style in every figure (model::scheme's registry).
 pub fn style_of(s: Scheme) -> Style {
-    let (colour, dash, marker) = match s {
-        Scheme::Zoh => (RGBColor(0, 0, 0), Dash::Solid, Marker::Circle),
-        Scheme::Linear => (RGBColor(230, 159, 0), Dash::Dashed, Marker::Square),
-        Scheme::Ee => (RGBColor(86, 180, 233), Dash::Solid, Marker::Triangle),
-        Scheme::Eee => (RGBColor(0, 158, 115), Dash::Dashed, Marker::Diamond),
-        Scheme::Eef => (RGBColor(213, 94, 0), Dash::Solid, Marker::TriangleDown),
-        Scheme::Eeef => (RGBColor(204, 121, 167), Dash::Dashed, Marker::Cross),
-        Scheme::Ekf => (RGBColor(0, 114, 178), Dash::Dotted, Marker::Plus),
-        Scheme::KfCv => (RGBColor(140, 110, 0), Dash::Dotted, Marker::Star),
-    };
-    Style { colour, dash, marker }
+    let st = s.style();
+    Style { colour: RGBColor(st.rgb[0], st.rgb[1], st.rgb[2]), dash: st.dash, marker: st.marker }
 }
 
 /// One line: points (x, y) and optionally a band (x, low, high) beneath it. A point whose y is

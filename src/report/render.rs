@@ -1,7 +1,7 @@
 //! PNG (twice a screen figure's size, 300 dpi of a paper figure's points) and PDF copies of a
-//! figure, drawn from its SVG by resvg and
-//! svg2pdf with the font the binary carries (DejaVu Sans as the sans-serif family), so that no
-//! system font is needed and the three files show the same figure.
+//! figure, drawn from its SVG by resvg and svg2pdf with the font the binary carries (DejaVu
+//! Sans as the sans-serif family), so that no system font is needed and the three files show
+//! the same figure.
 
 use crate::report::plot::Look;
 use anyhow::{anyhow, Result};
@@ -47,10 +47,14 @@ pub fn png(svg: &str, look: Look) -> Result<Vec<u8>> {
     Ok(out)
 }
 
-/// The figure as PDF, one point per unit of the SVG, its text as text in the carried font
-/// (embedded).
+/// The figure as PDF, one point per unit of the SVG, its text as the carried font's outlines:
+/// usvg writes the parsed figure back with every text turned into paths, so svg2pdf needs no
+/// font of its own (nor the font-subsetting crates that embedding text would build).
 pub fn pdf(svg: &str) -> Result<Vec<u8>> {
-    svg2pdf::to_pdf(&tree(svg)?, svg2pdf::ConversionOptions::default(), svg2pdf::PageOptions::default())
+    let outlined = tree(svg)?.to_string(&usvg::WriteOptions::default());
+    let t = usvg::Tree::from_str(&outlined, &usvg::Options::default())
+        .map_err(|e| anyhow!("a figure's outlined SVG does not parse: {e}"))?;
+    svg2pdf::to_pdf(&t, svg2pdf::ConversionOptions::default(), svg2pdf::PageOptions::default())
         .map(sorted_resources)
         .map_err(|e| anyhow!("cannot convert a figure to PDF: {e}"))
 }

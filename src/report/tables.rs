@@ -14,7 +14,7 @@ use crate::spec::Experiment;
 use anyhow::Result;
 use std::fmt;
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// An optional number: an empty field for None.
 pub fn fmt_opt(x: Option<f64>) -> String {
@@ -261,11 +261,6 @@ impl CellKey {
         f.push(fmt_num(self.alpha));
         f.push(self.scheme.to_string());
         f
-    }
-
-    /// Whether two keys are of the same point and α (they differ at most in the scheme).
-    pub fn same_group(&self, o: &CellKey) -> bool {
-        self.sweep == o.sweep && self.alpha == o.alpha
     }
 }
 
@@ -881,9 +876,4 @@ impl Layout {
         }
         Layout { sweep, cells, steps, groups }
     }
-}
-
-/// The path of table `T` in the result folder `dir`.
-pub fn path_in<T: Record>(dir: &Path) -> PathBuf {
-    dir.join(T::FILE)
 }

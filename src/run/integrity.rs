@@ -24,11 +24,6 @@ pub fn hex(digest: impl AsRef<[u8]>) -> String {
     digest.as_ref().iter().map(|b| format!("{b:02x}")).collect()
 }
 
-/// Lines of CSV text after its header (the tables hold no quoted line breaks).
-pub fn csv_rows(bytes: &[u8]) -> u64 {
-    (bytes.iter().filter(|&&b| b == b'\n').count() as u64).saturating_sub(1)
-}
-
 /// Size, line count and hash of the first `limit` bytes of `path` (all of it when None).
 pub fn digest(path: &Path, limit: Option<u64>) -> Result<(u64, u64, Sha256)> {
     let f = crate::read::open(path)?;

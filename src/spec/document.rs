@@ -4,7 +4,6 @@
 
 use super::Experiment;
 use crate::error::InputError;
-use crate::model::params::ChannelModel;
 use crate::model::params::SwarmParams;
 use crate::model::real::fmt_num;
 use crate::spec::check::Res;
@@ -185,14 +184,10 @@ pub fn to_toml(exp: &Experiment) -> String {
     doc.insert("swarm".into(), Value::Table(swarm));
     let c = &exp.channel;
     let mut channel = Table::new();
-    let model = match c.model {
-        ChannelModel::Bernoulli => "bernoulli",
-        ChannelModel::GilbertElliott => "gilbert-elliott",
-    };
-    channel.insert("model".into(), s(model));
+    channel.insert("model".into(), s(c.model.name()));
     channel.insert("alpha".into(), Value::Array(exp.alphas.iter().map(|&a| Value::Float(a)).collect()));
-    if let Some(b) = c.burst {
-        channel.insert("burst".into(), Value::Float(b));
+    if let Some((key, v)) = c.model.parameter() {
+        channel.insert(key.into(), Value::Float(v));
     }
     channel.insert("noise".into(), Value::Float(c.noise));
     doc.insert("channel".into(), Value::Table(channel));

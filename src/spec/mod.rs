@@ -9,7 +9,8 @@ pub mod sweep;
 
 use crate::engine::Backend;
 use crate::error::InputError;
-use crate::model::params::{Channel, ChannelModel, Frame, SwarmParams};
+use crate::model::channel::{Channel, ChannelModel, MODEL_NAMES};
+use crate::model::params::{Frame, SwarmParams};
 use crate::model::plan::{Cell, Plan, Point};
 use crate::model::real::{fmt_num, Precision};
 use crate::model::rng;
@@ -111,7 +112,7 @@ pub(crate) struct FileSwarm {
 #[derive(Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct FileChannel {
-    model: Option<ChannelModel>,
+    model: Option<String>,
     alpha: Option<Vec<f64>>,
     burst: Option<f64>,
     noise: Option<f64>,
@@ -221,20 +222,26 @@ fn steps_of(duration: f64, dt: f64) -> Res<usize> {
 
 /// `[channel]` but its α, checked against the α list.
 pub(crate) fn channel(f: &FileChannel, alphas: &[f64]) -> Res<Channel> {
-    let model = f.model.unwrap_or_default();
-    let burst = match (model, f.burst) {
-        (ChannelModel::Bernoulli, Some(_)) => {
+    let name = f.model.as_deref().unwrap_or(MODEL_NAMES[0]);
+    let model = match (name, f.burst) {
+        (m, _) if !MODEL_NAMES.contains(&m) => {
+            return Err(InputError::new(format!(
+                "channel.model = \"{m}\" is unknown: allowed {}",
+                MODEL_NAMES.map(|n| format!("\"{n}\"")).join(", ")
+            )))
+        }
+        ("bernoulli", Some(_)) => {
             return Err(InputError::new(
                 "channel.burst is for model = \"gilbert-elliott\"; the Bernoulli channel has no bursts",
             ))
         }
-        (ChannelModel::Bernoulli, None) => None,
-        (ChannelModel::GilbertElliott, None) => {
+        ("bernoulli", None) => ChannelModel::Bernoulli,
+        (_, None) => {
             return Err(InputError::new(
                 "channel.burst is missing: a gilbert-elliott channel needs its mean burst length ≥ 1",
             ))
         }
-        (ChannelModel::GilbertElliott, Some(b)) => {
+        (_, Some(b)) => {
             if !(b.is_finite() && b >= 1.0) {
                 return Err(InputError::new(format!("channel.burst = {b} is out of range: allowed 1 ≤ burst (steps)")));
             }
@@ -246,10 +253,10 @@ pub(crate) fn channel(f: &FileChannel, alphas: &[f64]) -> Res<Channel> {
                     )));
                 }
             }
-            Some(b)
+            ChannelModel::GilbertElliott { burst: b }
         }
     };
-    Ok(Channel { model, burst, noise: length("channel.noise", f.noise.unwrap_or(0.0), true)? })
+    Ok(Channel { model, noise: length("channel.noise", f.noise.unwrap_or(0.0), true)? })
 }
 
 fn alphas(f: &FileChannel) -> Res<Vec<f64>> {

@@ -6,7 +6,8 @@
 
 use super::{channel, swarm_params, FileChannel, FileSwarm};
 use crate::error::InputError;
-use crate::model::params::{Channel, SwarmParams};
+use crate::model::channel::Channel;
+use crate::model::params::SwarmParams;
 use crate::model::real::fmt_num;
 use crate::spec::check::Res;
 use serde::{Deserialize, Serialize};

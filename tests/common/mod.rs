@@ -12,6 +12,12 @@ use swarmplc::report::tables::{
 };
 use swarmplc::run::rebuild::read_manifest;
 
+/// `schemes = [...]` of every scheme the registry has (no hand list to drift).
+pub fn every_scheme() -> String {
+    let names: Vec<String> = swarmplc::model::scheme::Scheme::ALL.iter().map(|s| format!("\"{s}\"")).collect();
+    format!("schemes = [{}]", names.join(", "))
+}
+
 pub fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_swarmplc"))
 }

@@ -7,9 +7,10 @@ use super::shader::{link_save_words, save_words, Params, Shape};
 use crate::engine::check_stop;
 use crate::engine::reference::LinkState;
 use crate::error::InputError;
+use crate::model::channel::flags;
 use crate::model::outcome::{CellRun, TrialResult};
 use crate::model::params::Consts;
-use crate::model::plan::{burst_thresholds, Plan};
+use crate::model::plan::Plan;
 use crate::model::scheme::Scheme;
 use crate::model::start::{initial_positions, TooDense};
 use crate::model::step::V2;
@@ -135,15 +136,14 @@ impl Gpu {
     fn chunk(&self, plan: &Plan, first_trial: u64, trials: u64) -> Chunk {
         let swarm = &plan.points[0].swarm;
         let shape = self.shape_of(swarm.robots, Scheme::Zoh);
-        let burst = plan.points[0].channel.burst;
         let mut order: Vec<usize> = (0..plan.cells.len()).collect();
         order.sort_by_key(|&c| plan.cells[c].scheme);
         let cell_words: Vec<[u32; 4]> = order
             .iter()
             .map(|&index| {
                 let c = &plan.cells[index];
-                let (recover, fall) = burst.map_or((0, 0), |b| burst_thresholds(c.alpha, b));
-                [c.threshold, index as u32, recover, fall]
+                let [t0, t1, t2] = plan.thresholds(c);
+                [index as u32, t0, t1, t2]
             })
             .collect();
         let mut schemes: Vec<(Scheme, usize, usize)> = Vec::new();
@@ -413,24 +413,21 @@ pub struct StepLink {
     pub samples: u32,
     pub lost_run: u32,
     pub fresh: bool,
-    pub burst: Option<bool>,
+    /// The channel chain's state (0: not started).
+    pub chain: u32,
 }
 
 impl From<LinkState> for StepLink {
     fn from(l: LinkState) -> StepLink {
-        StepLink { samples: 0, lost_run: l.lost_run, fresh: l.fresh, burst: l.burst }
+        StepLink { samples: 0, lost_run: l.lost_run, fresh: l.fresh, chain: l.chain }
     }
 }
 
 impl StepLink {
     /// The link's flags word of shaders/swarm.wgsl: samples, FRESH, chain state, losses.
     fn flags(&self) -> u32 {
-        let burst = match self.burst {
-            None => 0,
-            Some(false) => 1,
-            Some(true) => 2,
-        };
-        self.samples.min(4) | (u32::from(self.fresh) << 3) | (burst << 4) | (self.lost_run << 8)
+        let fresh = if self.fresh { flags::FRESH } else { 0 };
+        self.samples.min(4) | fresh | (self.chain << flags::STATE_SHIFT) | (self.lost_run << flags::RUN_SHIFT)
     }
 }
 

@@ -1,6 +1,7 @@
 //! The WGSL program: a header generated from the Rust declarations (so no code, constant or
 //! struct is written twice), then the files of `shaders/`, one per concern.
 
+use crate::model::channel::{flags, Chain, ChannelModel};
 use crate::model::params::{Consts, Frame};
 use crate::model::plan::Plan;
 use crate::model::rng;
@@ -64,9 +65,9 @@ shared_struct! {
         /// Invocations of all runs: the stride of a word in `save`.
         save_stride: u32,
         probe_cases: u32,
-        /// Channel and swarm extensions: Gilbert–Elliott (0 or 1), the conceal horizon
-        /// (u32::MAX: none), a finite range (0 or 1).
-        burst: u32,
+        /// Channel and swarm extensions: the channel model's code (`ChannelModel::code`), the
+        /// conceal horizon (u32::MAX: none), a finite range (0 or 1).
+        channel: u32,
         horizon: u32,
         has_range: u32,
         spacing: f32,
@@ -108,7 +109,7 @@ impl Params {
             frame: frame_code(swarm.frame),
             key0: plan.key[0],
             key1: plan.key[1],
-            burst: point.channel.burst.is_some() as u32,
+            channel: point.channel.model.code(),
             horizon: swarm.conceal_horizon.unwrap_or(u32::MAX),
             has_range: k.range.is_some() as u32,
             spacing: k.spacing,
@@ -166,24 +167,50 @@ pub fn header(shape: Shape) -> String {
         let _ = writeln!(h, "const {}: u32 = {}u;", ident(s), s.code());
     }
     let _ = writeln!(h, "const MEM_WORDS: u32 = {}u;", Scheme::max_memory_words());
-    // A function of the scheme code: one case per scheme that has an arm, then `default`.
+    // A function of the scheme code: one case (a statement) per scheme that has an arm, then
+    // `default`.
     let switch = |signature: &str, guard: &str, arm: &dyn Fn(Scheme) -> Option<String>, default: &str| {
         let mut f = format!("fn {signature} {{\n{guard}    switch scheme {{\n");
         for s in Scheme::ALL {
             if let Some(body) = arm(s) {
-                let _ = writeln!(f, "        case {}: {{ return {body}; }}", ident(s));
+                let _ = writeln!(f, "        case {}: {{ {body} }}", ident(s));
             }
         }
-        f + &format!("        default: {{ return {default}; }}\n    }}\n}}\n")
+        f + &format!("        default: {{ {default} }}\n    }}\n}}\n")
     };
-    h += &switch("scheme_needs(scheme: u32) -> u32", "", &|s| Some(format!("{}u", s.needs())), "1u");
-    h += &switch("memory_words(scheme: u32) -> u32", "", &|s| Some(format!("{}u", s.memory_words())), "0u");
+    h += &switch("scheme_needs(scheme: u32) -> u32", "", &|s| Some(format!("return {}u;", s.needs())), "return 1u;");
+    h += &switch(
+        "is_filter(scheme: u32) -> bool",
+        "",
+        &|s| s.is_filter().then(|| "return true;".to_string()),
+        "return false;",
+    );
     // model::scheme::predict_history.
     h += &switch(
         "predict_history(scheme: u32, h: array<f32, 4>, len: u32, eps: f32) -> f32",
         "    if (len < scheme_needs(scheme)) {\n        return h[3];\n    }\n",
-        &|s| s.wgsl_prediction().map(str::to_string),
-        "h[3]",
+        &|s| s.wgsl_prediction().map(|p| format!("return {p};")),
+        "return h[3];",
+    );
+    // LinkMemory::start: a filter's `PREFIX_first`, else a history holding x.
+    h += &switch(
+        "memory_start(scheme: u32, x: f32) -> Mem",
+        "",
+        &|s| s.wgsl_filter().map(|f| format!("return {f}_first(x);")),
+        "var m: Mem;\n            m.w[3] = x;\n            return m;",
+    );
+    // The steps of conceal::Filter (`filter_advance` in shaders/conceal.wgsl).
+    h += &switch(
+        "filter_predict(scheme: u32, m: ptr<function, Mem>)",
+        "",
+        &|s| s.wgsl_filter().map(|f| format!("{f}_predict(m);")),
+        "",
+    );
+    h += &switch(
+        "filter_update(scheme: u32, m: ptr<function, Mem>, x: f32)",
+        "",
+        &|s| s.wgsl_filter().map(|f| format!("{f}_update(m, x);")),
+        "",
     );
     let _ = writeln!(h, "const FRAME_RELATIVE: u32 = {}u;", frame_code(Frame::Relative));
     let _ = writeln!(h, "const FRAME_GLOBAL: u32 = {}u;", frame_code(Frame::Global));
@@ -192,10 +219,7 @@ pub fn header(shape: Shape) -> String {
         ("PHILOX_M1", rng::PHILOX_M1),
         ("PHILOX_W0", rng::PHILOX_W0),
         ("PHILOX_W1", rng::PHILOX_W1),
-        ("INIT_STREAM_C1", rng::INIT_STREAM_C1),
-        ("INIT_STREAM_C3", rng::INIT_STREAM_C3),
         ("NOISE_STREAM_C3", rng::NOISE_STREAM_C3),
-        ("MAX_PLACEMENT_ATTEMPTS", rng::MAX_PLACEMENT_ATTEMPTS),
     ] {
         let _ = writeln!(h, "const {name}: u32 = {v:#010x}u;");
     }
@@ -214,7 +238,44 @@ pub fn header(shape: Shape) -> String {
         let body = rest.iter().rev().fold(f(*last), |acc, &k| format!("({acc}) * x + {}", f(k)));
         let _ = writeln!(h, "fn {name}_series(x: f32) -> f32 {{\n    return {body};\n}}");
     }
-    h + &memory_word_code() + &save_code() + &Params::wgsl()
+    h + &channel_code() + &memory_word_code() + &save_code() + &Params::wgsl()
+}
+
+/// The link flags' layout (`model::channel::flags`) and `channel_next`, every channel model's
+/// chain (`ChannelModel::CHAINS`) written out: the state a link moves to from `state` on `bits`,
+/// a cell's threshold slot k being `cell.t[k]`; `CHAIN_LOSING` the chains' losing states.
+fn channel_code() -> String {
+    let mut s = String::new();
+    for (name, v) in flags::ALL {
+        let _ = writeln!(s, "const {name}: u32 = {v}u;");
+    }
+    s += "fn channel_next(cell: Cell, state: u32, bits: u32) -> u32 {\n    switch P.channel {\n";
+    for (code, chain) in ChannelModel::CHAINS.iter().enumerate() {
+        let _ = writeln!(s, "        case {code}u: {{");
+        for (state, row) in chain.rows.iter().enumerate() {
+            // A chain of one row moves by it from every state.
+            let guard = if chain.rows.len() > 1 { format!("if (state == {state}u) ") } else { String::new() };
+            let _ = writeln!(s, "            {guard}{{");
+            for &(slot, to) in row.cuts {
+                let _ = writeln!(s, "                if (bits < cell.t[{slot}]) {{ return {to}u; }}");
+            }
+            let _ = writeln!(s, "                return {}u;\n            }}", row.otherwise);
+        }
+        let _ = writeln!(s, "            return 0u;\n        }}");
+    }
+    let _ = writeln!(s, "        default: {{ return 0u; }}\n    }}\n}}");
+    // Whether `state` loses the packet, and whether the chain keeps a state at all.
+    let by_model = |signature: &str, arm: &dyn Fn(&Chain) -> String| {
+        let mut f = format!("fn {signature} {{\n    switch P.channel {{\n");
+        for (code, chain) in ChannelModel::CHAINS.iter().enumerate() {
+            let _ = writeln!(f, "        case {code}u: {{ return {}; }}", arm(chain));
+        }
+        f + "        default: { return false; }\n    }\n}\n"
+    };
+    let losing = |c: &Chain| c.losing.iter().map(|s| format!("state == {s}u")).collect::<Vec<_>>().join(" || ");
+    s += &by_model("chain_loses(state: u32) -> bool", &|c| losing(c));
+    s += &by_model("chain_remembers() -> bool", &|c| format!("{}", c.rows.len() > 1));
+    s
 }
 
 /// A normal f32 as a WGSL hexadecimal literal: exactly that float, no decimal rounding.

@@ -8,12 +8,13 @@
 
 use super::num::{Lanes, Mask};
 use crate::engine::reference::ideal_twin_into;
+use crate::model::channel::{channel_step, LinkWords};
 use crate::model::conceal::Memory;
 use crate::model::diverge::{judge, Transition};
 use crate::model::num::Num;
 use crate::model::outcome::CellRun;
 use crate::model::params::{Consts, Frame};
-use crate::model::plan::{burst_thresholds, Cell, Plan, Point};
+use crate::model::plan::{Cell, Plan, Point};
 use crate::model::real::Real;
 use crate::model::rng::{self, bits24, loss_words_lanes};
 use crate::model::scheme::Scheme;
@@ -38,15 +39,14 @@ pub struct Scratch<R, const W: usize> {
     next: Vec<V<R, W>>,
     rel: Beliefs<Lanes<R, W>, Mask<W>>,
     /// Per link (i·n + j): consecutive losses, no memory yet (out of range since the last
-    /// packet), Gilbert–Elliott chain started and in its bad state.
+    /// packet), the channel chain's state.
     lost_run: Vec<[u32; W]>,
     fresh: Vec<Mask<W>>,
-    burst_started: Vec<Mask<W>>,
-    burst_bad: Vec<Mask<W>>,
+    chain: Vec<[u32; W]>,
     /// Loss words of the receiving robot, per sender.
     words: Vec<[u32; W]>,
-    /// The receiving robot's lost packets, per sender.
-    lost_from: Vec<Mask<W>>,
+    /// The receiving robot's packets of the step.
+    inbox: Inbox<R, W>,
     /// Per scheme code, the link memories of its type (a `Vec<M>`), kept for the next block.
     links: Vec<Option<Box<dyn Any + Send>>>,
 }
@@ -62,10 +62,9 @@ impl<R: Real, const W: usize> Default for Scratch<R, W> {
             rel: Beliefs::new(0),
             lost_run: Vec::new(),
             fresh: Vec::new(),
-            burst_started: Vec::new(),
-            burst_bad: Vec::new(),
+            chain: Vec::new(),
             words: Vec::new(),
-            lost_from: Vec::new(),
+            inbox: Inbox::new(),
             links: Scheme::ALL.iter().map(|_| None).collect(),
         }
     }
@@ -109,10 +108,10 @@ simd_fn! {
     }
 }
 
-/// Whether a point has none of range, burst channel, noise and conceal horizon: its blocks
-/// then run a step compiled without them (`lossy_block::<.., true, ..>`).
+/// Whether a point has none of range, noise and conceal horizon: its blocks then run a step
+/// compiled without them (`lossy_block::<.., true, ..>`).
 pub fn plain(p: &Point) -> bool {
-    p.swarm.range.is_none() && p.channel.burst.is_none() && p.channel.noise == 0.0 && p.swarm.conceal_horizon.is_none()
+    p.swarm.range.is_none() && p.channel.noise == 0.0 && p.swarm.conceal_horizon.is_none()
 }
 
 /// The link memories of `M` for a run of n robots, every one at its start.
@@ -128,96 +127,190 @@ fn memories<'a, R: Real, const W: usize, M: Memory<R, Lanes<R, W>> + 'static>(
     v
 }
 
-simd_fn! {
-    /// One cell's lossy runs of the block's trials against the twin `twin` computed; `PLAIN`
-    /// as `plain` says of the cell's point.
-    pub fn lossy_block<R: Real, const W: usize, const PLAIN: bool, M: Memory<R, Lanes<R, W>> + 'static>(
-        plan: &Plan,
-        k: &Consts<R>,
-        cell: &Cell,
-        trials: [u32; W],
-        s: &mut Scratch<R, W>,
-    ) -> [CellRun; W] {
-        let n = s.pos0.len();
-        let steps = plan.steps(cell);
-        let mut state = State {
-            links: memories::<R, W, M>(&mut s.links[cell.scheme.code() as usize], n * n * 2, k),
-            pos: &mut s.pos,
-            next: &mut s.next,
-            rel: &mut s.rel,
-            lost_run: &mut s.lost_run,
-            fresh: &mut s.fresh,
-            burst_started: &mut s.burst_started,
-            burst_bad: &mut s.burst_bad,
-            words: &mut s.words,
-            lost_from: &mut s.lost_from,
-        };
-        state.reset(&s.pos0);
-        let mut runs: [CellRun; W] = std::array::from_fn(|_| CellRun::starting(steps));
-        let ideal = &s.ideal;
-        let (mut l, mut f) = (l_alpha(state.pos, &ideal[..n]), form_err(state.pos, k.spacing));
-        let mut live = Mask::<W>::splat(true);
-        for st in 0..=steps {
-            for (lane, run) in runs.iter_mut().enumerate() {
-                run.l.push(l.lane(lane).f64());
-                run.form_err.push(f.lane(lane).f64());
-            }
-            // MODEL.md §6 per lane: a frozen lane's later steps are computed with the others
-            // and ignored; once every lane is frozen nothing is computed.
-            if st == steps || !live.any() {
+/// One cell's lossy runs of the block's trials against the twin `twin` computed; `PLAIN` when
+/// the cell's point has none of range, noise and conceal horizon (its step is compiled without
+/// them, which made it 1.6× faster). Only the concealment of a robot's packets
+/// (`conceal_inbox`) is compiled per scheme; the step around it once per precision.
+pub fn lossy_block<R: Real, const W: usize, const PLAIN: bool, M: Memory<R, Lanes<R, W>> + 'static>(
+    plan: &Plan,
+    k: &Consts<R>,
+    cell: &Cell,
+    trials: [u32; W],
+    s: &mut Scratch<R, W>,
+) -> [CellRun; W] {
+    let n = s.pos0.len();
+    let steps = plan.steps(cell);
+    let links = memories::<R, W, M>(&mut s.links[cell.scheme.code() as usize], n * n * 2, k);
+    let horizon = plan.point(cell).swarm.conceal_horizon.is_some();
+    let mut conceal = |inbox: &mut Inbox<R, W>| conceal_inbox::<R, W, PLAIN, M>(links, inbox, horizon, k);
+    let mut state = State {
+        pos: &mut s.pos,
+        next: &mut s.next,
+        rel: &mut s.rel,
+        lost_run: &mut s.lost_run,
+        fresh: &mut s.fresh,
+        chain: &mut s.chain,
+        words: &mut s.words,
+        inbox: &mut s.inbox,
+    };
+    state.reset(&s.pos0);
+    let mut runs: [CellRun; W] = std::array::from_fn(|_| CellRun::starting(steps));
+    let ideal = &s.ideal;
+    let (mut l, mut f) = (l_alpha(state.pos, &ideal[..n]), form_err(state.pos, k.spacing));
+    let mut live = Mask::<W>::splat(true);
+    for st in 0..=steps {
+        for (lane, run) in runs.iter_mut().enumerate() {
+            run.l.push(l.lane(lane).f64());
+            run.form_err.push(f.lane(lane).f64());
+        }
+        // MODEL.md §6 per lane: a frozen lane's later steps are computed with the others
+        // and ignored; once every lane is frozen nothing is computed.
+        if st == steps || !live.any() {
+            continue;
+        }
+        let later = &ideal[(st + 1) * n..(st + 2) * n];
+        let c = lossy_step::<R, W, PLAIN>(&mut state, &mut conceal, plan, k, cell, trials, st, later);
+        for (lane, run) in runs.iter_mut().enumerate() {
+            if !live.at(lane) {
                 continue;
             }
-            let c = state.step::<PLAIN>(plan, k, cell, trials, st);
-            let later = &ideal[(st + 1) * n..(st + 2) * n];
-            let (l1, f1) = (l_alpha(state.pos, later), form_err(state.pos, k.spacing));
-            for (lane, run) in runs.iter_mut().enumerate() {
-                if !live.at(lane) {
-                    continue;
+            let err = c.err.lane(lane);
+            match judge(c.finite.at(lane), err, c.l.lane(lane), c.form_err.lane(lane), k.diverge_limit) {
+                Transition::Discarded => {
+                    live.set(lane, false);
+                    run.diverge_step = Some(st + 1);
                 }
-                let err = c.err.lane(lane);
-                match judge(c.finite.at(lane), err, l1.lane(lane), f1.lane(lane), k.diverge_limit) {
-                    Transition::Discarded => {
+                verdict => {
+                    run.est_err_sum[st] = err.f64();
+                    run.lost[st] = c.lost[lane];
+                    run.packets += c.drawn[lane] as u64;
+                    l.0[lane] = c.l.0[lane];
+                    f.0[lane] = c.form_err.0[lane];
+                    if verdict == Transition::Diverged {
                         live.set(lane, false);
                         run.diverge_step = Some(st + 1);
-                    }
-                    verdict => {
-                        run.est_err_sum[st] = err.f64();
-                        run.lost[st] = c.lost[lane];
-                        run.packets += c.drawn[lane] as u64;
-                        l.0[lane] = l1.0[lane];
-                        f.0[lane] = f1.0[lane];
-                        if verdict == Transition::Diverged {
-                            live.set(lane, false);
-                            run.diverge_step = Some(st + 1);
-                        }
                     }
                 }
             }
         }
-        runs
     }
+    runs
 }
 
-/// What one step reports, per lane (`engine::reference::StepCounts` of each trial).
+/// What one step reports, per lane (`engine::reference::StepCounts` of each trial), and the
+/// metrics of the state it leads to.
 struct Counts<R, const W: usize> {
     err: Lanes<R, W>,
     lost: [u32; W],
     drawn: [u32; W],
     finite: Mask<W>,
+    l: Lanes<R, W>,
+    form_err: Lanes<R, W>,
 }
 
-/// The lossy swarms of a block between steps (`engine::reference::LossyState`, per lane).
-struct State<'a, R, const W: usize, M> {
-    links: &'a mut Vec<M>,
+/// The packets of a step, per link (i·n + j): what `conceal_inbox` reads (what was seen, and
+/// where it was lost, where the link is new, present, past the horizon) and writes (the
+/// belief).
+pub struct Inbox<R, const W: usize> {
+    n: usize,
+    /// Step 0: every link starts.
+    first: bool,
+    seen: Vec<V<R, W>>,
+    lost: Vec<Mask<W>>,
+    fresh: Vec<Mask<W>>,
+    present: Vec<Mask<W>>,
+    past_horizon: Vec<Mask<W>>,
+    belief: Vec<V<R, W>>,
+}
+
+impl<R: Real, const W: usize> Inbox<R, W> {
+    fn new() -> Self {
+        Inbox {
+            n: 0,
+            first: true,
+            seen: Vec::new(),
+            lost: Vec::new(),
+            fresh: Vec::new(),
+            present: Vec::new(),
+            past_horizon: Vec::new(),
+            belief: Vec::new(),
+        }
+    }
+
+    fn reset(&mut self, n: usize) {
+        let (zero, none) = ([Lanes::zero(); 2], Mask::splat(false));
+        self.n = n;
+        refill(&mut self.seen, n * n, zero);
+        refill(&mut self.belief, n * n, zero);
+        for m in [&mut self.lost, &mut self.fresh, &mut self.present, &mut self.past_horizon] {
+            refill(m, n * n, none);
+        }
+    }
+}
+
+simd_fn! {
+    /// The link memories (link l, coordinate c at 2l + c) take the step's packets of `inbox`
+    /// and give the beliefs, as `LossyState::step` does per link; the diagonal is skipped. A
+    /// plain step has every link present and none past a horizon, and its links are all new
+    /// or all not (`inbox.first`): it stores only what was seen and lost.
+    fn conceal_inbox<R: Real, const W: usize, const PLAIN: bool, M: Memory<R, Lanes<R, W>>>(
+        links: &mut [M],
+        inbox: &mut Inbox<R, W>,
+        horizon: bool,
+        k: &Consts<R>,
+    ) {
+        let n = inbox.n;
+        for i in 0..n {
+            for j in 0..n {
+                if j == i {
+                    continue;
+                }
+                let l = i * n + j;
+                let (seen, lost) = (inbox.seen[l], inbox.lost[l]);
+                let (fresh, present) = (inbox.fresh[l], inbox.present[l]);
+                if PLAIN {
+                    // Every link is present; at step 0 every one starts, later none does.
+                    for c in 0..2 {
+                        let m = &mut links[l * 2 + c];
+                        if inbox.first {
+                            *m = M::start(seen[c], k);
+                            inbox.belief[l][c] = seen[c];
+                        } else {
+                            inbox.belief[l][c] = m.step(seen[c], !lost, k);
+                        }
+                    }
+                    continue;
+                }
+                for c in 0..2 {
+                    let old = links[l * 2 + c];
+                    let mut stepped = old;
+                    let mut b = stepped.step(seen[c], !lost, k);
+                    if horizon {
+                        let mut held = old;
+                        let h = held.hold();
+                        stepped = M::select(inbox.past_horizon[l], held, stepped);
+                        b = Lanes::select(inbox.past_horizon[l], h, b);
+                    }
+                    let mem = M::select(fresh, M::start(seen[c], k), stepped);
+                    inbox.belief[l][c] = Lanes::select(fresh, seen[c], b);
+                    links[l * 2 + c] = M::select(present, mem, old);
+                }
+            }
+        }
+    }
+}
+
+/// The lossy swarms of a block between steps (`engine::reference::LossyState`, per lane; the
+/// link memories are the caller's, reached through `lossy_step`'s `conceal`).
+struct State<'a, R, const W: usize> {
     pos: &'a mut Vec<V<R, W>>,
     next: &'a mut Vec<V<R, W>>,
     rel: &'a mut Beliefs<Lanes<R, W>, Mask<W>>,
     lost_run: &'a mut Vec<[u32; W]>,
     fresh: &'a mut Vec<Mask<W>>,
-    burst_started: &'a mut Vec<Mask<W>>,
-    burst_bad: &'a mut Vec<Mask<W>>,
+    chain: &'a mut Vec<[u32; W]>,
     words: &'a mut Vec<[u32; W]>,
-    lost_from: &'a mut Vec<Mask<W>>,
+    inbox: &'a mut Inbox<R, W>,
 }
 
 #[inline(always)]
@@ -226,7 +319,7 @@ fn refill<T: Copy>(v: &mut Vec<T>, len: usize, x: T) {
     v.resize(len, x);
 }
 
-impl<R: Real, const W: usize, M: Memory<R, Lanes<R, W>>> State<'_, R, W, M> {
+impl<R: Real, const W: usize> State<'_, R, W> {
     fn reset(&mut self, pos0: &[V<R, W>]) {
         let n = pos0.len();
         self.pos.clear();
@@ -236,29 +329,34 @@ impl<R: Real, const W: usize, M: Memory<R, Lanes<R, W>>> State<'_, R, W, M> {
         self.rel.reset(n);
         refill(self.lost_run, n * n, [0; W]);
         refill(self.fresh, n * n, Mask::splat(true));
-        refill(self.burst_started, n * n, Mask::splat(false));
-        refill(self.burst_bad, n * n, Mask::splat(false));
+        refill(self.chain, n * n, [0; W]);
         refill(self.words, n.div_ceil(4) * 4, [0; W]);
-        refill(self.lost_from, n, Mask::splat(false));
+        self.inbox.reset(n);
     }
+}
 
-    /// Step s → s + 1 of every lane, as `LossyState::step` does it for one trial.
-    #[inline(always)]
-    fn step<const PLAIN: bool>(
-        &mut self,
+simd_fn! {
+    /// Step s → s + 1 of every lane, as `LossyState::step` does it for one trial, with l_α and
+    /// form_err of the new state against the twin's `later` positions: every robot receives,
+    /// `conceal(inbox)` turns the packets into beliefs, every robot moves.
+    #[allow(clippy::too_many_arguments)]
+    fn lossy_step<R: Real, const W: usize, const PLAIN: bool>(
+        st: &mut State<'_, R, W>,
+        conceal: &mut dyn FnMut(&mut Inbox<R, W>),
         plan: &Plan,
         k: &Consts<R>,
         cell: &Cell,
         trials: [u32; W],
         s: usize,
+        later: &[V<R, W>],
     ) -> Counts<R, W> {
         let point = plan.point(cell);
-        let n = self.pos.len();
+        let n = st.pos.len();
         let frame = point.swarm.frame;
         let draws = s > 0 && cell.threshold > 0;
-        // A plain block has none of these: its step is compiled without them.
+        // A plain step has none of these: it is compiled without them.
         let range = if PLAIN { None } else { k.range };
-        let burst = if PLAIN { None } else { point.channel.burst.map(|b| burst_thresholds(cell.alpha, b)) };
+        let (chain, thresholds) = (point.channel.model.chain(), plan.thresholds(cell));
         let noise = if PLAIN { 0.0 } else { point.channel.noise };
         let horizon = if PLAIN { None } else { point.swarm.conceal_horizon };
         let zero = Lanes::zero();
@@ -266,20 +364,17 @@ impl<R: Real, const W: usize, M: Memory<R, Lanes<R, W>>> State<'_, R, W, M> {
         let mut err = zero;
         let (mut lost_count, mut drawn) = ([0u32; W], [0u32; W]);
         let mut finite = Mask::splat(true);
+        let inbox = &mut *st.inbox;
+        inbox.first = s == 0;
         for i in 0..n {
             if draws {
                 for g in 0..n.div_ceil(4) {
                     let w = loss_words_lanes(plan.key, trials, s as u32, i as u32, g as u32);
-                    self.words[4 * g..4 * g + 4].copy_from_slice(&w);
+                    st.words[4 * g..4 * g + 4].copy_from_slice(&w);
                 }
             }
-            let me = self.pos[i];
-            let mut robot_err = zero;
-            for j in 0..n {
-                if j == i {
-                    continue;
-                }
-                let (truth, mut seen) = received(self.pos, i, j, frame);
+            for j in (0..n).filter(|&j| j != i) {
+                let (truth, mut seen) = received(st.pos, i, j, frame);
                 if noise > 0.0 {
                     for (lane, &t) in trials.iter().enumerate() {
                         let (nx, ny) = rng::noise_pair::<R>(plan.key, t, s as u32, i as u32, j as u32);
@@ -289,40 +384,27 @@ impl<R: Real, const W: usize, M: Memory<R, Lanes<R, W>>> State<'_, R, W, M> {
                 }
                 let l = i * n + j;
                 let present = in_range(truth, range);
-                self.rel.present[j] = present;
                 // A new link (step 0, or back in range) starts on an arriving packet; one out
                 // of range is new when it returns.
                 let start = Mask::splat(s == 0);
-                let fresh = if range.is_some() { start | self.fresh[l] } else { start };
-                self.fresh[l] = !present;
+                let fresh = if range.is_some() { start | st.fresh[l] } else { start };
+                if range.is_some() {
+                    st.fresh[l] = !present;
+                }
                 let live = present & !fresh;
-                let bits = self.words[j].map(bits24);
-                let lost = if !draws {
-                    none
-                } else {
-                    match burst {
-                        None => live & Mask::below(bits, cell.threshold),
-                        // The chain starts from its stationary law (bad with probability α).
-                        Some((recover, fall)) => {
-                            let (started, was_bad) = (self.burst_started[l], self.burst_bad[l]);
-                            let moved = was_bad.choose(!Mask::below(bits, recover), Mask::below(bits, fall));
-                            let bad = started.choose(moved, Mask::below(bits, cell.threshold));
-                            self.burst_started[l] = started | live;
-                            self.burst_bad[l] = live.choose(bad, was_bad);
-                            live & bad
-                        }
-                    }
-                };
-                if burst.is_some() {
-                    self.burst_started[l] = self.burst_started[l] & !(present & fresh);
+                let bits = st.words[j].map(bits24);
+                let lost = if draws { channel_step(chain, &thresholds, &mut st.chain[l], bits, live) } else { none };
+                if chain.rows.len() > 1 {
+                    // A link that (re)starts starts its chain again.
+                    st.chain[l] = LinkWords::select(present & fresh, [0; W], st.chain[l]);
                 }
                 if s > 0 {
                     live.add_to(&mut drawn);
                 }
-                let past_horizon = match horizon {
-                    None => none,
+                match horizon {
+                    None => {}
                     Some(h) => {
-                        let mut run = self.lost_run[l];
+                        let mut run = st.lost_run[l];
                         let mut past = none;
                         for (lane, r) in run.iter_mut().enumerate() {
                             if lost.at(lane) {
@@ -332,34 +414,40 @@ impl<R: Real, const W: usize, M: Memory<R, Lanes<R, W>>> State<'_, R, W, M> {
                             }
                             past.set(lane, lost.at(lane) && *r > h);
                         }
-                        self.lost_run[l] = run;
-                        past
+                        st.lost_run[l] = run;
+                        inbox.past_horizon[l] = past;
                     }
-                };
-                let mut belief = [zero; 2];
-                for c in 0..2 {
-                    let old = self.links[l * 2 + c];
-                    let mut stepped = old;
-                    let mut b = stepped.step(seen[c], !lost, k);
-                    if horizon.is_some() {
-                        let mut held = old;
-                        let h = held.hold();
-                        stepped = M::select(past_horizon, held, stepped);
-                        b = Lanes::select(past_horizon, h, b);
-                    }
-                    let mem = M::select(fresh, M::start(seen[c], k), stepped);
-                    belief[c] = Lanes::select(fresh, seen[c], b);
-                    self.links[l * 2 + c] = M::select(present, mem, old);
                 }
+                inbox.seen[l] = seen;
+                inbox.lost[l] = lost;
+                if !PLAIN {
+                    inbox.fresh[l] = fresh;
+                    inbox.present[l] = present;
+                }
+            }
+        }
+        conceal(inbox);
+        for i in 0..n {
+            let me = st.pos[i];
+            let mut robot_err = zero;
+            for j in (0..n).filter(|&j| j != i) {
+                let l = i * n + j;
+                let (truth, _) = received(st.pos, i, j, frame);
+                let (present, lost) = (if PLAIN { Mask::splat(true) } else { inbox.present[l] }, inbox.lost[l]);
                 let r = match frame {
-                    Frame::Relative => belief,
-                    Frame::Global => vsub(belief, me),
+                    Frame::Relative => inbox.belief[l],
+                    Frame::Global => vsub(inbox.belief[l], me),
                 };
-                self.rel.set(j, vselect(present, r, self.rel.get(j)));
+                if PLAIN {
+                    // Every robot is present (`State::reset` made them so).
+                    st.rel.set(j, r);
+                } else {
+                    st.rel.present[j] = present;
+                    st.rel.set(j, vselect(present, r, st.rel.get(j)));
+                }
                 finite = finite & (!present | (r[0].is_finite() & r[1].is_finite()));
                 // The plain root here; `robot_err` turns +inf where one overflowed.
                 robot_err = robot_err + Lanes::select(lost, root(vsub(r, truth)), zero);
-                self.lost_from[j] = lost;
                 lost.add_to(&mut lost_count);
             }
             if Mask::any(robot_err.eq(Lanes::splat(R::infinity()))) {
@@ -367,15 +455,16 @@ impl<R: Real, const W: usize, M: Memory<R, Lanes<R, W>>> State<'_, R, W, M> {
                 // again with `vnorm`, in the same order, as the reference engine computes it.
                 robot_err = zero;
                 for j in (0..n).filter(|&j| j != i) {
-                    let truth = received(self.pos, i, j, frame).0;
-                    robot_err = robot_err + Lanes::select(self.lost_from[j], vnorm(vsub(self.rel.get(j), truth)), zero);
+                    let truth = received(st.pos, i, j, frame).0;
+                    robot_err = robot_err + Lanes::select(inbox.lost[i * n + j], vnorm(vsub(st.rel.get(j), truth)), zero);
                 }
             }
             err = err + robot_err;
-            let (delta, _) = robot_update(self.rel, i, k);
-            self.next[i] = vadd(me, delta);
+            let (delta, _) = robot_update(st.rel, i, k);
+            st.next[i] = vadd(me, delta);
         }
-        std::mem::swap(self.pos, self.next);
-        Counts { err, lost: lost_count, drawn, finite }
+        std::mem::swap(st.pos, st.next);
+        let (l, form_err) = (l_alpha(st.pos, later), form_err(st.pos, k.spacing));
+        Counts { err, lost: lost_count, drawn, finite, l, form_err }
     }
 }

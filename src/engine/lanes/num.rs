@@ -3,6 +3,7 @@
 //! arrays that the compiler turns into SIMD instructions of the instruction set the calling
 //! function was compiled for (`crate::simd`).
 
+use crate::model::channel::LinkWords;
 use crate::model::num::Num;
 use crate::model::real::Real;
 use num_traits::Float;
@@ -96,6 +97,28 @@ impl<const W: usize> Not for Mask<W> {
     #[inline(always)]
     fn not(self) -> Self {
         Mask(map(self.0, |a| !a))
+    }
+}
+
+/// A block's draws and chain states, one per lane (`model::channel::channel_step`).
+impl<const W: usize> LinkWords for [u32; W] {
+    type Mask = Mask<W>;
+    #[inline(always)]
+    fn splat(x: u32) -> Self {
+        [x; W]
+    }
+    #[inline(always)]
+    fn below(self, t: u32) -> Mask<W> {
+        Mask::below(self, t)
+    }
+    #[inline(always)]
+    fn is(self, x: u32) -> Mask<W> {
+        Mask(map(self, |v| -i32::from(v == x)))
+    }
+    #[inline(always)]
+    fn select(m: Mask<W>, a: Self, b: Self) -> Self {
+        // A lane's mask is all ones or all zeros: a blend, not a branch.
+        std::array::from_fn(|l| (a[l] & m.0[l] as u32) | (b[l] & !(m.0[l] as u32)))
     }
 }
 
