@@ -51,12 +51,19 @@ pub fn png(svg: &str, look: Look) -> Result<Vec<u8>> {
 /// usvg writes the parsed figure back with every text turned into paths, so svg2pdf needs no
 /// font of its own (nor the font-subsetting crates that embedding text would build).
 pub fn pdf(svg: &str) -> Result<Vec<u8>> {
-    let outlined = tree(svg)?.to_string(&usvg::WriteOptions::default());
-    let t = usvg::Tree::from_str(&outlined, &usvg::Options::default())
-        .map_err(|e| anyhow!("a figure's outlined SVG does not parse: {e}"))?;
-    svg2pdf::to_pdf(&t, svg2pdf::ConversionOptions::default(), svg2pdf::PageOptions::default())
+    svg2pdf::to_pdf(&outlined(svg)?, svg2pdf::ConversionOptions::default(), svg2pdf::PageOptions::default())
         .map(sorted_resources)
         .map_err(|e| anyhow!("cannot convert a figure to PDF: {e}"))
+}
+
+/// The figure with every text as the outlines of its glyphs.
+fn outlined(svg: &str) -> Result<usvg::Tree> {
+    // A thousandth of a point is far below what print resolves, and keeps the outlines small.
+    let written =
+        usvg::WriteOptions { coordinates_precision: 3, transforms_precision: 4, ..usvg::WriteOptions::default() };
+    let text = tree(svg)?.to_string(&written);
+    usvg::Tree::from_str(&text, &usvg::Options::default())
+        .map_err(|e| anyhow!("a figure's outlined SVG does not parse: {e}"))
 }
 
 /// svg2pdf 0.13 writes the entries of each resource dictionary (`/xo2 12 0 R` …) in the order
@@ -107,5 +114,22 @@ mod tests {
         }
         let raw = svg2pdf::to_pdf(&tree(&svg).unwrap(), Default::default(), Default::default()).unwrap();
         assert_eq!(raw.len(), first.len(), "sorting moves no byte in or out");
+    }
+
+    /// The PDF's outlines are the text: drawn, they give the pixels the text gives.
+    #[test]
+    fn outlined_text_draws_as_the_text_does() {
+        let svg = r#"<svg xmlns="http://www.w3.org/2000/svg" width="200" height="40"><text x="4" y="28" font-family="sans-serif" font-size="20">l_mean α 0.25</text></svg>"#;
+        let draw = |t: &usvg::Tree| {
+            let mut p = tiny_skia::Pixmap::new(200, 40).unwrap();
+            resvg::render(t, tiny_skia::Transform::identity(), &mut p.as_mut());
+            p.data().to_vec()
+        };
+        let (text, outlines) = (draw(&tree(svg).unwrap()), draw(&outlined(svg).unwrap()));
+        let inked = text.chunks(4).filter(|p| p[3] > 0).count();
+        assert!(inked > 200, "the text draws ({inked} pixels)");
+        let off = text.iter().zip(&outlines).filter(|(a, b)| a.abs_diff(**b) > 8).count();
+        assert!(off * 100 < inked, "{off} of {inked} pixels differ");
+        assert!(!String::from_utf8_lossy(&pdf(svg).unwrap()).contains("/Font"), "no font in the PDF");
     }
 }
