@@ -7,7 +7,8 @@
 #   OUT=/somewhere scripts/gpu-check.sh
 #
 # GPU_MEMORY (MiB, default 16384) is the chunk budget of the GPU runs; TRIALS overrides the
-# batch sizes. Exit code: validate's (1 when an agreement check fails), else 0.
+# batch sizes. Exit code: the GPU tests' when one fails, else validate's (1 when an agreement
+# check fails), else 0.
 set -uo pipefail
 cd "$(dirname "$0")/.."
 out="${OUT:-.}/gpu-check"
@@ -19,6 +20,10 @@ cargo build --release --locked 2>&1 | tail -n 3 || exit 1
 bin=target/release/swarmplc
 
 "$bin" adapters | tee "$out/adapters.txt"
+# The GPU tests on this adapter, each printing the adapter and its contract (bytes where the
+# adapter computes on the CPU, validate's tolerances on a hardware GPU); CI=true: none skips.
+CI=true cargo test --release --locked --test gpu --test engine -- gpu 2>&1 | tee "$out/tests.txt"
+tested=${PIPESTATUS[0]}
 "$bin" validate --trials 4096 --gpu-memory "$memory" | tee "$out/validate.txt"
 valid=${PIPESTATUS[0]}
 "$bin" bench --backend both --trials "$trials" --repeat 3 --gpu-memory "$memory" | tee "$out/bench.txt"
@@ -29,6 +34,7 @@ valid=${PIPESTATUS[0]}
     echo "Device: $(grep -m1 '^GPU ' "$out/bench.txt" | sed 's/^GPU //')"
     echo "CPU: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //') ($(nproc) threads)"
     echo "validate --trials 4096: $(grep -c '^PASS' "$out/validate.txt") checks passed, $(grep -c '^FAIL' "$out/validate.txt") failed"
+    echo "GPU tests: $(grep -h '^test result' "$out/tests.txt" | tr '\n' ' ')"
     echo
     echo "| trials | simd (robot-steps/s) | reference | gpu | gpu kernel_s | gpu / simd |"
     echo "|---:|---:|---:|---:|---:|---:|"
@@ -44,4 +50,5 @@ valid=${PIPESTATUS[0]}
          }' "$out/bench.txt"
 } > "$out/gpu-check.md"
 cat "$out/gpu-check.md"
+[ "$tested" -ne 0 ] && exit "$tested"
 exit "$valid"

@@ -2,11 +2,12 @@
 //! fail under CI=true when none is found, and skip with a notice elsewhere.
 
 mod common;
-use common::{bin, gpu, swarmplc, trials_of};
+use common::{agree, bin, gpu, swarmplc, trials_of};
 
 use std::fs;
 use std::path::Path;
 
+use swarmplc::engine::gpu::Gpu;
 use swarmplc::engine::reference;
 use swarmplc::model::outcome::TrialResult;
 use swarmplc::model::real::Precision;
@@ -17,6 +18,20 @@ use swarmplc::validate::{curves, draws, early_steps, validate};
 
 fn experiment(text: &str) -> Experiment {
     Experiment::parse(text, "test", "test").unwrap()
+}
+
+/// The tables the two backends wrote for `exp`: the same bytes on an adapter that rounds as the
+/// CPU does; on a hardware GPU, the engines' trials of `exp` agree as `validate` requires.
+fn same_tables(g: &Gpu, exp: &Experiment, cpu_dir: &Path, gpu_dir: &Path, what: &str) {
+    if !g.rounds_as_the_cpu() {
+        let plan = exp.plan();
+        let (gpu_run, cpu) = both_engines(g, &plan);
+        return agree(g, &plan, &gpu_run, &cpu, what);
+    }
+    for table in ["trials.csv", "curves.csv"] {
+        let read = |d: &Path| fs::read(d.join(table)).unwrap();
+        assert!(read(cpu_dir) == read(gpu_dir), "{what}: the GPU's {table} differs from the CPU's");
+    }
 }
 
 /// Every trial of the plan on the GPU and on the reference engine (f32), in one chunk each.
@@ -255,7 +270,7 @@ fn without_any_adapter_gpu_is_an_error_and_auto_falls_back() {
 #[test]
 fn a_divergent_run_is_the_same_bytes_on_both_engines() {
     // lavapipe rounds as the CPU does, so freezing happens at the same step on both engines.
-    let Some(_) = gpu("a_divergent_run_is_the_same_bytes_on_both_engines") else { return };
+    let Some(g) = gpu("a_divergent_run_is_the_same_bytes_on_both_engines") else { return };
     let dir = tempfile::tempdir().unwrap();
     let exp =
         "name = \"dv\"\ntrials = 16\nschemes = [\"zoh\", \"linear\", \"eef\", \"eeef\"]\n[channel]\nalpha = [0.9]\n";
@@ -269,12 +284,7 @@ fn a_divergent_run_is_the_same_bytes_on_both_engines() {
     }
     let rows = trials_of(&dir.path().join("gpu"));
     assert!(rows.iter().filter(|r| r.summary.diverge_step.is_some()).count() >= 24, "most runaway cells diverge");
-    for f in ["trials.csv", "curves.csv"] {
-        assert!(
-            fs::read(dir.path().join("cpu").join(f)).unwrap() == fs::read(dir.path().join("gpu").join(f)).unwrap(),
-            "{f}"
-        );
-    }
+    same_tables(&g, &experiment(exp), &dir.path().join("cpu"), &dir.path().join("gpu"), "divergent run");
 }
 
 /// Every shipped experiment (Gilbert–Elliott, sensor noise, the conceal horizon, a finite
@@ -282,7 +292,7 @@ fn a_divergent_run_is_the_same_bytes_on_both_engines() {
 /// the CPU engine's bytes on lavapipe, at a few trials each.
 #[test]
 fn every_shipped_experiment_runs_on_the_gpu_to_the_cpu_bytes() {
-    let Some(_) = gpu("every_shipped_experiment_runs_on_the_gpu_to_the_cpu_bytes") else { return };
+    let Some(g) = gpu("every_shipped_experiment_runs_on_the_gpu_to_the_cpu_bytes") else { return };
     let dir = tempfile::tempdir().unwrap();
     let experiments = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments");
     let mut names: Vec<_> = fs::read_dir(&experiments)
@@ -301,26 +311,26 @@ fn every_shipped_experiment_runs_on_the_gpu_to_the_cpu_bytes() {
                 swarmplc(dir.path(), &["run", file, "--quiet", "--trials", "6", "--backend", backend, "--out", &out]);
             assert!(o.status.success(), "{stem} on {backend}: {}", String::from_utf8_lossy(&o.stderr));
         }
-        for table in ["trials.csv", "curves.csv"] {
-            let read = |b: &str| fs::read(dir.path().join(format!("{stem}-{b}")).join(table)).unwrap();
-            assert!(read("cpu") == read("gpu"), "{stem}: the GPU's {table} differs from the CPU's");
-        }
+        let exp = Experiment::load(&path, &["trials=6".parse().unwrap()]).unwrap();
+        let out = |b: &str| dir.path().join(format!("{stem}-{b}"));
+        same_tables(&g, &exp, &out("cpu"), &out("gpu"), &stem);
     }
 }
 
-/// A swarm of 70 robots does not fit llvmpipe's loop limit in one dispatch: the kernel runs
-/// it in windows of steps, saving every robot's position, link memories and flags between
-/// them (filters, Gilbert–Elliott chains, horizon counts, range freshness). The result is
-/// the reference engine's, exactly.
+/// A run in windows of steps (forced to 7 steps a window, on any adapter; llvmpipe needs them
+/// for 70 robots anyway) saves every robot's position, link memories and flags between them
+/// (filters, Gilbert–Elliott chains, horizon counts, range freshness). The result is the
+/// reference engine's.
 #[test]
 fn a_run_in_windows_of_steps_is_the_reference_engines_run() {
     let Some(g) = gpu("a_run_in_windows_of_steps_is_the_reference_engines_run") else { return };
+    g.cap_window(7);
     let plan = experiment(
         "trials = 3\nschemes = [\"eef\", \"ekf\"]\n[swarm]\nrobots = 70\nsteps = 210\nrange = 4.0\nconceal_horizon = 3\n[channel]\nmodel = \"gilbert-elliott\"\nburst = 3.0\nnoise = 0.01\nalpha = [0.3]\n",
     )
     .plan();
     let (gpu_run, cpu) = both_engines(&g, &plan);
-    assert!(gpu_run == cpu, "the windowed GPU run differs from the reference engine");
+    agree(&g, &plan, &gpu_run, &cpu, "the windowed run");
     assert!(cpu.iter().all(|t| t.cells.iter().all(|c| c.packets > 0)), "losses were drawn");
 }
 
@@ -359,23 +369,26 @@ fn the_gpu_run_is_the_reference_run_in_the_global_frame_at_overflow_and_for_thre
     for text in &cases {
         let plan = experiment(text).plan();
         let (gpu_run, cpu) = both_engines(&g, &plan);
-        assert!(gpu_run == cpu, "the engines differ on\n{text}");
+        agree(&g, &plan, &gpu_run, &cpu, text);
         diverged += cpu.iter().flat_map(|t| &t.cells).filter(|c| c.diverge_step.is_some()).count();
     }
     assert!(diverged > 0, "the overflow case diverges");
 }
 
-/// A dispatch of more than 65 535 workgroups folds into rows: 262 144 trials of two cells of
-/// one scheme are 65 536 workgroups of 8 trials on llvmpipe (32 on a hardware GPU: then no
-/// fold). The results are the reference engine's.
+/// A dispatch of more workgroups than a row holds (65 535) folds into rows: two cells of one
+/// scheme with enough trials for the adapter's workgroup size (8 trials on llvmpipe, 32 on a
+/// hardware GPU) make one dispatch past a row. The results are the reference engine's.
 #[test]
 fn a_dispatch_beyond_65535_workgroups_folds_into_rows() {
     let Some(g) = gpu("a_dispatch_beyond_65535_workgroups_folds_into_rows") else { return };
-    let plan = experiment(
-        "trials = 262144\nschemes = [\"zoh\"]\n[swarm]\nrobots = 3\nsteps = 2\n[channel]\nalpha = [0.2, 0.5]\n",
-    )
+    let per_group = g.trials_per_group(3) as u64;
+    let trials = ((g.dispatch_row() as u64 / 2 + 1) * per_group).next_power_of_two();
+    assert!(2 * trials / per_group > g.dispatch_row() as u64, "the dispatch is past one row");
+    let plan = experiment(&format!(
+        "trials = {trials}\nschemes = [\"zoh\"]\n[swarm]\nrobots = 3\nsteps = 2\n[channel]\nalpha = [0.2, 0.5]\n"
+    ))
     .plan();
-    assert_eq!(g.max_chunk(&plan, 1 << 30).unwrap(), 262_144, "one chunk");
+    assert_eq!(g.max_chunk(&plan, 1 << 30).unwrap(), trials, "one chunk");
     let (gpu_run, cpu) = both_engines(&g, &plan);
-    assert!(gpu_run == cpu, "the folded dispatch differs from the reference engine");
+    agree(&g, &plan, &gpu_run, &cpu, "the folded dispatch");
 }

@@ -7,10 +7,13 @@ use std::path::Path;
 use std::process::{Command, Output};
 use swarmplc::engine::gpu::Gpu;
 use swarmplc::engine::Engine;
+use swarmplc::model::outcome::TrialResult;
+use swarmplc::model::plan::Plan;
 use swarmplc::report::tables::{
     pair_keys, read_all, step_keys, trial_keys, CurveRow, Layout, PairRow, Record, SummaryRow, TrialRow,
 };
 use swarmplc::run::rebuild::read_manifest;
+use swarmplc::validate;
 
 /// `schemes = [...]` of every scheme the registry has (no hand list to drift).
 pub fn every_scheme() -> String {
@@ -67,16 +70,37 @@ pub fn notice(line: &str) {
     let _ = writeln!(std::io::stderr().lock(), "{line}");
 }
 
-/// A GPU adapter, software ones included. Without one the test fails under CI=true and is
-/// skipped with a visible notice elsewhere.
+/// A GPU adapter, software ones included, named on the terminal with the contract the test
+/// holds it to (`agree`). Without one the test fails under CI=true and is skipped with a
+/// visible notice elsewhere.
 pub fn gpu(test: &str) -> Option<Gpu> {
     match Gpu::open(None, false) {
-        Ok(g) => Some(g),
+        Ok(g) => {
+            let contract = if g.rounds_as_the_cpu() { "bytes" } else { "validate's tolerances" };
+            notice(&format!("{test}: on {} (held to {contract})", g.describe()));
+            Some(g)
+        }
         Err(e) if std::env::var("CI").as_deref() == Ok("true") => panic!("CI=true and no GPU adapter: {e}"),
         Err(e) => {
             notice(&format!("{test}: skipped: no adapter ({e})"));
             None
         }
+    }
+}
+
+/// The GPU's trials against the CPU f32 reference's, after wgpu's `FailureCase`: an adapter
+/// that computes on the CPU must give the same results exactly; a hardware GPU, which may
+/// round division and square root its own way and contract a·b + c into an FMA, must pass
+/// `validate`'s checks (the loss draws, the early steps, the curves).
+pub fn agree(g: &Gpu, plan: &Plan, gpu_run: &[TrialResult], cpu: &[TrialResult], what: &str) {
+    if g.rounds_as_the_cpu() {
+        assert!(gpu_run == cpu, "{what}: the GPU's trials differ from the reference engine's on {}", g.describe());
+        return;
+    }
+    for check in
+        [validate::draws(gpu_run, cpu), validate::early_steps(gpu_run, cpu), validate::curves(plan, gpu_run, cpu)]
+    {
+        assert!(check.passed, "{what}: {} failed on {}: {}", check.name, g.describe(), check.detail);
     }
 }
 

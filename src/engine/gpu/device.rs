@@ -6,6 +6,7 @@ use super::shader::{self, Params, Shape};
 use crate::error::InputError;
 use anyhow::{anyhow, bail, Context, Result};
 use std::collections::HashMap;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 /// Invocations per workgroup of the probes (`@workgroup_size(64)`).
@@ -121,6 +122,8 @@ pub struct Gpu {
     pub(super) philox: wgpu::ComputePipeline,
     pub(super) conceal: wgpu::ComputePipeline,
     pub(super) errors: Arc<Mutex<Vec<String>>>,
+    /// The most steps one dispatch may take (0: as the adapter allows; `cap_window`).
+    pub(super) window_cap: AtomicUsize,
 }
 
 /// Seconds of one chunk: host wall time of upload, compute (submission to completion) and
@@ -241,6 +244,7 @@ impl Gpu {
             info,
             limits,
             errors,
+            window_cap: AtomicUsize::new(0),
         };
         gpu.check().map_err(|e| GpuUnavailable::Device { name: gpu.info.name.clone(), reason: e.to_string() })?;
         Ok(gpu)
@@ -323,6 +327,21 @@ impl Gpu {
         } else {
             "wall clock (no timestamp queries on this adapter)"
         }
+    }
+
+    /// Whether the adapter computes on the CPU (lavapipe, llvmpipe, WARP): it rounds as the CPU
+    /// engines do and contracts no a·b + c into an FMA, so its results are theirs, byte for
+    /// byte. A hardware GPU may do both (WGSL allows it) and is held to `validate`'s
+    /// tolerances instead.
+    pub fn rounds_as_the_cpu(&self) -> bool {
+        self.info.device_type == wgpu::DeviceType::Cpu
+    }
+
+    /// Cuts every later run into windows of at most `steps` steps, saving and restoring the
+    /// swarm between them, whatever the adapter would allow: the tests exercise the windows
+    /// on hardware GPUs too, which need none.
+    pub fn cap_window(&self, steps: usize) {
+        self.window_cap.store(steps, Ordering::Relaxed);
     }
 
     /// "name (backend, type, driver)".

@@ -47,11 +47,25 @@ impl Gpu {
     /// earlier than that count (an exit test per loop counts too), so the budget is 6n + 16
     /// per step and 4n + 256 per dispatch.
     fn window(&self, n: usize, steps: usize) -> usize {
+        let cap = match self.window_cap.load(std::sync::atomic::Ordering::Relaxed) {
+            0 => steps + 1,
+            c => c,
+        };
         if self.info.device_type != wgpu::DeviceType::Cpu {
-            return steps + 1;
+            return cap.min(steps + 1);
         }
         let n = n as u64;
-        (((LLVMPIPE_LOOP_LIMIT - 4 * n - 256) / (6 * n + 16)) as usize).clamp(1, steps + 1)
+        (((LLVMPIPE_LOOP_LIMIT - 4 * n - 256) / (6 * n + 16)) as usize).clamp(1, steps + 1).min(cap)
+    }
+
+    /// Workgroups of one dispatch row: a dispatch of more folds into rows.
+    pub fn dispatch_row(&self) -> u32 {
+        self.limits.max_compute_workgroups_per_dimension
+    }
+
+    /// Trials one workgroup holds for swarms of n robots.
+    pub fn trials_per_group(&self, robots: usize) -> u32 {
+        self.shape_of(robots, Scheme::Zoh).trials_per_group
     }
 
     /// Bytes per trial of the plan's buffers (start, ideal, series, state, save), the series
