@@ -106,13 +106,15 @@ fn the_docs_and_the_help_name_every_scheme() {
     }
 }
 
-/// Every scheme has its own look in figures (a copy of a style would make two curves one).
+/// Every scheme has its own look in figures (a copy of a style would make two curves one): its
+/// own colour, and its own line and marker together, so schemes differ in greyscale too.
 #[test]
 fn every_scheme_has_a_style_of_its_own() {
     for (i, a) in Scheme::ALL.iter().enumerate() {
         for b in &Scheme::ALL[i + 1..] {
             assert_ne!(a.style().rgb, b.style().rgb, "{a} and {b} share a colour");
-            assert_ne!(a.style().marker, b.style().marker, "{a} and {b} share a marker");
+            let shape = |s: &Scheme| (s.style().dash, s.style().marker);
+            assert_ne!(shape(a), shape(b), "{a} and {b} share a line and a marker");
         }
     }
 }
