@@ -212,7 +212,7 @@ fn predict_prints_the_errata_values() {
     assert!((v + 0.43985).abs() < 1e-12, "{v}");
     let o = swarmplc(dir.path(), &["predict", "--scheme", "all", "1", "2"]);
     let lines: Vec<String> = stdout(&o).lines().map(String::from).collect();
-    assert_eq!(lines.len(), 8);
+    assert_eq!(lines.len(), swarmplc::model::scheme::Scheme::ALL.len(), "one line per scheme");
     assert_eq!(lines[0], "zoh\t2");
     assert_eq!(lines[1], "linear\t3");
     assert_eq!(lines[4], "eef\t2", "eef holds with only two samples");
