@@ -46,3 +46,23 @@ fn params_has_the_same_layout_in_rust_and_wgsl() {
         assert_eq!(layouter[w.ty].size as usize, size, "size of {name}");
     }
 }
+
+/// Every storage buffer of the WGSL has the binding and access `shader::BINDINGS` declares
+/// (the host's layout and bind groups read that list), and every declared binding exists.
+#[test]
+fn the_bindings_are_the_shaders() {
+    let m = module(Shape { robots: 10, trials_per_group: 8, scheme: Scheme::Eef });
+    let mut seen = Vec::new();
+    for (_, var) in m.global_variables.iter() {
+        let (Some(b), naga::AddressSpace::Storage { access }) = (&var.binding, var.space) else { continue };
+        let name = var.name.clone().unwrap_or_default();
+        let declared =
+            shader::BINDINGS.iter().find(|d| d.var == name).unwrap_or_else(|| panic!("{name} is not declared"));
+        assert_eq!((b.group, b.binding), (0, declared.index), "{name}'s binding");
+        assert_eq!(!access.contains(naga::StorageAccess::STORE), declared.read_only, "{name}'s access");
+        seen.push(name);
+    }
+    for d in shader::BINDINGS {
+        assert!(seen.iter().any(|s| s == d.var), "{} is declared but not in the shaders", d.var);
+    }
+}

@@ -1,8 +1,8 @@
 //! Which packets a link loses (MODEL.md §4, docs/model.md §10): every channel model is a
-//! Markov chain per link, given as data, and one `channel_step` runs any of them, on one trial
+//! Markov chain per link, given as data, and one [`channel_step`] runs any of them, on one trial
 //! (`u32`, the reference engine) or a block of trials in lanes (the SIMD engine). The GPU's
-//! `channel_next` is generated from the same data (`engine::gpu::shader`), and the link's flags
-//! word of the GPU (`flags`) is declared here once.
+//! `channel_next` is generated from the same data ([`crate::engine::gpu::shader`]), and the
+//! link's flags word of the GPU ([`flags`]) is declared here once.
 //!
 //! A chain's state 0 is "not started": a link that has drawn no packet since it (re)started.
 //! Each step a live link draws 24 random bits and moves by the row of its state: to the first

@@ -3,14 +3,14 @@
 //!
 //! | MODEL.md | here |
 //! |---|---|
-//! | §1 parameters | `params` |
-//! | §2 one step | `step` (geometry, metrics), mirrored by `shaders/step.wgsl` |
-//! | §3 schemes | `scheme` (the registry), `conceal` (functions, memories), mirrored by `shaders/conceal.wgsl` |
-//! | §4 randomness | `rng` (mirrored by `shaders/rng.wgsl`), `start` (initial positions), `channel` (which packets a link loses) |
-//! | §5 what a trial reports | `outcome` |
-//! | §6 divergence | `diverge` (mirrored by the reduction of `shaders/swarm.wgsl`) |
+//! | §1 parameters | [`params`] |
+//! | §2 one step | [`step`] (geometry, metrics), mirrored by `shaders/step.wgsl` |
+//! | §3 schemes | [`scheme`] (the registry), [`conceal`] (functions, memories), mirrored by `shaders/conceal.wgsl` |
+//! | §4 randomness | [`rng`] (mirrored by `shaders/rng.wgsl`), [`start`] (initial positions), [`channel`] (which packets a link loses) |
+//! | §5 what a trial reports | [`outcome`] |
+//! | §6 divergence | [`diverge`] (mirrored by the reduction of `shaders/swarm.wgsl`) |
 //!
-//! The formulas of `step` and `conceal` are written once over `num::Num`: on one float for the
+//! The formulas of [`step`] and [`conceal`] are written once over [`num::Num`]: on one float for the
 //! reference engine, on a block of trials' floats for the SIMD engine.
 
 pub mod channel;

@@ -19,7 +19,7 @@ pub const NOISE_STREAM_C3: u32 = 0x0200_0000;
 /// Attempts per robot before an initial configuration is refused as too dense.
 pub const MAX_PLACEMENT_ATTEMPTS: u32 = 1000;
 
-/// One Philox round on W counters at once: word w of lane l is c[w][l] (the layout that
+/// One Philox round on W counters at once: word w of lane l is `c[w][l]` (the layout that
 /// lets the SIMD engine draw for a block of trials in vector instructions).
 #[inline(always)]
 fn philox_round<const W: usize>(c: [[u32; W]; 4], k: [u32; 2]) -> [[u32; W]; 4] {

@@ -4,8 +4,8 @@
 //! h = [x(s−4) .. x(s−1)] in Rust and in WGSL; a filter names its memory type (a `Filter`) and
 //! the prefix of its WGSL functions (`PREFIX_first`, `PREFIX_predict`, `PREFIX_update`).
 //! Everything else about a scheme is derived here: the enum, the name list, `needs`, the memory
-//! words, `predict_history` and the filter switches in both languages (the WGSL ones by
-//! `engine::gpu::shader`), the filters' `Memory`, and `with_memory!`, which runs a generic
+//! words, [`predict_history`] and the filter switches in both languages (the WGSL ones by
+//! [`crate::engine::gpu::shader`]), the filters' [`Memory`](crate::model::conceal::Memory), and `with_memory!`, which runs a generic
 //! function monomorphised for the scheme's memory.
 
 use crate::model::conceal::{ee, eee, eeef, eef, filter_memory, linear, zoh, LinkMemory};

@@ -463,17 +463,17 @@ fn summaries(exp: &Experiment, stats: &Stats, centre: Centre) -> Vec<Named> {
         let l_words = l.words(&x);
         // The strips only where some trial diverged: a row of flat zeros says less than a word.
         let diverged = stats.summary.iter().any(|r| r.diverged_fraction.is_some_and(|f| f > 0.0));
-        let limit = fmt_num(exp.swarm.diverge_limit);
+        let limit = exp.diverge_limit_words();
         let (note, strips) = if diverged {
             (
                 format!("{bands} Strips: the fraction of trials that diverged."),
                 format!(
-                    "beneath each panel the fraction of trials whose lossy swarm diverged (l_α beyond {limit} d_u, \
+                    "beneath each panel the fraction of trials whose lossy swarm diverged (l_α beyond {limit}, \
                      docs/model.md §6), which the means include at their frozen values"
                 ),
             )
         } else {
-            (format!("{bands} No trial diverged."), format!("no trial diverged (l_α beyond {limit} d_u)"))
+            (format!("{bands} No trial diverged."), format!("no trial diverged (l_α beyond {limit})"))
         };
         out.push(Named {
             stem: format!("fig_l_mean_vs_{}", vs.name),

@@ -290,7 +290,7 @@ pub fn page(exp: &Experiment, stats: &Stats, claims: &[Claim], figures: &[Named]
                 p {
                     "l_α is the mean distance between the lossy swarm and its lossless twin, in units of the spacing d_u; \
                      l_mean is its mean over the steps of a trial. A trial whose l_α passes "
-                    (fmt_num(exp.swarm.diverge_limit)) " d_u diverged and is frozen (docs/model.md §6); the statistics include it."
+                    (exp.diverge_limit_words()) " diverged and is frozen (docs/model.md §6); the statistics include it."
                 }
                 h2 { "Summary" }
                 (glance(exp, stats, claims))

@@ -50,8 +50,9 @@ impl FileRecord {
         Ok(FileRecord { name: name.to_string(), bytes, rows, sha256: hex(hasher.finalize()) })
     }
 
-    /// The records of every file in `dir` but `except`, by name.
-    pub fn all(dir: &Path, except: &[&str]) -> Result<Vec<FileRecord>> {
+    /// The records of every file in `dir` but `except`, by name; a file `known` has a record
+    /// of (its writer hashed it as it streamed) is not read again.
+    pub fn all(dir: &Path, except: &[&str], known: &[FileRecord]) -> Result<Vec<FileRecord>> {
         let mut names: Vec<String> = std::fs::read_dir(dir)
             .with_context(|| format!("cannot list {}", dir.display()))?
             .filter_map(|e| e.ok())
@@ -60,7 +61,13 @@ impl FileRecord {
             .filter(|n| !n.starts_with('.') && !except.contains(&n.as_str()))
             .collect();
         names.sort();
-        names.iter().map(|n| FileRecord::of(dir, n)).collect()
+        names
+            .iter()
+            .map(|n| match known.iter().find(|k| &k.name == n) {
+                Some(k) => Ok(k.clone()),
+                None => FileRecord::of(dir, n),
+            })
+            .collect()
     }
 
     fn describe(&self) -> String {

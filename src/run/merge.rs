@@ -136,7 +136,7 @@ pub fn merge(dirs: &[PathBuf], target: &Path, force: bool, choices: ReportChoice
         .iter()
         .map(|p| MergedShard { dir: p.dir.display().to_string(), shard: p.shard, engine: p.manifest.engine().cloned() })
         .collect();
-    let records = FileRecord::all(out.stage(), &[MANIFEST])?;
+    let records = FileRecord::all(out.stage(), &[MANIFEST], &[])?;
     let manifest = Manifest::new(started, &exp, None, [0, exp.trials], Origin::Merge { merged_from }, report, records);
     write_json(&out.path(MANIFEST), &manifest, true)?;
     out.commit()

@@ -167,6 +167,13 @@ impl TrialsFile {
         Ok(())
     }
 
+    /// The manifest's record of the file, from what was written: it is hashed once, as it
+    /// streams, never read back.
+    fn record(&self) -> FileRecord {
+        let sha256 = hex(self.hasher.clone().finalize());
+        FileRecord { name: TrialRow::FILE.into(), bytes: self.bytes, rows: Some(self.rows), sha256 }
+    }
+
     /// Syncs the rows, then writes the checkpoint that counts them.
     fn checkpoint(&mut self, out: &Staged, c: Checkpoint) -> Result<()> {
         self.sync()?;
@@ -406,6 +413,7 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
     if saved != done {
         trials.checkpoint(&out, checkpoint(&experiment, shard, done, &curves))?;
     }
+    let trials_record = trials.record();
     drop(trials);
     out.keep_on_failure();
     let stop = |out: &Staged| check_stop().map_err(|s| stopped_after_trials(s, total, out.stage()));
@@ -434,7 +442,7 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
         robot_steps,
         robot_steps_per_s: if wall_s > 0.0 { robot_steps as f64 / wall_s } else { 0.0 },
     };
-    let records = FileRecord::all(out.stage(), &[MANIFEST, CHECKPOINT])?;
+    let records = FileRecord::all(out.stage(), &[MANIFEST, CHECKPOINT], &[trials_record])?;
     let manifest =
         Manifest::new(started, exp, shard, [plan.trials.start, plan.trials.end], origin, opts.report, records);
     write_json(&out.path(MANIFEST), &manifest, true)?;

@@ -350,6 +350,18 @@ fn report_spec(f: &FileReport, schemes: &[Scheme]) -> Res<ReportSpec> {
 }
 
 impl Experiment {
+    /// L_div as the report's text gives it: "100 d_u", or the swept values where a sweep sets
+    /// it per point.
+    pub fn diverge_limit_words(&self) -> String {
+        match self.sweep.iter().find(|a| a.key == "swarm.diverge_limit") {
+            Some(a) => format!(
+                "its point's limit ({} d_u, swept)",
+                a.values.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(", ")
+            ),
+            None => format!("{} d_u", crate::model::real::fmt_num(self.swarm.diverge_limit)),
+        }
+    }
+
     /// Parses and validates an experiment; `origin` names it in messages, `default_name` is
     /// used when the file has no `name`.
     pub fn parse(text: &str, origin: &str, default_name: &str) -> Res<Experiment> {

@@ -3,7 +3,7 @@
 
 use super::device::Gpu;
 use super::run::entry;
-use super::shader::Params;
+use super::shader::{binding_of, Params};
 use crate::model::plan::Plan;
 use crate::model::scheme::Scheme;
 use anyhow::Result;
@@ -48,7 +48,11 @@ impl Gpu {
         let group = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("probe"),
             layout: &pipeline.get_bind_group_layout(0),
-            entries: &[entry(0, &params), entry(9, &inp), entry(10, &out)],
+            entries: &[
+                entry(binding_of("P"), &params),
+                entry(binding_of("probe_in"), &inp),
+                entry(binding_of("probe_out"), &out),
+            ],
         });
         let mut enc = self.device.create_command_encoder(&Default::default());
         self.dispatch(&mut enc, pipeline, &group, &[], cases as u64);

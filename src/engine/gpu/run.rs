@@ -3,7 +3,7 @@
 //! into the CPU engine's `TrialResult`s.
 
 use super::device::{Gpu, GpuTiming};
-use super::shader::{link_save_words, save_words, Params, Shape};
+use super::shader::{binding_of, link_save_words, save_words, Params, Shape, BINDINGS};
 use crate::engine::check_stop;
 use crate::engine::reference::LinkState;
 use crate::error::InputError;
@@ -68,9 +68,8 @@ impl Gpu {
         self.shape_of(robots, Scheme::Zoh).trials_per_group
     }
 
-    /// Bytes per trial of the plan's buffers (start, ideal, series, state, save), the series
-    /// and states counted twice (buffer and readback copy).
-    fn per_trial_bytes(&self, plan: &Plan) -> [u64; 5] {
+    /// Bytes per trial of the plan's buffers.
+    fn per_trial_bytes(&self, plan: &Plan) -> TrialBytes {
         let swarm = &plan.points[0].swarm;
         let (n, s1, c) = (swarm.robots as u64, swarm.steps as u64 + 1, plan.cells.len() as u64);
         let save = if self.window(swarm.robots, swarm.steps) <= swarm.steps {
@@ -78,7 +77,7 @@ impl Gpu {
         } else {
             0
         };
-        [n * 8, s1 * n * 8, 2 * c * s1 * 16, 2 * c * 16, save]
+        TrialBytes { start: n * 8, ideal: s1 * n * 8, series: c * s1 * 16, state: c * 16, save }
     }
 
     /// The most trials one chunk of the plan may hold within the adapter's limits and
@@ -95,17 +94,17 @@ impl Gpu {
         self.check_shape(self.shape_of(swarm.robots, Scheme::Zoh))?;
         let per = self.per_trial_bytes(plan);
         let binding = self.limits.max_storage_buffer_binding_size.min(self.limits.max_buffer_size);
-        let widest = per[1].max(per[2] / 2).max(per[4]);
-        let mut t = (budget / per.iter().sum::<u64>()).min(binding / widest).min(MAX_CHUNK);
+        let widest = per.ideal.max(per.series).max(per.save);
+        let mut t = (budget / per.total()).min(binding / widest).min(MAX_CHUNK);
         // Indices are u32: the ideal twin's (S + 1)·N per trial, the series' C·(S + 1), the
         // saved words' (C + 1)·N·save_words.
         let (n, s1, c) = (swarm.robots as u64, swarm.steps as u64 + 1, plan.cells.len() as u64);
-        let saved = if per[4] > 0 { (c + 1) * n * save_words(n as u32) as u64 } else { 0 };
+        let saved = if per.save > 0 { (c + 1) * n * save_words(n as u32) as u64 } else { 0 };
         t = t.min(u32::MAX as u64 / (s1 * n).max(c * s1).max(saved));
         if t == 0 {
             return Err(InputError::new(format!(
                 "one trial needs {:.1} MiB of GPU memory ({} robots, {} steps, {} cells), more than the budget or the adapter's buffer limit: raise --gpu-memory or run fewer cells at once",
-                per.iter().sum::<u64>() as f64 / (1 << 20) as f64,
+                per.total() as f64 / (1 << 20) as f64,
                 swarm.robots,
                 swarm.steps,
                 plan.cells.len()
@@ -179,16 +178,16 @@ impl Gpu {
         p.groups = groups as u32;
         p.save_stride = invocations as u32;
         p.dispatch_width = self.limits.max_compute_workgroups_per_dimension;
-        let save_bytes = if per[4] > 0 { invocations * save_words(shape.robots) as u64 * 4 } else { 0 };
+        let save_bytes = if per.save > 0 { invocations * save_words(shape.robots) as u64 * 4 } else { 0 };
         Chunk {
             shape,
             schemes,
             params: p,
             cells,
-            state: self.storage("state", per[3] / 2 * trials),
-            start: self.storage("start", per[0] * trials),
-            ideal: self.storage("ideal", per[1] * trials),
-            series: self.storage("series", per[2] / 2 * trials),
+            state: self.storage("state", per.state * trials),
+            start: self.storage("start", per.start * trials),
+            ideal: self.storage("ideal", per.ideal * trials),
+            series: self.storage("series", per.series * trials),
             save: self.storage("save", save_bytes),
         }
     }
@@ -253,19 +252,19 @@ impl Gpu {
             layout: &self.layout_group,
             entries: &[
                 wgpu::BindGroupEntry {
-                    binding: 0,
+                    binding: binding_of("P"),
                     resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
                         buffer: &params,
                         offset: 0,
                         size: std::num::NonZeroU64::new(size),
                     }),
                 },
-                entry(1, &ch.cells),
-                entry(2, &ch.state),
-                entry(3, &ch.start),
-                entry(4, &ch.ideal),
-                entry(5, &ch.series),
-                entry(6, &ch.save),
+                entry(binding_of("cells"), &ch.cells),
+                entry(binding_of("state"), &ch.state),
+                entry(binding_of("start"), &ch.start),
+                entry(binding_of("ideal"), &ch.ideal),
+                entry(binding_of("series"), &ch.series),
+                entry(binding_of("save"), &ch.save),
             ],
         });
         let clock = self.clock(dispatches.len() as u32);
@@ -371,7 +370,13 @@ pub(super) fn swarm_layout(device: &wgpu::Device) -> (wgpu::PipelineLayout, wgpu
         },
         count: None,
     };
-    let entries: Vec<_> = (0..=6).map(|b| storage(b, matches!(b, 0 | 1 | 3), b == 0)).collect();
+    // The swarm kernel's bindings: all but the probes'; P's offset is per dispatch.
+    let probes = [binding_of("probe_in"), binding_of("probe_out")];
+    let entries: Vec<_> = BINDINGS
+        .iter()
+        .filter(|b| !probes.contains(&b.index))
+        .map(|b| storage(b.index, b.read_only, b.index == binding_of("P")))
+        .collect();
     let bgl =
         device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor { label: Some("swarm"), entries: &entries });
     let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
@@ -380,6 +385,23 @@ pub(super) fn swarm_layout(device: &wgpu::Device) -> (wgpu::PipelineLayout, wgpu
         immediate_size: 0,
     });
     (layout, bgl)
+}
+
+/// Bytes per trial of a chunk's buffers (binding of the same name).
+#[derive(Clone, Copy, Debug)]
+struct TrialBytes {
+    start: u64,
+    ideal: u64,
+    series: u64,
+    state: u64,
+    save: u64,
+}
+
+impl TrialBytes {
+    /// GPU memory per trial: the series and states twice (their buffers and readback copies).
+    fn total(self) -> u64 {
+        self.start + self.ideal + 2 * self.series + 2 * self.state + self.save
+    }
 }
 
 /// The buffers of one chunk of one point, and its constants.

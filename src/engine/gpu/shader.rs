@@ -134,6 +134,38 @@ impl Params {
     }
 }
 
+/// A storage buffer of the shaders: its variable, binding and whether the shader only reads it.
+#[derive(Clone, Copy, Debug)]
+pub struct Binding {
+    pub var: &'static str,
+    pub index: u32,
+    pub read_only: bool,
+}
+
+const fn binding(var: &'static str, index: u32, read_only: bool) -> Binding {
+    Binding { var, index, read_only }
+}
+
+/// The bindings of the swarm kernel (group 0) and of the probes, declared once: the layout and
+/// bind groups (`engine::gpu::run`, `probe`) read them, and tests/shader.rs holds them to
+/// naga's reflection of the WGSL.
+pub const BINDINGS: [Binding; 9] = [
+    binding("P", 0, true),
+    binding("cells", 1, true),
+    binding("state", 2, false),
+    binding("start", 3, true),
+    binding("ideal", 4, false),
+    binding("series", 5, false),
+    binding("save", 6, false),
+    binding("probe_in", 9, true),
+    binding("probe_out", 10, false),
+];
+
+/// The binding of the shaders' variable `var`.
+pub fn binding_of(var: &str) -> u32 {
+    BINDINGS.iter().find(|b| b.var == var).map(|b| b.index).unwrap_or_else(|| panic!("no binding {var}"))
+}
+
 /// What a swarm program is compiled for: N robots, G trials per workgroup, and the scheme of
 /// its lossy runs (a constant: every branch on the scheme folds away, which made the kernel
 /// 2.2× faster on llvmpipe than reading the scheme per cell).
