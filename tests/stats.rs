@@ -11,6 +11,7 @@ use swarmplc::report::stats::{
     bootstrap_ci, hodges_lehmann, holm, iqm, mean, median, sd, signed_rank, wilcoxon_p, Stream,
 };
 use swarmplc::report::summary::{Column, Stats};
+use swarmplc::report::tables::Layout;
 use swarmplc::spec::Experiment;
 
 fn fixtures() -> serde_json::Value {
@@ -354,7 +355,7 @@ fn a_verdict_takes_its_direction_from_the_ranks_not_the_mean() {
         ekf.l_mean.push(if t == 5 { 50.0 } else { l });
     }
     let stats = Stats { summary: Vec::new(), pairs: Vec::new(), columns: vec![eef, ekf], resamples: 0 };
-    let claims = claims(&exp, &stats, None);
+    let claims = claims(&exp, &Layout::of(&exp), &stats, None);
     let find = |what: &str| claims.iter().find(|c| c.claim.starts_with(what)).unwrap();
     let closer = find("eef keeps the swarm closer to its lossless twin than ekf");
     assert_eq!(closer.verdict, Verdict::Contradicted, "{}", closer.measured);

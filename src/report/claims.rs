@@ -198,9 +198,8 @@ fn percent(x: Option<f64>) -> String {
 
 /// Rows of the paper-vs-measured table that the experiment's cells allow; the cost claim from
 /// `cost` where `bench --schemes --accuracy` measured it into the folder.
-pub fn claims(exp: &Experiment, stats: &Stats, cost: Option<&[SchemeCost]>) -> Vec<Claim> {
+pub fn claims(exp: &Experiment, layout: &Layout, stats: &Stats, cost: Option<&[SchemeCost]>) -> Vec<Claim> {
     use Scheme::{Ee, Eee, Eeef, Eef, Ekf};
-    let layout = Layout::of(exp);
     let n = exp.schemes.len();
     let per_point = exp.alphas.len();
     let col = |g: usize, s: Scheme| {

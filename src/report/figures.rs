@@ -697,9 +697,8 @@ pub fn drawn_groups(exp: &Experiment, layout: &Layout) -> Vec<GroupKey> {
 }
 
 /// Every figure of the experiment; `curves` needs the rows of `drawn_groups` only.
-pub fn figures(exp: &Experiment, curves: &[CurveRow], stats: &Stats, centre: Centre) -> Vec<Named> {
-    let layout = Layout::of(exp);
-    let sets = sets(exp, &layout);
+pub fn figures(exp: &Experiment, layout: &Layout, curves: &[CurveRow], stats: &Stats, centre: Centre) -> Vec<Named> {
+    let sets = sets(exp, layout);
     let mut out: Vec<Named> = sets.iter().map(|set| l_alpha(exp, curves, set)).collect();
     out.extend(summaries(exp, stats, centre));
     out.extend(regime_map(exp, &layout, stats));

@@ -95,15 +95,15 @@ impl OutFile {
 pub fn build(
     dir: &Path,
     exp: &Experiment,
+    layout: &Layout,
     trials: Range<u64>,
     opts: ReportOptions,
     say: &dyn Fn(&str),
 ) -> Result<Vec<OutFile>> {
-    let layout = Layout::of(exp);
     say(&format!("statistics of {} cells, {} bootstrap resamples", layout.cells.len(), opts.bootstrap));
-    let stats: Stats = summary::stats(&dir.join(TrialRow::FILE), exp, trials, opts.bootstrap)?;
+    let stats: Stats = summary::stats(&dir.join(TrialRow::FILE), exp, layout, trials, opts.bootstrap)?;
     // Every row is read and checked; only those the figures draw are kept.
-    let drawn = figures::drawn_groups(exp, &layout);
+    let drawn = figures::drawn_groups(exp, layout);
     let mut curves: Vec<CurveRow> = Vec::new();
     read_each(&dir.join(CurveRow::FILE), &layout.sweep, step_keys(&layout.cells, &layout.steps), |r: CurveRow| {
         if drawn.iter().any(|g| g.alpha == r.cell.alpha && g.sweep == r.cell.sweep) {
@@ -111,14 +111,14 @@ pub fn build(
         }
         Ok(())
     })?;
-    let claims = claims::claims(exp, &stats, cost::read(dir)?.as_deref());
+    let claims = claims::claims(exp, layout, &stats, cost::read(dir)?.as_deref());
     let claim_rows: Vec<&ClaimRow> = claims.iter().flat_map(|c| &c.rows).collect();
     let mut files = vec![
         OutFile::table::<SummaryRow>(&layout.sweep, &stats.summary)?,
         OutFile::table::<PairRow>(&layout.sweep, &stats.pairs)?,
         OutFile::table::<ClaimRow>(&layout.sweep, claim_rows)?,
     ];
-    let figures = figures::figures(exp, &curves, &stats, opts.centre);
+    let figures = figures::figures(exp, layout, &curves, &stats, opts.centre);
     for (k, f) in figures.iter().enumerate() {
         say(&format!("figure {} of {}: {}", k + 1, figures.len(), f.stem));
         files.extend(figure_files(std::slice::from_ref(f), opts.look)?);

@@ -145,10 +145,15 @@ impl PairStats {
 /// The summary and paired comparisons of `trials.csv`, which holds the trials `trials` of the
 /// experiment. Every bootstrap draws from its own Philox stream of the experiment's seed, so
 /// the tables are reproducible.
-pub fn stats(trials_csv: &Path, exp: &Experiment, trials: Range<u64>, resamples: usize) -> Result<Stats> {
+pub fn stats(
+    trials_csv: &Path,
+    exp: &Experiment,
+    layout: &Layout,
+    trials: Range<u64>,
+    resamples: usize,
+) -> Result<Stats> {
     let key = rng::key_of(exp.seed);
-    let layout = Layout::of(exp);
-    let all = columns(trials_csv, &layout, trials)?;
+    let all = columns(trials_csv, layout, trials)?;
     let schemes: &[Scheme] = &exp.schemes;
     let (mut summary, mut pairs) = (Vec::new(), Vec::new());
     for (gi, (group, cols)) in layout.groups.iter().zip(all.chunks(schemes.len())).enumerate() {

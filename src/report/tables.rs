@@ -7,6 +7,7 @@
 use crate::error::InputError;
 use crate::model::outcome::{CellRun, TrialSummary};
 use crate::model::plan::Cell;
+use crate::model::plan::Plan;
 use crate::model::real::{fmt_num, Real};
 use crate::model::scheme::Scheme;
 use crate::spec::sweep::SweepValue;
@@ -852,9 +853,14 @@ pub struct Layout {
 }
 
 impl Layout {
+    /// The layout of an experiment (its plan built for the purpose).
     pub fn of(exp: &Experiment) -> Layout {
+        Layout::new(exp, &exp.plan())
+    }
+
+    /// The layout of an experiment from a plan of it (any shard's: the cells are the same).
+    pub fn new(exp: &Experiment, plan: &Plan) -> Layout {
         let sweep: Vec<String> = exp.sweep.iter().map(|a| a.column().to_string()).collect();
-        let plan = exp.plan();
         let cells: Vec<CellKey> = plan
             .cells
             .iter()

@@ -100,7 +100,7 @@ pub fn merge(dirs: &[PathBuf], target: &Path, force: bool, choices: ReportChoice
         curves.merge(&p.acc.curves);
     }
     // Each shard's rows, checked against its trial range, in shard order: the rows of one run.
-    let layout = Layout::of(&exp);
+    let layout = Layout::new(&exp, &plan);
     write_atomic(&out.path(TrialRow::FILE), |w| {
         write_header::<TrialRow, _>(w, &layout.sweep)?;
         let mut rows = Vec::with_capacity(4096);
@@ -123,7 +123,7 @@ pub fn merge(dirs: &[PathBuf], target: &Path, force: bool, choices: ReportChoice
         write_rows(w, &rows)
     })?;
     write_atomic(&out.path(CurveRow::FILE), |w| curves.write(w, &layout.sweep, &layout.cells))?;
-    write_files(out.stage(), &crate::report::build(out.stage(), &exp, plan.trials.clone(), report, &say)?)?;
+    write_files(out.stage(), &crate::report::build(out.stage(), &exp, &layout, plan.trials.clone(), report, &say)?)?;
     let acc = Accumulators {
         experiment: parts[0].acc.experiment.clone(),
         shard: None,

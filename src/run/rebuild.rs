@@ -4,7 +4,7 @@
 //! staging copy of the folder that replaces it whole, and the manifest records them.
 
 use crate::error::InputError;
-use crate::report::tables::{CurveRow, Record, TrialRow};
+use crate::report::tables::{CurveRow, Layout, Record, TrialRow};
 use crate::report::{OutFile, ReportChoices};
 use crate::run::checkpoint::{same_experiment, ACCUMULATORS};
 use crate::run::integrity::{verify, FileRecord};
@@ -75,7 +75,8 @@ pub fn rebuild(dir: &Path, choices: ReportChoices) -> Result<()> {
     let report = choices.over(m.report);
     m.report = report;
     verify(dir, &m.files, &[TrialRow::FILE, CurveRow::FILE], "its manifest.json")?;
-    let files = crate::report::build(dir, &m.experiment, m.trial_range[0]..m.trial_range[1], report, &say)?;
+    let layout = Layout::of(&m.experiment);
+    let files = crate::report::build(dir, &m.experiment, &layout, m.trial_range[0]..m.trial_range[1], report, &say)?;
     let stale: Vec<String> = m
         .files
         .iter()

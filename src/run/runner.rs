@@ -321,7 +321,7 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
         quiet: opts.quiet,
     })?;
     let plan = shard_plan(exp, shard);
-    let layout = Layout::of(exp);
+    let layout = Layout::new(exp, &plan);
     let Start { next_trial, mut trials, mut curves, resumed } = start(&out, &plan, &layout, &experiment, shard)?;
     if resumed {
         out.keep_on_failure();
@@ -426,7 +426,7 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
         }
     };
     let files = with_threads(opts.threads, || {
-        crate::report::build(out.stage(), exp, plan.trials.clone(), opts.report, &tell)
+        crate::report::build(out.stage(), exp, &layout, plan.trials.clone(), opts.report, &tell)
     })??;
     stop(&out)?;
     write_files(out.stage(), &files)?;
