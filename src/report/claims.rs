@@ -344,7 +344,7 @@ pub fn claims(exp: &Experiment, layout: &Layout, stats: &Stats, cost: Option<&[S
             });
         }
     }
-    out.push(cost_claim(&layout, cost));
+    out.push(cost_claim(layout, cost));
     out
 }
 

@@ -701,7 +701,7 @@ pub fn figures(exp: &Experiment, layout: &Layout, curves: &[CurveRow], stats: &S
     let sets = sets(exp, layout);
     let mut out: Vec<Named> = sets.iter().map(|set| l_alpha(exp, curves, set)).collect();
     out.extend(summaries(exp, stats, centre));
-    out.extend(regime_map(exp, &layout, stats));
+    out.extend(regime_map(exp, layout, stats));
     for set in &sets {
         out.push(profile(exp, stats, set));
         if exp.schemes.len() >= 2 {
