@@ -488,42 +488,34 @@ pub struct SummaryRow {
 const L_MEAN: [&str; 8] = describe_columns!("l_mean");
 const L_FINAL: [&str; 8] = describe_columns!("l_final");
 const EST_ERR: [&str; 8] = describe_columns!("est_err");
+/// summary.csv's columns: the cell, then each described quantity's eight, then the rest.
+const SUMMARY_COLUMNS: [&str; 31] = join(&[
+    &["alpha", "scheme", "trials"],
+    &L_MEAN,
+    &L_FINAL,
+    &EST_ERR,
+    &["converge_step_median", "converged_fraction", "diverged_fraction", "rank"],
+]);
+
+/// The lists one after the other (N their total length: a wrong N fails the build).
+const fn join<const N: usize>(parts: &[&[&'static str]]) -> [&'static str; N] {
+    let mut out = [""; N];
+    let (mut p, mut k) = (0, 0);
+    while p < parts.len() {
+        let mut i = 0;
+        while i < parts[p].len() {
+            out[k] = parts[p][i];
+            (i, k) = (i + 1, k + 1);
+        }
+        p += 1;
+    }
+    assert!(k == N, "the lists are not N names long");
+    out
+}
 
 impl Record for SummaryRow {
     const FILE: &'static str = "summary.csv";
-    const COLUMNS: &'static [&'static str] = &[
-        "alpha",
-        "scheme",
-        "trials",
-        L_MEAN[0],
-        L_MEAN[1],
-        L_MEAN[2],
-        L_MEAN[3],
-        L_MEAN[4],
-        L_MEAN[5],
-        L_MEAN[6],
-        L_MEAN[7],
-        L_FINAL[0],
-        L_FINAL[1],
-        L_FINAL[2],
-        L_FINAL[3],
-        L_FINAL[4],
-        L_FINAL[5],
-        L_FINAL[6],
-        L_FINAL[7],
-        EST_ERR[0],
-        EST_ERR[1],
-        EST_ERR[2],
-        EST_ERR[3],
-        EST_ERR[4],
-        EST_ERR[5],
-        EST_ERR[6],
-        EST_ERR[7],
-        "converge_step_median",
-        "converged_fraction",
-        "diverged_fraction",
-        "rank",
-    ];
+    const COLUMNS: &'static [&'static str] = &SUMMARY_COLUMNS;
     type Key = CellKey;
     fn key(&self) -> CellKey {
         self.cell.clone()
