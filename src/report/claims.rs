@@ -200,10 +200,11 @@ fn percent(x: Option<f64>) -> String {
 /// `cost` where `bench --schemes --accuracy` measured it into the folder.
 pub fn claims(exp: &Experiment, layout: &Layout, stats: &Stats, cost: Option<&[SchemeCost]>) -> Vec<Claim> {
     use Scheme::{Ee, Eee, Eeef, Eef, Ekf};
-    let n = exp.schemes.len();
-    let per_point = exp.alphas.len();
     let col = |g: usize, s: Scheme| {
-        exp.schemes.iter().position(|&x| x == s).map(|k| (&stats.columns[g * n + k], layout.steps[g * n + k]))
+        exp.schemes
+            .iter()
+            .position(|&x| x == s)
+            .map(|k| (&stats.columns[layout.cell(g, k)], layout.steps[layout.cell(g, k)]))
     };
     let mut out = Vec::new();
     for (g, group) in layout.groups.iter().enumerate() {
@@ -260,7 +261,7 @@ pub fn claims(exp: &Experiment, layout: &Layout, stats: &Stats, cost: Option<&[S
                 };
                 let row = RowOf {
                     claim: &claim,
-                    point: g / per_point,
+                    point: layout.point_of(g),
                     group,
                     alpha: Some(group.alpha),
                     metric,
@@ -284,7 +285,7 @@ pub fn claims(exp: &Experiment, layout: &Layout, stats: &Stats, cost: Option<&[S
     if let (Some(lo), Some(hi)) = (exp.alphas.iter().position(|&a| a == 0.2), exp.alphas.iter().position(|&a| a == 0.5))
     {
         for p in 0..exp.points.len() {
-            let (g_lo, g_hi) = (p * per_point + lo, p * per_point + hi);
+            let (g_lo, g_hi) = (layout.group(p, lo), layout.group(p, hi));
             let tests = exp
                 .schemes
                 .iter()

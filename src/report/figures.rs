@@ -126,9 +126,8 @@ struct Set {
 
 /// One set of the groups shown, or, past `MAX_PANELS`, one set per point shown.
 fn sets(exp: &Experiment, layout: &Layout) -> Vec<Set> {
-    let per_point = exp.alphas.len();
     let (alphas, points) = (shown_alphas(exp), thin(exp.points.len(), &[]));
-    let of = |p: usize| alphas.iter().map(move |&a| (p * per_point + a, p, layout.groups[p * per_point + a].clone()));
+    let of = |p: usize| alphas.iter().map(move |&a| (layout.group(p, a), p, layout.groups[layout.group(p, a)].clone()));
     if alphas.len() * points.len() <= MAX_PANELS {
         let groups = points.iter().flat_map(|&p| of(p)).collect();
         return vec![Set { suffix: String::new(), words: String::new(), groups }];
@@ -517,13 +516,12 @@ fn wilson(k: usize, n: usize) -> (f64, f64) {
     ((c - h).max(0.0), (c + h).min(1.0))
 }
 
-fn profile(exp: &Experiment, stats: &Stats, set: &Set) -> Named {
-    let schemes = exp.schemes.len();
+fn profile(exp: &Experiment, layout: &Layout, stats: &Stats, set: &Set) -> Named {
     let panels = set
         .groups
         .iter()
         .map(|&(gi, p, ref g)| {
-            let cols = &stats.columns[gi * schemes..(gi + 1) * schemes];
+            let cols = &stats.columns[layout.cells_of(gi)];
             let all = cols.iter().flat_map(|c| c.l_mean.iter().copied()).filter(|v| *v > 0.0);
             let (lo, hi) = all.fold((f64::INFINITY, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
             let taus: Vec<f64> = if hi > 0.0 {
@@ -703,7 +701,7 @@ pub fn figures(exp: &Experiment, layout: &Layout, curves: &[CurveRow], stats: &S
     out.extend(summaries(exp, stats, centre));
     out.extend(regime_map(exp, layout, stats));
     for set in &sets {
-        out.push(profile(exp, stats, set));
+        out.push(profile(exp, layout, stats, set));
         if exp.schemes.len() >= 2 {
             out.push(improvement(exp, stats, set));
         }

@@ -163,7 +163,7 @@ pub fn stats(
             let converged: Vec<f64> = c.converge.iter().flatten().copied().collect();
             let trials = c.converge.len();
             summary.push(SummaryRow {
-                cell: layout.cells[gi * schemes.len() + k].clone(),
+                cell: layout.cells[layout.cell(gi, k)].clone(),
                 trials: trials as u64,
                 l_mean: describe(&c.l_mean, resamples, key, stream(L_MEAN_STREAM)),
                 l_final: describe(&c.l_final, resamples, key, stream(L_FINAL_STREAM)),

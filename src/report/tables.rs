@@ -842,6 +842,9 @@ pub struct Layout {
     pub cells: Vec<CellKey>,
     pub steps: Vec<usize>,
     pub groups: Vec<GroupKey>,
+    /// Schemes per group and α per point: the shape `group` and `cell` index by.
+    schemes: usize,
+    alphas: usize,
 }
 
 impl Layout {
@@ -872,6 +875,26 @@ impl Layout {
                 groups.push(GroupKey::of(c));
             }
         }
-        Layout { sweep, cells, steps, groups }
+        Layout { sweep, cells, steps, groups, schemes: exp.schemes.len(), alphas: exp.alphas.len() }
+    }
+
+    /// The index of group (point `point`, α number `alpha`): points outermost, as the plan.
+    pub fn group(&self, point: usize, alpha: usize) -> usize {
+        point * self.alphas + alpha
+    }
+
+    /// The point of group `group`.
+    pub fn point_of(&self, group: usize) -> usize {
+        group / self.alphas
+    }
+
+    /// The index of the cell of scheme number `scheme` in group `group` (and of its column).
+    pub fn cell(&self, group: usize, scheme: usize) -> usize {
+        group * self.schemes + scheme
+    }
+
+    /// The cells of group `group`.
+    pub fn cells_of(&self, group: usize) -> std::ops::Range<usize> {
+        self.cell(group, 0)..self.cell(group + 1, 0)
     }
 }
