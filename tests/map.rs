@@ -2,6 +2,9 @@
 //! name the docs cite in backticks (a Rust item, a WGSL function, a column) is somewhere in the
 //! sources or in the generated WGSL. A rename that leaves a doc behind fails here.
 
+mod common;
+
+use common::repo_files;
 use std::collections::HashSet;
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -12,19 +15,6 @@ fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
 }
 
-fn files(dir: &str, ext: &str) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    let mut todo = vec![root().join(dir)];
-    while let Some(p) = todo.pop() {
-        if p.is_dir() {
-            todo.extend(fs::read_dir(&p).unwrap().map(|e| e.unwrap().path()));
-        } else if p.extension().is_some_and(|e| e == ext) {
-            out.push(p);
-        }
-    }
-    out
-}
-
 /// The words of a text: maximal runs of [A-Za-z0-9_].
 fn words(text: &str) -> impl Iterator<Item = &str> {
     text.split(|c: char| !(c.is_ascii_alphanumeric() || c == '_')).filter(|w| !w.is_empty())
@@ -32,7 +22,7 @@ fn words(text: &str) -> impl Iterator<Item = &str> {
 
 /// The docs a reader follows.
 fn docs() -> Vec<PathBuf> {
-    let mut d = files("docs", "md");
+    let mut d = repo_files(&["docs"], &["md"]);
     d.extend(["README.md", "BENCHMARKS.md"].map(|f| root().join(f)));
     d
 }
@@ -41,8 +31,7 @@ fn docs() -> Vec<PathBuf> {
 fn every_file_the_docs_and_comments_name_exists() {
     let mut texts: Vec<PathBuf> = docs();
     for dir in ["src", "shaders", "tests"] {
-        texts.extend(files(dir, "rs"));
-        texts.extend(files(dir, "wgsl"));
+        texts.extend(repo_files(&[dir], &["rs", "wgsl"]));
     }
     let mut missing = Vec::new();
     for f in &texts {
@@ -69,10 +58,8 @@ fn every_code_name_the_docs_cite_exists() {
     let mut known: HashSet<String> = HashSet::new();
     let mut add = |text: &str| known.extend(words(text).map(str::to_string));
     for dir in ["src", "shaders", "scripts", "experiments", "tests", ".ci"] {
-        for ext in ["rs", "wgsl", "py", "toml", "sh"] {
-            for f in files(dir, ext) {
-                add(&fs::read_to_string(f).unwrap());
-            }
+        for f in repo_files(&[dir], &["rs", "wgsl", "py", "toml", "sh"]) {
+            add(&fs::read_to_string(f).unwrap());
         }
     }
     add(&source(Shape { robots: 10, trials_per_group: 8, scheme: Scheme::Eef }));

@@ -5,25 +5,10 @@
 
 mod common;
 
-use common::{stdout, swarmplc};
+use common::{repo_files, stdout, swarmplc};
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use swarmplc::model::scheme::Scheme;
-
-/// Every file under the folders, recursively, with the given extensions.
-fn files(roots: &[&str], exts: &[&str]) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    let mut todo: Vec<PathBuf> = roots.iter().map(|r| Path::new(env!("CARGO_MANIFEST_DIR")).join(r)).collect();
-    while let Some(p) = todo.pop() {
-        if p.is_dir() {
-            todo.extend(fs::read_dir(&p).unwrap().map(|e| e.unwrap().path()));
-        } else if p.extension().is_some_and(|e| exts.iter().any(|x| e == *x)) {
-            out.push(p);
-        }
-    }
-    out.sort();
-    out
-}
 
 /// Runs of quoted strings separated by nothing but commas, brackets and white space, with the
 /// line each starts on.
@@ -56,7 +41,7 @@ fn no_file_keeps_its_own_list_of_every_scheme() {
     let variants: Vec<String> = Scheme::ALL.iter().map(|s| format!("Scheme::{s:?}")).collect();
     let registry = Path::new(env!("CARGO_MANIFEST_DIR")).join("src/model/scheme.rs");
     let mut found = Vec::new();
-    for f in files(&["src", "tests", "experiments", "shaders", "scripts"], &["rs", "toml", "wgsl", "py", "sh"]) {
+    for f in repo_files(&["src", "tests", "experiments", "shaders", "scripts"], &["rs", "toml", "wgsl", "py", "sh"]) {
         if f == registry {
             continue;
         }

@@ -69,6 +69,11 @@ impl Chain {
         };
         Chain { rows, losing, below_loses }
     }
+
+    /// Whether the chain keeps a state per link (a chain of one row is memoryless).
+    pub fn remembers(&self) -> bool {
+        self.rows.len() > 1
+    }
 }
 
 /// The names experiment files use and the code the GPU knows a model by, in code order.
@@ -226,8 +231,8 @@ pub fn channel_step<L: LinkWords>(chain: &Chain, t: &Thresholds, state: &mut L, 
     if let Some(slot) = chain.below_loses {
         return live & bits.below(t[slot]);
     }
-    let next = if let [only] = chain.rows {
-        row(only, t, bits)
+    let next = if !chain.remembers() {
+        row(&chain.rows[0], t, bits)
     } else {
         let mut next = L::splat(0);
         for (s, r) in chain.rows.iter().enumerate() {
@@ -268,12 +273,20 @@ pub mod flags {
 mod tests {
     use super::*;
 
-    /// Every chain's states fit the flags' state bits and every cut names a slot.
+    /// States 0 ..= the largest the chain names.
+    fn states(c: &Chain) -> u32 {
+        let named = c.rows.iter().flat_map(|r| r.cuts.iter().map(|c| c.1).chain([r.otherwise]));
+        named.chain(c.losing.iter().copied()).max().unwrap_or(0) + 1
+    }
+
+    /// Every chain's states fit the flags' state bits, a chain that remembers has a row per
+    /// state, and every cut names a slot.
     #[test]
     fn chains_fit_the_flags_and_the_slots() {
         for c in ChannelModel::CHAINS {
-            let states = c.rows.len().max(3) as u32;
+            let states = states(c);
             assert!(states <= 1 << flags::STATE_BITS && c.losing.iter().all(|&s| s < states));
+            assert!(!c.remembers() || c.rows.len() as u32 == states, "a row per state");
             for r in c.rows {
                 assert!(r.cuts.iter().all(|&(slot, to)| slot < THRESHOLD_SLOTS && to < 1 << flags::STATE_BITS));
             }

@@ -132,8 +132,9 @@ pub fn figure_files(figures: &[figures::Named], look: Look) -> Result<Vec<OutFil
     let mut files = Vec::new();
     for f in figures {
         let svg = f.figure.svg(look);
-        files.push(OutFile { name: format!("{}.png", f.stem), bytes: render::png(&svg, look)? });
-        files.push(OutFile { name: format!("{}.pdf", f.stem), bytes: render::pdf(&svg)? });
+        let (png, pdf) = render::copies(&svg, look)?;
+        files.push(OutFile { name: format!("{}.png", f.stem), bytes: png });
+        files.push(OutFile { name: format!("{}.pdf", f.stem), bytes: pdf });
         files.push(OutFile { name: format!("{}.svg", f.stem), bytes: svg.into_bytes() });
     }
     Ok(files)

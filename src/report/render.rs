@@ -24,15 +24,24 @@ fn tree(svg: &str) -> Result<usvg::Tree> {
     usvg::Tree::from_str(svg, options()).map_err(|e| anyhow!("a figure's SVG does not parse: {e}"))
 }
 
+/// The figure's PNG and PDF copies, from one parse of its SVG.
+pub fn copies(svg: &str, look: Look) -> Result<(Vec<u8>, Vec<u8>)> {
+    let t = tree(svg)?;
+    Ok((png_of(&t, look)?, pdf_of(&t)?))
+}
+
 /// The figure as PNG at the look's scale, with its resolution recorded where the look has one.
 pub fn png(svg: &str, look: Look) -> Result<Vec<u8>> {
+    png_of(&tree(svg)?, look)
+}
+
+fn png_of(t: &usvg::Tree, look: Look) -> Result<Vec<u8>> {
     let (scale, dpi) = (look.sizes().png_scale, look.sizes().png_dpi);
-    let t = tree(svg)?;
     let size = t.size();
     let (w, h) = ((size.width() * scale).ceil() as u32, (size.height() * scale).ceil() as u32);
     let mut pixmap = tiny_skia::Pixmap::new(w, h).ok_or_else(|| anyhow!("an empty figure"))?;
     pixmap.fill(tiny_skia::Color::WHITE);
-    resvg::render(&t, tiny_skia::Transform::from_scale(scale, scale), &mut pixmap.as_mut());
+    resvg::render(t, tiny_skia::Transform::from_scale(scale, scale), &mut pixmap.as_mut());
     let mut out = Vec::new();
     let mut enc = png::Encoder::new(&mut out, w, h);
     enc.set_color(png::ColorType::Rgba);
@@ -51,17 +60,21 @@ pub fn png(svg: &str, look: Look) -> Result<Vec<u8>> {
 /// usvg writes the parsed figure back with every text turned into paths, so svg2pdf needs no
 /// font of its own (nor the font-subsetting crates that embedding text would build).
 pub fn pdf(svg: &str) -> Result<Vec<u8>> {
-    svg2pdf::to_pdf(&outlined(svg)?, svg2pdf::ConversionOptions::default(), svg2pdf::PageOptions::default())
+    pdf_of(&tree(svg)?)
+}
+
+fn pdf_of(t: &usvg::Tree) -> Result<Vec<u8>> {
+    svg2pdf::to_pdf(&outlined(t)?, svg2pdf::ConversionOptions::default(), svg2pdf::PageOptions::default())
         .map(sorted_resources)
         .map_err(|e| anyhow!("cannot convert a figure to PDF: {e}"))
 }
 
 /// The figure with every text as the outlines of its glyphs.
-fn outlined(svg: &str) -> Result<usvg::Tree> {
+fn outlined(t: &usvg::Tree) -> Result<usvg::Tree> {
     // A thousandth of a point is far below what print resolves, and keeps the outlines small.
     let written =
         usvg::WriteOptions { coordinates_precision: 3, transforms_precision: 4, ..usvg::WriteOptions::default() };
-    let text = tree(svg)?.to_string(&written);
+    let text = t.to_string(&written);
     usvg::Tree::from_str(&text, &usvg::Options::default())
         .map_err(|e| anyhow!("a figure's outlined SVG does not parse: {e}"))
 }
@@ -125,7 +138,8 @@ mod tests {
             resvg::render(t, tiny_skia::Transform::identity(), &mut p.as_mut());
             p.data().to_vec()
         };
-        let (text, outlines) = (draw(&tree(svg).unwrap()), draw(&outlined(svg).unwrap()));
+        let parsed = tree(svg).unwrap();
+        let (text, outlines) = (draw(&parsed), draw(&outlined(&parsed).unwrap()));
         let inked = text.chunks(4).filter(|p| p[3] > 0).count();
         assert!(inked > 200, "the text draws ({inked} pixels)");
         let off = text.iter().zip(&outlines).filter(|(a, b)| a.abs_diff(**b) > 8).count();

@@ -224,24 +224,18 @@ fn steps_of(duration: f64, dt: f64) -> Res<usize> {
 pub(crate) fn channel(f: &FileChannel, alphas: &[f64]) -> Res<Channel> {
     let name = f.model.as_deref().unwrap_or(MODEL_NAMES[0]);
     let model = match (name, f.burst) {
-        (m, _) if !MODEL_NAMES.contains(&m) => {
-            return Err(InputError::new(format!(
-                "channel.model = \"{m}\" is unknown: allowed {}",
-                MODEL_NAMES.map(|n| format!("\"{n}\"")).join(", ")
-            )))
-        }
         ("bernoulli", Some(_)) => {
             return Err(InputError::new(
                 "channel.burst is for model = \"gilbert-elliott\"; the Bernoulli channel has no bursts",
             ))
         }
         ("bernoulli", None) => ChannelModel::Bernoulli,
-        (_, None) => {
+        ("gilbert-elliott", None) => {
             return Err(InputError::new(
                 "channel.burst is missing: a gilbert-elliott channel needs its mean burst length ≥ 1",
             ))
         }
-        (_, Some(b)) => {
+        ("gilbert-elliott", Some(b)) => {
             if !(b.is_finite() && b >= 1.0) {
                 return Err(InputError::new(format!("channel.burst = {b} is out of range: allowed 1 ≤ burst (steps)")));
             }
@@ -254,6 +248,13 @@ pub(crate) fn channel(f: &FileChannel, alphas: &[f64]) -> Res<Channel> {
                 }
             }
             ChannelModel::GilbertElliott { burst: b }
+        }
+        // Any other name, MODEL_NAMES' own included until its model has an arm here.
+        (m, _) => {
+            return Err(InputError::new(format!(
+                "channel.model = \"{m}\" is unknown: allowed {}",
+                MODEL_NAMES.map(|n| format!("\"{n}\"")).join(", ")
+            )))
         }
     };
     Ok(Channel { model, noise: length("channel.noise", f.noise.unwrap_or(0.0), true)? })

@@ -3,7 +3,7 @@
 #![allow(dead_code)]
 
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use swarmplc::engine::gpu::Gpu;
 use swarmplc::engine::Engine;
@@ -19,6 +19,21 @@ use swarmplc::validate;
 pub fn every_scheme() -> String {
     let names: Vec<String> = swarmplc::model::scheme::Scheme::ALL.iter().map(|s| format!("\"{s}\"")).collect();
     format!("schemes = [{}]", names.join(", "))
+}
+
+/// Every file under the repository's folders `roots`, recursively, with one of the extensions.
+pub fn repo_files(roots: &[&str], exts: &[&str]) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut todo: Vec<PathBuf> = roots.iter().map(|r| Path::new(env!("CARGO_MANIFEST_DIR")).join(r)).collect();
+    while let Some(p) = todo.pop() {
+        if p.is_dir() {
+            todo.extend(std::fs::read_dir(&p).unwrap().map(|e| e.unwrap().path()));
+        } else if p.extension().is_some_and(|e| exts.iter().any(|x| e == *x)) {
+            out.push(p);
+        }
+    }
+    out.sort();
+    out
 }
 
 pub fn bin() -> Command {

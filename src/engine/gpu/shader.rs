@@ -202,13 +202,8 @@ pub fn header(shape: Shape) -> String {
     // A function of the scheme code: one case (a statement) per scheme that has an arm, then
     // `default`.
     let switch = |signature: &str, guard: &str, arm: &dyn Fn(Scheme) -> Option<String>, default: &str| {
-        let mut f = format!("fn {signature} {{\n{guard}    switch scheme {{\n");
-        for s in Scheme::ALL {
-            if let Some(body) = arm(s) {
-                let _ = writeln!(f, "        case {}: {{ {body} }}", ident(s));
-            }
-        }
-        f + &format!("        default: {{ {default} }}\n    }}\n}}\n")
+        let cases = Scheme::ALL.into_iter().filter_map(|s| Some((ident(s), arm(s)?)));
+        wgsl_switch(signature, guard, "scheme", cases, default)
     };
     h += &switch("scheme_needs(scheme: u32) -> u32", "", &|s| Some(format!("return {}u;", s.needs())), "return 1u;");
     h += &switch(
@@ -273,40 +268,50 @@ pub fn header(shape: Shape) -> String {
     h + &channel_code() + &memory_word_code() + &save_code() + &Params::wgsl()
 }
 
-/// The link flags' layout (`model::channel::flags`) and `channel_next`, every channel model's
-/// chain (`ChannelModel::CHAINS`) written out: the state a link moves to from `state` on `bits`,
-/// a cell's threshold slot k being `cell.t[k]`; `CHAIN_LOSING` the chains' losing states.
+/// `fn SIGNATURE { GUARD switch ON { case LABEL: { BODY } … default: { DEFAULT } } }`: the
+/// header's functions of a scheme or channel model code.
+fn wgsl_switch(
+    signature: &str,
+    guard: &str,
+    on: &str,
+    cases: impl IntoIterator<Item = (String, String)>,
+    default: &str,
+) -> String {
+    let mut f = format!("fn {signature} {{\n{guard}    switch {on} {{\n");
+    for (label, body) in cases {
+        let _ = writeln!(f, "        case {label}: {{ {body} }}");
+    }
+    f + &format!("        default: {{ {default} }}\n    }}\n}}\n")
+}
+
+/// The link flags' layout (`model::channel::flags`) and every channel model's chain
+/// (`ChannelModel::CHAINS`) written out: `channel_next`, the state a link moves to from `state`
+/// on `bits` (a cell's threshold slot k is `cell.t[k]`), `chain_loses`, whether a state loses
+/// the packet, and `chain_remembers`, whether the chain keeps a state at all.
 fn channel_code() -> String {
     let mut s = String::new();
     for (name, v) in flags::ALL {
         let _ = writeln!(s, "const {name}: u32 = {v}u;");
     }
-    s += "fn channel_next(cell: Cell, state: u32, bits: u32) -> u32 {\n    switch P.channel {\n";
-    for (code, chain) in ChannelModel::CHAINS.iter().enumerate() {
-        let _ = writeln!(s, "        case {code}u: {{");
-        for (state, row) in chain.rows.iter().enumerate() {
-            // A chain of one row moves by it from every state.
-            let guard = if chain.rows.len() > 1 { format!("if (state == {state}u) ") } else { String::new() };
-            let _ = writeln!(s, "            {guard}{{");
-            for &(slot, to) in row.cuts {
-                let _ = writeln!(s, "                if (bits < cell.t[{slot}]) {{ return {to}u; }}");
-            }
-            let _ = writeln!(s, "                return {}u;\n            }}", row.otherwise);
-        }
-        let _ = writeln!(s, "            return 0u;\n        }}");
-    }
-    let _ = writeln!(s, "        default: {{ return 0u; }}\n    }}\n}}");
-    // Whether `state` loses the packet, and whether the chain keeps a state at all.
-    let by_model = |signature: &str, arm: &dyn Fn(&Chain) -> String| {
-        let mut f = format!("fn {signature} {{\n    switch P.channel {{\n");
-        for (code, chain) in ChannelModel::CHAINS.iter().enumerate() {
-            let _ = writeln!(f, "        case {code}u: {{ return {}; }}", arm(chain));
-        }
-        f + "        default: { return false; }\n    }\n}\n"
+    let by_model = |signature: &str, arm: &dyn Fn(&Chain) -> String, default: &str| {
+        let cases = ChannelModel::CHAINS.iter().enumerate().map(|(code, c)| (format!("{code}u"), arm(c)));
+        wgsl_switch(signature, "", "P.channel", cases, default)
     };
+    let next = |c: &Chain| {
+        let mut body = String::new();
+        for (state, row) in c.rows.iter().enumerate() {
+            // A chain of one row moves by it from every state.
+            let guard = if c.remembers() { format!("if (state == {state}u) ") } else { String::new() };
+            let cuts: String =
+                row.cuts.iter().map(|&(slot, to)| format!("if (bits < cell.t[{slot}]) {{ return {to}u; }} ")).collect();
+            let _ = write!(body, "{guard}{{ {cuts}return {}u; }} ", row.otherwise);
+        }
+        body + "return 0u;"
+    };
+    s += &by_model("channel_next(cell: Cell, state: u32, bits: u32) -> u32", &next, "return 0u;");
     let losing = |c: &Chain| c.losing.iter().map(|s| format!("state == {s}u")).collect::<Vec<_>>().join(" || ");
-    s += &by_model("chain_loses(state: u32) -> bool", &|c| losing(c));
-    s += &by_model("chain_remembers() -> bool", &|c| format!("{}", c.rows.len() > 1));
+    s += &by_model("chain_loses(state: u32) -> bool", &|c| format!("return {};", losing(c)), "return false;");
+    s += &by_model("chain_remembers() -> bool", &|c| format!("return {};", c.remembers()), "return false;");
     s
 }
 

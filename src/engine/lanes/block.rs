@@ -394,7 +394,7 @@ simd_fn! {
                 let live = present & !fresh;
                 let bits = st.words[j].map(bits24);
                 let lost = if draws { channel_step(chain, &thresholds, &mut st.chain[l], bits, live) } else { none };
-                if chain.rows.len() > 1 {
+                if chain.remembers() {
                     // A link that (re)starts starts its chain again.
                     st.chain[l] = LinkWords::select(present & fresh, [0; W], st.chain[l]);
                 }

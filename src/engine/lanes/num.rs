@@ -150,12 +150,6 @@ impl<const W: usize> Mask<W> {
         Mask(map(a, |x| -i32::from(x < b)))
     }
 
-    /// `a` where this mask holds, else `b`.
-    #[inline(always)]
-    pub fn choose(self, a: Self, b: Self) -> Self {
-        (self & a) | (!self & b)
-    }
-
     /// Counts the lanes where the mask holds, one count per lane.
     #[inline(always)]
     pub fn add_to(self, counts: &mut [u32; W]) {
