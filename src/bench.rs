@@ -14,6 +14,7 @@ use crate::report::tables::{read_all, GroupKey, Layout, Record, SummaryRow};
 use crate::report::{figure_files, OutFile, ReportChoices};
 use crate::run::rebuild::{add_files, rebuild, COST_FIGURE};
 use crate::run::runner::{run_chunks, RunOptions};
+use crate::spec::schemes::to_toml;
 use crate::spec::Experiment;
 use anyhow::Result;
 use std::path::{Path, PathBuf};
@@ -21,8 +22,12 @@ use std::time::Instant;
 
 /// The benchmark's experiment: the paper's swarm, `scheme` at α = 0.2.
 pub fn bench_experiment(trials: u64, scheme: Scheme) -> Experiment {
-    let text =
+    let mut text =
         format!("name = \"bench\"\ntrials = {trials}\nseed = 1\nschemes = [\"{scheme}\"]\n[channel]\nalpha = [0.2]\n");
+    if scheme.program().is_some() {
+        let tables = toml::Table::from_iter([("scheme".to_string(), toml::Value::Table(to_toml(&[scheme])))]);
+        text += &toml::to_string(&tables).expect("a scheme's table is TOML");
+    }
     Experiment::parse(&text, "bench", "bench").expect("the bench experiment is valid")
 }
 

@@ -247,14 +247,16 @@ fn show(a: ShowArgs) -> Result<()> {
 
 #[derive(Args)]
 pub struct PredictArgs {
-    #[arg(long, help = format!("A scheme ({}), or \"all\"", Scheme::names()))]
+    #[arg(long, help = format!("A scheme ({}, or one FILE defines), or \"all\"", Scheme::names()))]
     scheme: String,
     /// Float type of the prediction.
     #[arg(long, value_enum, default_value = "f64")]
     precision: Precision,
-    /// The samples, oldest first (at least the scheme needs).
-    #[arg(required = true, allow_negative_numbers = true, value_parser = finite_number)]
-    samples: Vec<f64>,
+    /// [FILE] X...: an experiment file first where the scheme is one of its own (its swarm's
+    /// dt and spacing are the program's), then the samples, oldest first (at least the
+    /// scheme needs).
+    #[arg(required = true, allow_negative_numbers = true, value_name = "[FILE] X")]
+    values: Vec<String>,
 }
 
 fn finite_number(s: &str) -> Result<f64, String> {
@@ -265,36 +267,51 @@ fn finite_number(s: &str) -> Result<f64, String> {
 }
 
 fn predict(a: PredictArgs) -> Result<()> {
-    let schemes: Vec<Scheme> = if a.scheme == "all" {
-        Scheme::ALL.to_vec()
-    } else {
-        vec![a.scheme.parse().map_err(|e: String| InputError::new(format!("--scheme: {e}, or all")))?]
+    // A first value that is not a number is the experiment file.
+    let (file, values) = match a.values.split_first() {
+        Some((f, rest)) if f.parse::<f64>().is_err() => (Some(Path::new(f)), rest),
+        _ => (None, &a.values[..]),
     };
-    if schemes.len() == 1 && a.samples.len() < schemes[0].needs() {
+    let exp = file.map(|f| Experiment::load(f, &[])).transpose()?;
+    let samples: Vec<f64> =
+        values.iter().map(|v| finite_number(v)).collect::<Result<_, _>>().map_err(InputError::new)?;
+    if samples.is_empty() {
+        return Err(InputError::new("predict: give the samples after the experiment file").into());
+    }
+    let swarm = exp.as_ref().map_or_else(|| SwarmParams::defaults(10), |e| e.swarm.clone());
+    let schemes: Vec<Scheme> = match (&exp, a.scheme.as_str()) {
+        (None, "all") => Scheme::ALL.to_vec(),
+        (Some(e), "all") => Scheme::ALL.iter().chain(&e.definitions).copied().collect(),
+        (Some(e), name) => vec![e.scheme_named("--scheme", name)?],
+        (None, name) => vec![name.parse().map_err(|e: String| {
+            InputError::new(format!("--scheme: {e}, or all (a scheme of your own: give its experiment file first)"))
+        })?],
+    };
+    if schemes.len() == 1 && samples.len() < schemes[0].needs() {
         return Err(InputError::new(format!(
             "predict: scheme {} needs at least {} samples, got {}",
             schemes[0],
             schemes[0].needs(),
-            a.samples.len()
+            samples.len()
         ))
         .into());
     }
-    if let Some(x) = a.samples.iter().find(|x| a.precision == Precision::F32 && x.abs() > f32::MAX as f64) {
+    if let Some(x) = samples.iter().find(|x| a.precision == Precision::F32 && x.abs() > f32::MAX as f64) {
         return Err(InputError::new(format!(
             "predict: sample {x:e} is outside f32's range (|x| ≤ {:e}): give --precision f64, or a smaller sample",
             f32::MAX
         ))
         .into());
     }
-    fn predict_in<R: Real>(scheme: Scheme, samples: &[f64]) -> String {
-        let k = Consts::<R>::new(&SwarmParams::defaults(10));
+    fn predict_in<R: Real>(scheme: Scheme, swarm: &SwarmParams, samples: &[f64]) -> String {
+        let k = Consts::<R>::new(swarm);
         let xs: Vec<R> = samples.iter().map(|&x| R::c(x)).collect();
         fmt_num(predict_after(scheme, &xs, &k))
     }
     for s in schemes {
         let x = match a.precision {
-            Precision::F32 => predict_in::<f32>(s, &a.samples),
-            Precision::F64 => predict_in::<f64>(s, &a.samples),
+            Precision::F32 => predict_in::<f32>(s, &swarm, &samples),
+            Precision::F64 => predict_in::<f64>(s, &swarm, &samples),
         };
         println!("{s}\t{x}");
     }
@@ -311,9 +328,9 @@ pub struct TraceArgs {
     /// Loss probability, 0 to 1 (any, not only the experiment's).
     #[arg(long)]
     alpha: f64,
-    /// The concealment scheme of the lossy run.
-    #[arg(long, value_enum)]
-    scheme: Scheme,
+    /// The concealment scheme of the lossy run: built-in, or one the experiment file defines.
+    #[arg(long)]
+    scheme: String,
     /// The sweep point, as `swarmplc show` numbers them (0: the first combination).
     #[arg(long, default_value_t = 0)]
     point: usize,
@@ -390,8 +407,8 @@ fn trace(a: TraceArgs) -> Result<()> {
     }
     let p = a.precision.unwrap_or(exp.precision);
     let mut svg = None;
-    let request =
-        crate::trace::TraceRequest { exp: &exp, point: a.point, trial: a.trial, alpha: a.alpha, scheme: a.scheme };
+    let scheme = exp.scheme_named("--scheme", &a.scheme)?;
+    let request = crate::trace::TraceRequest { exp: &exp, point: a.point, trial: a.trial, alpha: a.alpha, scheme };
     if to_stdout {
         let mut w = std::io::BufWriter::new(std::io::stdout().lock());
         crate::trace::write_trace(&mut w, &request, p, &[])?;
@@ -425,9 +442,13 @@ pub struct BenchArgs {
     /// Batch sizes, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "4096")]
     trials: Vec<i128>,
-    /// The lossy cell's scheme.
-    #[arg(long, value_enum, default_value = "eef")]
-    scheme: Scheme,
+    /// The lossy cell's schemes, comma-separated, each timed in the same run (the second and
+    /// later against the first): built-in, or defined in --file.
+    #[arg(long, value_delimiter = ',', default_value = "eef")]
+    scheme: Vec<String>,
+    /// An experiment file whose [scheme.NAME] tables define the schemes --scheme may name.
+    #[arg(long)]
+    file: Option<PathBuf>,
     #[arg(long, value_enum, default_value = "f32")]
     precision: Precision,
     /// Worker threads of the CPU engine, 1 to 4 × the cores. Default: every core.
@@ -476,9 +497,20 @@ fn bench_command(a: BenchArgs) -> Result<()> {
         };
         println!("{}: {}{how}", e.label(), with_threads(opts.threads, || e.device())?);
     }
+    let file = a.file.as_deref().map(|f| Experiment::load(f, &[])).transpose()?;
+    let schemes: Vec<Scheme> = a
+        .scheme
+        .iter()
+        .map(|name| match &file {
+            Some(e) => e.scheme_named("--scheme", name),
+            None => name.parse().map_err(|e: String| {
+                InputError::new(format!("--scheme: {e} (a scheme of your own: give --file, its experiment file)"))
+            }),
+        })
+        .collect::<Result<_, _>>()?;
     println!(
         "scheme {}, {}, alpha 0.2, 10 robots, 210 steps; a trial is 2 runs (ideal twin + lossy); best of {}",
-        a.scheme,
+        schemes.iter().map(|s| s.name()).collect::<Vec<_>>().join(", "),
         a.precision.name(),
         a.repeat
     );
@@ -486,36 +518,51 @@ fn bench_command(a: BenchArgs) -> Result<()> {
         println!("GPU {}: kernel_s by {}", g.describe(), g.timer());
     }
     println!(
-        "{:>7} {:>9} {:>12} {:>9} {:>14} {:>9} {:>10} {:>11} {:>10}",
+        "{:>7} {:>9} {:>12} {:>9} {:>14} {:>9} {:>10} {:>11} {:>10} scheme",
         "trials", "engine", "robot-steps", "wall_s", "robot-steps/s", "upload_s", "compute_s", "readback_s", "kernel_s"
     );
     for &n in &sizes {
-        let exp = bench_experiment(n, a.scheme);
-        let rows: Vec<BenchRow> =
-            engines.iter().map(|e| bench(e, &exp, a.precision, &opts, a.repeat)).collect::<Result<_>>()?;
-        for r in &rows {
-            let gpu_split = if r.engine == "gpu" {
-                let kernel = r.kernel_s.map_or("-".to_string(), |k| format!("{k:.4}"));
-                format!("{:>9.4} {:>10.4} {:>11.4} {:>10}", r.upload_s, r.compute_s, r.readback_s, kernel)
+        let mut first: Vec<BenchRow> = Vec::new();
+        for (k, &scheme) in schemes.iter().enumerate() {
+            let exp = bench_experiment(n, scheme);
+            let rows: Vec<BenchRow> =
+                engines.iter().map(|e| bench(e, &exp, a.precision, &opts, a.repeat)).collect::<Result<_>>()?;
+            print_bench_rows(n, scheme, &rows);
+            if k == 0 {
+                first = rows;
             } else {
-                format!("{:>9} {:>10} {:>11} {:>10}", "-", "-", "-", "-")
-            };
-            println!(
-                "{:>7} {:>9} {:>12.4e} {:>9.4} {:>14.4e} {}",
-                r.trials,
-                r.engine,
-                r.robot_steps as f64,
-                r.best_s,
-                r.rate(),
-                gpu_split
-            );
-        }
-        // Ratios of rates measured side by side, against the first engine (simd, or the GPU alone).
-        for r in &rows[1..] {
-            println!("{:>7} {}/{} rate ratio {:.3}", n, r.engine, rows[0].engine, r.rate() / rows[0].rate());
+                for (r, f) in rows.iter().zip(&first) {
+                    println!("{:>7} {} {scheme}/{} rate ratio {:.3}", n, r.engine, schemes[0], r.rate() / f.rate());
+                }
+            }
         }
     }
     Ok(())
+}
+
+/// A batch size's rows of `bench`, then each engine's rate against the first's.
+fn print_bench_rows(n: u64, scheme: Scheme, rows: &[BenchRow]) {
+    for r in rows {
+        let gpu_split = if r.engine == "gpu" {
+            let kernel = r.kernel_s.map_or("-".to_string(), |k| format!("{k:.4}"));
+            format!("{:>9.4} {:>10.4} {:>11.4} {:>10}", r.upload_s, r.compute_s, r.readback_s, kernel)
+        } else {
+            format!("{:>9} {:>10} {:>11} {:>10}", "-", "-", "-", "-")
+        };
+        println!(
+            "{:>7} {:>9} {:>12.4e} {:>9.4} {:>14.4e} {} {scheme}",
+            r.trials,
+            r.engine,
+            r.robot_steps as f64,
+            r.best_s,
+            r.rate(),
+            gpu_split
+        );
+    }
+    // Ratios of rates measured side by side, against the first engine (simd, or the GPU alone).
+    for r in &rows[1..] {
+        println!("{:>7} {}/{} rate ratio {:.3}", n, r.engine, rows[0].engine, r.rate() / rows[0].rate());
+    }
 }
 
 /// `bench --schemes`: the cost table of BENCHMARKS.md.

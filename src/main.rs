@@ -33,6 +33,9 @@ fn main() -> ExitCode {
                 return ExitCode::from(128 + i.stopped.0 as u8);
             }
             eprintln!("error: {}", one_line(&format!("{e:#}")));
+            if let Some(lines) = e.chain().find_map(|c| c.downcast_ref::<InputError>()?.excerpt()) {
+                eprintln!("{lines}");
+            }
             if e.chain().any(|c| c.downcast_ref::<InputError>().is_some()) {
                 ExitCode::from(2)
             } else {

@@ -5,7 +5,7 @@ use nalgebra::{Matrix2, Matrix3, RowVector2, RowVector3, Vector2, Vector3};
 use rand::{rngs::StdRng, Rng, SeedableRng};
 use swarmplc::model::conceal::*;
 use swarmplc::model::params::{Consts, SwarmParams};
-use swarmplc::model::scheme::Scheme;
+use swarmplc::model::scheme::{Builtin, Scheme};
 
 const EPS: f64 = 1e-6;
 
@@ -124,10 +124,10 @@ fn too_short_a_memory_holds() {
     fn lost<const S: u8>(h: [f64; 4], len: f64, k: &Consts<f64>) -> f64 {
         History::<f64, S> { h, len }.advance(None, k)
     }
-    const LINEAR: u8 = Scheme::Linear as u8;
-    const EEF: u8 = Scheme::Eef as u8;
-    const EEEF: u8 = Scheme::Eeef as u8;
-    const EE: u8 = Scheme::Ee as u8;
+    const LINEAR: u8 = Builtin::Linear as u8;
+    const EEF: u8 = Builtin::Eef as u8;
+    const EEEF: u8 = Builtin::Eeef as u8;
+    const EE: u8 = Builtin::Ee as u8;
     let h = [0.0, 0.0, 1.0, 2.0];
     assert_eq!(lost::<LINEAR>(h, 1.0, &k), 2.0);
     assert_eq!(lost::<LINEAR>(h, 2.0, &k), 3.0);
@@ -141,7 +141,7 @@ fn too_short_a_memory_holds() {
 fn estimates_chain_through_memory() {
     let k = k64();
     // Linear on 0, 1, then three losses: 2, 3, 4.
-    let mut m = History::<f64, { Scheme::Linear as u8 }>::start(0.0, &k);
+    let mut m = History::<f64, { Builtin::Linear as u8 }>::start(0.0, &k);
     assert_eq!(m.advance(Some(1.0), &k), 1.0);
     assert_eq!(m.advance(None, &k), 2.0);
     assert_eq!(m.advance(None, &k), 3.0);

@@ -11,7 +11,7 @@ use swarmplc::model::params::{Consts, Frame, SwarmParams};
 use swarmplc::model::plan::{Cell, Plan};
 use swarmplc::model::real::Precision;
 use swarmplc::model::rng::{self, key_of};
-use swarmplc::model::scheme::Scheme;
+use swarmplc::model::scheme::{Builtin, Scheme};
 use swarmplc::model::start::initial_positions;
 use swarmplc::model::step::{form_err, move_delta, vnorm, vsub, V2};
 use swarmplc::report::curves::Curves;
@@ -232,7 +232,7 @@ fn a_step_that_turns_non_finite_is_discarded_and_the_cell_frozen_before_it() {
         }
     }
     let mut seen = Seen(Vec::new());
-    let state = LossyState::<f32, History<f32, { Scheme::Linear as u8 }>>::new(&pos0, &k);
+    let state = LossyState::<f32, History<f32, { Builtin::Linear as u8 }>>::new(&pos0, &k);
     let r = lossy_run_from(&plan, &k, &plan.cells[0], 0, state, &ideal, &mut seen);
     assert_eq!(r.diverge_step, Some(1));
     assert!(r.l.iter().all(|&l| l == 0.0), "l_α frozen at its step-0 value: {:?}", r.l);

@@ -4,7 +4,7 @@
 use crate::engine::{check_stop, TRIALS_DONE};
 use crate::error::InputError;
 use crate::model::channel::channel_step;
-use crate::model::conceal::LinkMemory;
+use crate::model::conceal::{LinkMemory, Memory};
 use crate::model::diverge::{judge, Transition};
 use crate::model::num::Num;
 use crate::model::outcome::{CellRun, TrialResult};
@@ -155,10 +155,12 @@ pub struct LinkState {
 /// The lossy swarm of one cell between steps: positions and link memories. A run is a
 /// sequence of `step` calls; the GPU agreement tests load such a state into the GPU engine.
 #[derive(Clone)]
-pub struct LossyState<R, M> {
+pub struct LossyState<R: Real, M: LinkMemory<R>> {
     pub pos: Vec<V2<R>>,
     /// Link (i, j), coordinate c at (i·n + j)·2 + c; the diagonal is never touched.
     pub links: Vec<M>,
+    /// What a user scheme's program predicts in (`Memory::predict_all`).
+    batch: <M as Memory<R, R>>::Batch,
     /// The robots' neighbors and selection margins of the last step.
     pub neighbors: Vec<Neighbors>,
     pub margins: Vec<R>,
@@ -179,6 +181,7 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
         LossyState {
             pos: pos0.to_vec(),
             links: vec![M::start(R::zero(), k); n * n * 2],
+            batch: Default::default(),
             neighbors: vec![None; n],
             margins: vec![R::infinity(); n],
             lost_run: vec![0; n * n],
@@ -202,6 +205,7 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
         let mut err = R::zero();
         let (mut lost_count, mut drawn) = (0u32, 0u32);
         let mut finite = true;
+        <M as Memory<R, R>>::predict_all(&mut self.links, &mut self.batch, cell.scheme, k);
         for i in 0..n {
             if draws {
                 for (g, w) in self.words.chunks_exact_mut(4).enumerate() {

@@ -11,6 +11,7 @@
 
 use crate::model::num::Num;
 use crate::model::params::Consts;
+use crate::model::program::eval::{Registers, CHUNK};
 use crate::model::real::Real;
 use crate::model::scheme::{predict_history, with_memory, Scheme};
 
@@ -87,6 +88,13 @@ pub trait Memory<R: Real, T: Num<R>>: Copy + Send + Sync {
     /// Floats of this memory in the GPU engine's layout (the history's length is implied by
     /// the step there: min(s, 4)).
     const WORDS: usize;
+    /// What `predict_all` works in, kept by the engine from step to step.
+    type Batch: Default + Send + Clone;
+    /// Before a step of `links`: a user scheme's program predicts for all of them at once
+    /// (its code is decoded once per chunk of links, not per link); the others predict in
+    /// `step`.
+    #[inline(always)]
+    fn predict_all(_links: &mut [Self], _batch: &mut Self::Batch, _scheme: Scheme, _k: &Consts<R>) {}
     /// The first sample (step 0, when every packet arrives, or back in range).
     fn start(x: T, k: &Consts<R>) -> Self;
     /// One step: `seen` where the packet arrived, a loss elsewhere. Returns the belief: what
@@ -136,6 +144,7 @@ impl<T: Copy, const S: u8> History<T, S> {
 
 impl<R: Real, T: Num<R> + Send + Sync, const S: u8> Memory<R, T> for History<T, S> {
     const WORDS: usize = 4;
+    type Batch = ();
 
     #[inline(always)]
     fn start(x: T, _k: &Consts<R>) -> Self {
@@ -147,7 +156,7 @@ impl<R: Real, T: Num<R> + Send + Sync, const S: u8> Memory<R, T> for History<T, 
     fn step(&mut self, seen: T, arrived: T::Mask, k: &Consts<R>) -> T {
         let scheme = Scheme::from_code(S);
         // A scheme that needs more samples than the memory holds returns the last value.
-        let enough = T::c(scheme.needs() as f64).le(self.len);
+        let enough = T::c(Scheme::Builtin(scheme).needs() as f64).le(self.len);
         let estimate = T::select(enough, predict_history(scheme, &self.h, T::splat(k.eps)), self.h[3]);
         let x = T::select(arrived, seen, estimate);
         self.push(x);
@@ -172,6 +181,67 @@ impl<R: Real, T: Num<R> + Send + Sync, const S: u8> Memory<R, T> for History<T, 
 
     fn samples(&self) -> T {
         self.len
+    }
+}
+
+/// A user scheme's memory: a history, and what `predict_all` made of it for the coming step
+/// (the program's value, or the last value where it holds).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Programmed<T> {
+    pub history: History<T, { crate::model::scheme::USER_CODE }>,
+    pub estimate: T,
+}
+
+impl<R: Real, T: Num<R> + Send + Sync> Memory<R, T> for Programmed<T> {
+    const WORDS: usize = 4;
+    type Batch = Registers<T, T::Mask>;
+
+    /// The program on every link's history, a chunk at a time. As for the built-ins, a value
+    /// that is not finite, or a history with fewer samples than the program reads, holds.
+    #[inline(always)]
+    fn predict_all(links: &mut [Self], regs: &mut Self::Batch, scheme: Scheme, k: &Consts<R>) {
+        let program = scheme.program().expect("a user scheme's memory runs its program");
+        let needs = T::c(program.needs as f64);
+        for chunk in links.chunks_mut(CHUNK) {
+            let out = program.code.run(regs, chunk.len(), |s, v| chunk[v].history.h[s], k);
+            for (m, &p) in chunk.iter_mut().zip(out) {
+                let last = m.history.h[3];
+                m.estimate = T::select(needs.le(m.history.len), finite_or_hold(p, last), last);
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn start(x: T, k: &Consts<R>) -> Self {
+        Programmed { history: Memory::<R, T>::start(x, k), estimate: x }
+    }
+
+    #[inline(always)]
+    fn step(&mut self, seen: T, arrived: T::Mask, _k: &Consts<R>) -> T {
+        let x = T::select(arrived, seen, self.estimate);
+        self.history.push(x);
+        x
+    }
+
+    #[inline(always)]
+    fn hold(&mut self) -> T {
+        Memory::<R, T>::hold(&mut self.history)
+    }
+
+    #[inline(always)]
+    fn select(m: T::Mask, a: Self, b: Self) -> Self {
+        Programmed {
+            history: Memory::<R, T>::select(m, a.history, b.history),
+            estimate: T::select(m, a.estimate, b.estimate),
+        }
+    }
+
+    fn to_words(&self, out: &mut [T]) {
+        Memory::<R, T>::to_words(&self.history, out)
+    }
+
+    fn samples(&self) -> T {
+        self.history.len
     }
 }
 
@@ -347,6 +417,7 @@ macro_rules! filter_memory {
             $crate::model::conceal::Memory<R, T> for $crate::model::conceal::$t<T>
         {
             const WORDS: usize = <Self as $crate::model::conceal::Filter<R, T>>::WORDS;
+            type Batch = ();
             #[inline(always)]
             fn start(x: T, k: &$crate::model::params::Consts<R>) -> Self {
                 <Self as $crate::model::conceal::Filter<R, T>>::first(x, k)
@@ -375,13 +446,17 @@ pub(crate) use filter_memory;
 /// The scheme's next value after `samples` (oldest first): the first starts the memory, each
 /// later one arrives, then one packet is lost. This is `swarmplc predict`.
 pub fn predict_after<R: Real>(scheme: Scheme, samples: &[R], k: &Consts<R>) -> R {
-    fn run<R: Real, M: LinkMemory<R>>(samples: &[R], k: &Consts<R>) -> R {
-        let mut m = M::start(samples[0], k);
-        for &x in &samples[1..] {
-            m.advance(Some(x), k);
+    fn run<R: Real, M: LinkMemory<R>>(scheme: Scheme, samples: &[R], k: &Consts<R>) -> R {
+        let (mut m, mut batch) = (M::start(samples[0], k), M::Batch::default());
+        for x in samples[1..].iter().map(|&x| Some(x)).chain([None]) {
+            M::predict_all(std::slice::from_mut(&mut m), &mut batch, scheme, k);
+            let belief = m.advance(x, k);
+            if x.is_none() {
+                return belief;
+            }
         }
-        m.advance(None, k)
+        unreachable!("the last step is the loss")
     }
     assert!(!samples.is_empty(), "predict_after needs a sample");
-    with_memory!(scheme, R, run::<R>(samples, k))
+    with_memory!(scheme, R, run::<R>(scheme, samples, k))
 }

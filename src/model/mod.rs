@@ -5,7 +5,7 @@
 //! |---|---|
 //! | §1 parameters | [`params`] |
 //! | §2 one step | [`step`] (geometry, metrics), mirrored by `shaders/step.wgsl` |
-//! | §3 schemes | [`scheme`] (the registry), [`conceal`] (functions, memories), mirrored by `shaders/conceal.wgsl` |
+//! | §3 schemes | [`scheme`] (the registry), [`conceal`] (functions, memories), mirrored by `shaders/conceal.wgsl`; the user's own in [`program`] |
 //! | §4 randomness | [`rng`] (mirrored by `shaders/rng.wgsl`), [`start`] (initial positions), [`channel`] (which packets a link loses) |
 //! | §5 what a trial reports | [`outcome`] |
 //! | §6 divergence | [`diverge`] (mirrored by the reduction of `shaders/swarm.wgsl`) |
@@ -20,6 +20,7 @@ pub mod num;
 pub mod outcome;
 pub mod params;
 pub mod plan;
+pub mod program;
 pub mod real;
 pub mod rng;
 pub mod scheme;

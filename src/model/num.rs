@@ -11,7 +11,7 @@ pub trait Num<R: Real>:
     Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> + Neg<Output = Self>
 {
     /// Per value: a condition.
-    type Mask: Copy + BitAnd<Output = Self::Mask> + BitOr<Output = Self::Mask> + Not<Output = Self::Mask>;
+    type Mask: Copy + Send + Sync + BitAnd<Output = Self::Mask> + BitOr<Output = Self::Mask> + Not<Output = Self::Mask>;
     /// Per value: a robot index.
     type Index: Copy;
 
@@ -21,6 +21,9 @@ pub trait Num<R: Real>:
 
     fn sqrt(self) -> Self;
     fn abs(self) -> Self;
+    /// e^x and ln x, as the platform's libm computes them (for user schemes only).
+    fn exp(self) -> Self;
+    fn ln(self) -> Self;
     /// R::min and R::max: a NaN loses to a number.
     fn min(self, o: Self) -> Self;
     fn max(self, o: Self) -> Self;
@@ -70,6 +73,14 @@ impl<R: Real> Num<R> for R {
     #[inline(always)]
     fn abs(self) -> Self {
         Float::abs(self)
+    }
+    #[inline(always)]
+    fn exp(self) -> Self {
+        Float::exp(self)
+    }
+    #[inline(always)]
+    fn ln(self) -> Self {
+        Float::ln(self)
     }
     #[inline(always)]
     fn min(self, o: Self) -> Self {

@@ -99,6 +99,8 @@ pub const CONVERGED_PER_SPACING: f64 = 0.05;
 pub struct Consts<R> {
     pub spacing: R,
     pub eps: R,
+    /// T, the step (s): a user scheme's `dt`.
+    pub dt: R,
     /// 1 − e^(−aT): the radial (distance) gain of one step.
     pub gain_radial: R,
     /// 1 − e^(−kT): the tangential (angle) gain of one step.
@@ -127,6 +129,7 @@ impl<R: Real> Consts<R> {
         Consts {
             spacing: R::c(p.spacing),
             eps: R::c(EPS_PER_SPACING * p.spacing),
+            dt: R::c(p.dt),
             gain_radial: R::c(-(-p.gain_distance * p.dt).exp_m1()),
             gain_tangential: R::c(-(-p.gain_angle * p.dt).exp_m1()),
             apex: R::c(0.75f64.sqrt() * p.spacing),

@@ -7,12 +7,19 @@
 //! words, [`predict_history`] and the filter switches in both languages (the WGSL ones by
 //! [`crate::engine::gpu::shader`]), the filters' [`Memory`](crate::model::conceal::Memory), and `with_memory!`, which runs a generic
 //! function monomorphised for the scheme's memory.
+//!
+//! A [`Scheme`] is one of these or a [`UserScheme`], a program of the experiment file's
+//! (`crate::model::program`). A user scheme is defined once per process for its name, program
+//! and look (`UserScheme::define`) and lives as long as the process, so that a `Scheme` stays
+//! a small copyable value everywhere a scheme name goes.
 
 use crate::model::conceal::{ee, eee, eeef, eef, filter_memory, linear, zoh, LinkMemory};
 use crate::model::num::Num;
+use crate::model::program::Program;
 use crate::model::real::Real;
 use std::fmt;
 use std::str::FromStr;
+use std::sync::Mutex;
 
 /// `$d` is a `$` token, so that this macro can define `with_memory!` (stable macro_rules cannot
 /// escape `$` otherwise).
@@ -24,71 +31,68 @@ macro_rules! schemes {
         filters { $( $(#[$fdoc:meta])* $fv:ident = $fc:literal, $fname:literal, $filter:ident,
                      style $fstyle:expr, wgsl $fwgsl:literal; )* }
     ) => {
+        /// The schemes built in.
         #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
         #[repr(u8)]
-        pub enum Scheme {
+        pub enum Builtin {
             $( $(#[$hdoc])* $hv = $hc, )*
             $( $(#[$fdoc])* $fv = $fc, )*
         }
 
+        #[allow(non_upper_case_globals)]
         impl Scheme {
-            /// Every scheme, in code order.
-            pub const ALL: [Scheme; [$($hc,)* $($fc,)*].len()] = [$(Scheme::$hv,)* $(Scheme::$fv,)*];
+            $( $(#[$hdoc])* pub const $hv: Scheme = Scheme::Builtin(Builtin::$hv); )*
+            $( $(#[$fdoc])* pub const $fv: Scheme = Scheme::Builtin(Builtin::$fv); )*
+        }
+
+        impl Builtin {
+            /// Every built-in scheme, in code order.
+            pub const ALL: [Builtin; [$($hc,)* $($fc,)*].len()] = [$(Builtin::$hv,)* $(Builtin::$fv,)*];
 
             pub fn name(self) -> &'static str {
                 match self {
-                    $(Scheme::$hv => $hname,)*
-                    $(Scheme::$fv => $fname,)*
+                    $(Builtin::$hv => $hname,)*
+                    $(Builtin::$fv => $fname,)*
                 }
             }
 
-            /// Samples the scheme needs to extrapolate (fewer: hold). A filter starts from one.
-            pub fn needs(self) -> usize {
+            fn needs(self) -> usize {
                 match self {
-                    $(Scheme::$hv => $needs,)*
-                    $(Scheme::$fv => 1,)*
+                    $(Builtin::$hv => $needs,)*
+                    $(Builtin::$fv => 1,)*
                 }
             }
 
-            /// Its colour, line pattern and marker in every figure.
-            pub fn style(self) -> Style {
+            fn style(self) -> Style {
                 match self {
-                    $(Scheme::$hv => $hstyle,)*
-                    $(Scheme::$fv => $fstyle,)*
+                    $(Builtin::$hv => $hstyle,)*
+                    $(Builtin::$fv => $fstyle,)*
                 }
             }
 
-            /// The WGSL expression of a history scheme's prediction from `h` and `eps` (None for
-            /// a filter, which keeps its own state).
-            pub fn wgsl_prediction(self) -> Option<&'static str> {
+            fn wgsl_prediction(self) -> Option<&'static str> {
                 match self {
-                    $(Scheme::$hv => Some($wgsl),)*
-                    $(Scheme::$fv => None,)*
+                    $(Builtin::$hv => Some($wgsl),)*
+                    $(Builtin::$fv => None,)*
                 }
             }
 
-            /// The prefix of a filter's WGSL functions (None for a history scheme).
-            pub fn wgsl_filter(self) -> Option<&'static str> {
+            fn wgsl_filter(self) -> Option<&'static str> {
                 match self {
-                    $(Scheme::$hv => None,)*
-                    $(Scheme::$fv => Some($fwgsl),)*
+                    $(Builtin::$hv => None,)*
+                    $(Builtin::$fv => Some($fwgsl),)*
                 }
-            }
-
-            /// Whether the scheme keeps its own state (a Kalman-type filter) rather than a history.
-            pub fn is_filter(self) -> bool {
-                self.wgsl_filter().is_some()
             }
         }
 
         $(filter_memory!($filter);)*
 
-        /// The prediction of a history scheme from a full enough h (oldest first).
+        /// The prediction of a built-in history scheme from a full enough h (oldest first).
         #[inline(always)]
-        pub fn predict_history<R: Real, T: Num<R>>(scheme: Scheme, h: &[T; 4], eps: T) -> T {
+        pub fn predict_history<R: Real, T: Num<R>>(scheme: Builtin, h: &[T; 4], eps: T) -> T {
             match scheme {
-                $(Scheme::$hv => ($predict)(h, eps),)*
-                $(Scheme::$fv => unreachable!("{} keeps its own state", $fname),)*
+                $(Builtin::$hv => ($predict)(h, eps),)*
+                $(Builtin::$fv => unreachable!("{} keeps its own state", $fname),)*
             }
         }
 
@@ -97,11 +101,12 @@ macro_rules! schemes {
         /// inner loop has no dispatch.
         macro_rules! with_memory {
             ($d scheme:expr, $d t:ty, $d f:ident :: < $d ($d g:tt),* > ($d ($d arg:expr),* $d (,)?)) => {{
-                use $d crate::model::conceal::{Ekf, History, KfCv};
-                use $d crate::model::scheme::Scheme;
+                use $d crate::model::conceal::{Ekf, History, KfCv, Programmed};
+                use $d crate::model::scheme::{Builtin, Scheme};
                 match $d scheme {
-                    $(Scheme::$hv => $d f::<$d ($d g,)* History<$d t, { Scheme::$hv as u8 }>>($d ($d arg),*),)*
-                    $(Scheme::$fv => $d f::<$d ($d g,)* $filter<$d t>>($d ($d arg),*),)*
+                    $(Scheme::Builtin(Builtin::$hv) => $d f::<$d ($d g,)* History<$d t, { Builtin::$hv as u8 }>>($d ($d arg),*),)*
+                    $(Scheme::Builtin(Builtin::$fv) => $d f::<$d ($d g,)* $filter<$d t>>($d ($d arg),*),)*
+                    Scheme::User(_) => $d f::<$d ($d g,)* Programmed<$d t>>($d ($d arg),*),
                 }
             }};
         }
@@ -176,15 +181,139 @@ const fn look(rgb: [u8; 3], dash: Dash, marker: Marker) -> Style {
 use Dash::*;
 use Marker::*;
 
+/// A concealment scheme: built in, or a program of the experiment's.
+#[derive(Clone, Copy)]
+pub enum Scheme {
+    Builtin(Builtin),
+    User(&'static UserScheme),
+}
+
+/// A scheme of the experiment file's: `[scheme.NAME]` with `needs` and `predict`.
+#[derive(Debug)]
+pub struct UserScheme {
+    pub name: String,
+    pub program: Program,
+    /// Its place among the experiment's own schemes: its look in the figures.
+    pub look: usize,
+    /// The order of definition in this process: what a `Scheme` compares by.
+    id: usize,
+}
+
+/// The user schemes defined in this process, oldest first.
+static DEFINED: Mutex<Vec<&'static UserScheme>> = Mutex::new(Vec::new());
+
+impl UserScheme {
+    /// The scheme `name` computing `program` with the look `look`: the one defined before with
+    /// all three the same, else a new one (never freed: a process defines a handful).
+    pub fn define(name: &str, program: Program, look: usize) -> Scheme {
+        let mut all = DEFINED.lock().unwrap_or_else(|e| e.into_inner());
+        let same = |u: &&&UserScheme| u.name == name && u.program == program && u.look == look;
+        if let Some(u) = all.iter().find(same) {
+            return Scheme::User(u);
+        }
+        let u: &'static UserScheme =
+            Box::leak(Box::new(UserScheme { name: name.to_string(), program, look, id: all.len() }));
+        all.push(u);
+        Scheme::User(u)
+    }
+
+    /// The scheme of this name defined last (what a table's scheme column names).
+    fn named(name: &str) -> Option<Scheme> {
+        let all = DEFINED.lock().unwrap_or_else(|e| e.into_inner());
+        all.iter().rev().find(|u| u.name == name).map(|u| Scheme::User(u))
+    }
+}
+
+// Looks of user schemes: the palette's remaining colours with line patterns and markers the
+// built-ins do not pair them with.
+const USER_LOOKS: [Style; 6] = [
+    look([120, 120, 120], Dashed, Star),
+    look([0, 90, 50], Dotted, Circle),
+    look([160, 30, 90], Solid, Plus),
+    look([60, 60, 160], Dashed, TriangleDown),
+    look([150, 80, 20], Dotted, Square),
+    look([90, 150, 150], Solid, Cross),
+];
+
+/// The code every user scheme has in the shaders (one program per scheme: no two meet).
+pub const USER_CODE: u8 = Builtin::ALL.len() as u8;
+
 impl Scheme {
-    /// The scheme a code stands for (the const parameter of `History`).
-    pub fn from_code(code: u8) -> Scheme {
-        Scheme::ALL[code as usize]
+    /// Every built-in scheme, in code order.
+    pub const ALL: [Scheme; Builtin::ALL.len()] = {
+        let mut all = [Scheme::Zoh; Builtin::ALL.len()];
+        let mut i = 0;
+        while i < all.len() {
+            all[i] = Scheme::Builtin(Builtin::ALL[i]);
+            i += 1;
+        }
+        all
+    };
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Scheme::Builtin(b) => b.name(),
+            Scheme::User(u) => &u.name,
+        }
+    }
+
+    /// Samples the scheme needs to extrapolate (fewer: hold). A filter starts from one.
+    pub fn needs(self) -> usize {
+        match self {
+            Scheme::Builtin(b) => b.needs(),
+            Scheme::User(u) => u.program.needs,
+        }
+    }
+
+    /// Its colour, line pattern and marker in every figure.
+    pub fn style(self) -> Style {
+        match self {
+            Scheme::Builtin(b) => b.style(),
+            Scheme::User(u) => USER_LOOKS[u.look % USER_LOOKS.len()],
+        }
+    }
+
+    /// The WGSL expression of a history scheme's prediction from `h` and `eps` (None for a
+    /// filter, which keeps its own state); a user scheme's calls the header's `user_program`.
+    pub fn wgsl_prediction(self) -> Option<&'static str> {
+        match self {
+            Scheme::Builtin(b) => b.wgsl_prediction(),
+            Scheme::User(_) => Some("finite_or_hold(user_program(h, eps), h[3])"),
+        }
+    }
+
+    /// The prefix of a filter's WGSL functions (None for a history scheme).
+    pub fn wgsl_filter(self) -> Option<&'static str> {
+        match self {
+            Scheme::Builtin(b) => b.wgsl_filter(),
+            Scheme::User(_) => None,
+        }
+    }
+
+    /// Whether the scheme keeps its own state (a Kalman-type filter) rather than a history.
+    pub fn is_filter(self) -> bool {
+        self.wgsl_filter().is_some()
+    }
+
+    /// The program of a user scheme.
+    pub fn program(self) -> Option<&'static Program> {
+        match self {
+            Scheme::Builtin(_) => None,
+            Scheme::User(u) => Some(&u.program),
+        }
+    }
+
+    /// The built-in scheme a code stands for (the const parameter of `History`).
+    pub fn from_code(code: u8) -> Builtin {
+        Builtin::ALL[code as usize]
     }
 
     /// The number the shaders know the scheme by.
     pub fn code(self) -> u8 {
-        self as u8
+        match self {
+            Scheme::Builtin(b) => b as u8,
+            Scheme::User(_) => USER_CODE,
+        }
     }
 
     /// Floats of one link coordinate's memory (`LinkMemory::WORDS` of its type).
@@ -200,14 +329,60 @@ impl Scheme {
         Scheme::ALL.iter().map(|s| s.memory_words()).max().unwrap_or(0)
     }
 
+    /// The built-in schemes' names.
     pub fn names() -> String {
         Scheme::ALL.map(Scheme::name).join(", ")
     }
+
+    /// What tells schemes apart: a built-in's code, or a user scheme's definition.
+    fn identity(self) -> (usize, usize) {
+        match self {
+            Scheme::Builtin(b) => (b as usize, 0),
+            Scheme::User(u) => (USER_CODE as usize, u.id),
+        }
+    }
 }
 
-impl clap::ValueEnum for Scheme {
+impl PartialEq for Scheme {
+    fn eq(&self, o: &Self) -> bool {
+        self.identity() == o.identity()
+    }
+}
+
+impl Eq for Scheme {}
+
+impl std::hash::Hash for Scheme {
+    fn hash<H: std::hash::Hasher>(&self, h: &mut H) {
+        self.identity().hash(h)
+    }
+}
+
+impl PartialOrd for Scheme {
+    fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(o))
+    }
+}
+
+/// Built-ins in code order, then user schemes by name (then definition).
+impl Ord for Scheme {
+    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+        let key = |s: &Scheme| (s.identity().0, matches!(s, Scheme::User(_)).then(|| s.name()), s.identity().1);
+        key(self).cmp(&key(o))
+    }
+}
+
+impl fmt::Debug for Scheme {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Scheme::Builtin(b) => write!(f, "{b:?}"),
+            Scheme::User(u) => write!(f, "User({:?})", u.name),
+        }
+    }
+}
+
+impl clap::ValueEnum for Builtin {
     fn value_variants<'a>() -> &'a [Self] {
-        &Scheme::ALL
+        &Builtin::ALL
     }
     fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
         Some(clap::builder::PossibleValue::new(self.name()))
@@ -220,12 +395,14 @@ impl fmt::Display for Scheme {
     }
 }
 
+/// A built-in scheme's name, or the name of the user scheme defined last under it.
 impl FromStr for Scheme {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
         Scheme::ALL
             .into_iter()
             .find(|x| x.name() == s)
+            .or_else(|| UserScheme::named(s))
             .ok_or_else(|| format!("unknown scheme \"{s}\"; allowed: {}", Scheme::names()))
     }
 }

@@ -40,10 +40,13 @@ pub enum Question {
     Faster,
     Loss,
     Cost,
+    /// Where the experiment defines schemes of its own: each against every other.
+    Yours,
 }
 
 impl Question {
-    pub const ALL: [Question; 4] = [Question::Closer, Question::Faster, Question::Loss, Question::Cost];
+    pub const ALL: [Question; 5] =
+        [Question::Closer, Question::Faster, Question::Loss, Question::Cost, Question::Yours];
 
     pub fn words(self) -> &'static str {
         match self {
@@ -51,6 +54,7 @@ impl Question {
             Question::Faster => "Which scheme lets the swarm form its lattice sooner?",
             Question::Loss => "Does more loss hurt every scheme?",
             Question::Cost => "What does a scheme cost?",
+            Question::Yours => "How does a scheme of the experiment's own compare with every other?",
         }
     }
 }
@@ -199,7 +203,6 @@ fn percent(x: Option<f64>) -> String {
 /// Rows of the paper-vs-measured table that the experiment's cells allow; the cost claim from
 /// `cost` where `bench --schemes --accuracy` measured it into the folder.
 pub fn claims(exp: &Experiment, layout: &Layout, stats: &Stats, cost: Option<&[SchemeCost]>) -> Vec<Claim> {
-    use Scheme::{Ee, Eee, Eeef, Eef, Ekf};
     let col = |g: usize, s: Scheme| {
         exp.schemes
             .iter()
@@ -217,8 +220,8 @@ pub fn claims(exp: &Experiment, layout: &Layout, stats: &Stats, cost: Option<&[S
         for faster in [false, true] {
             let values = |c: &Column, steps: usize| if faster { converge_ranked(c, steps) } else { c.l_mean.clone() };
             let mut data = Vec::new();
-            for better in [Eef, Eeef] {
-                for worse in [Ee, Eee, Ekf] {
+            for better in [Scheme::Eef, Scheme::Eeef] {
+                for worse in [Scheme::Ee, Scheme::Eee, Scheme::Ekf] {
                     if let (Some((a, sa)), Some((b, sb))) = (col(g, better), col(g, worse)) {
                         data.push(((better, worse, a, b, sa), values(a, sa), values(b, sb)));
                     }
@@ -286,9 +289,11 @@ pub fn claims(exp: &Experiment, layout: &Layout, stats: &Stats, cost: Option<&[S
     {
         for p in 0..exp.points.len() {
             let (g_lo, g_hi) = (layout.group(p, lo), layout.group(p, hi));
+            // The paper's claim is about the built-in schemes; a user scheme has its own below.
             let tests = exp
                 .schemes
                 .iter()
+                .filter(|s| s.program().is_none())
                 .filter_map(|&s| {
                     Some(Test { label: s, a: &col(g_lo, s)?.0.l_mean[..], b: &col(g_hi, s)?.0.l_mean[..] })
                 })
@@ -346,6 +351,71 @@ pub fn claims(exp: &Experiment, layout: &Layout, stats: &Stats, cost: Option<&[S
         }
     }
     out.push(cost_claim(layout, cost));
+    out.extend(yours(exp, layout, &col));
+    out
+}
+
+/// Each user scheme against every other scheme of the experiment, per point and α, on
+/// l_mean: one family of paired comparisons (A = the user scheme), Holm-adjusted within it.
+fn yours<'a>(
+    exp: &Experiment,
+    layout: &Layout,
+    col: &dyn Fn(usize, Scheme) -> Option<(&'a Column, usize)>,
+) -> Vec<Claim> {
+    let mut out = Vec::new();
+    for &u in exp.schemes.iter().filter(|s| s.program().is_some()) {
+        for (g, group) in layout.groups.iter().enumerate() {
+            let Some((cu, _)) = col(g, u) else { continue };
+            let tests = exp
+                .schemes
+                .iter()
+                .filter(|&&s| s != u)
+                .filter_map(|&s| Some(Test { label: s, a: &cu.l_mean[..], b: &col(g, s)?.0.l_mean[..] }))
+                .collect();
+            let results = family(tests);
+            let m = results.len();
+            let claim = format!("{u} against every other scheme ({})", group.words());
+            let verdicts: Vec<Verdict> = results.iter().map(|(_, s, h)| verdict(s.test, *h)).collect();
+            let named = |want: Verdict| {
+                let v: Vec<&str> =
+                    results.iter().zip(&verdicts).filter(|(_, &v)| v == want).map(|(r, _)| r.0.name()).collect();
+                if v.is_empty() {
+                    "none".to_string()
+                } else {
+                    v.join(", ")
+                }
+            };
+            let rows = results
+                .iter()
+                .zip(&verdicts)
+                .map(|((s, st, h), &v)| {
+                    RowOf {
+                        claim: &claim,
+                        point: layout.point_of(g),
+                        group,
+                        alpha: Some(group.alpha),
+                        metric: "l_mean",
+                        a: u.name().into(),
+                        b: s.name().into(),
+                    }
+                    .row(st, *h, v)
+                })
+                .collect();
+            out.push(Claim {
+                question: Question::Yours,
+                claim,
+                measured: format!(
+                    "{u} keeps the swarm significantly closer to its lossless twin than {}; farther than {}; no significant difference from {}",
+                    named(Verdict::Supported),
+                    named(Verdict::Contradicted),
+                    named(Verdict::NoDifference)
+                ),
+                statistic: format!("paired Wilcoxon signed-rank on l_mean per pair, Holm over the {m} comparisons"),
+                verdict: Verdict::Descriptive,
+                rows,
+            });
+        }
+    }
     out
 }
 

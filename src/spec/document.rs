@@ -151,6 +151,9 @@ pub fn to_toml(exp: &Experiment) -> String {
     doc.insert("trials".into(), Value::Integer(exp.trials as i64));
     doc.insert("seed".into(), Value::Integer(exp.seed as i64));
     doc.insert("schemes".into(), Value::Array(exp.schemes.iter().map(|x| s(x.name())).collect()));
+    if !exp.definitions.is_empty() {
+        doc.insert("scheme".into(), Value::Table(crate::spec::schemes::to_toml(&exp.definitions)));
+    }
     doc.insert("backend".into(), s(exp.backend.name()));
     doc.insert("precision".into(), s(exp.precision.name()));
     if let Some(out) = &exp.out {

@@ -5,6 +5,7 @@
 pub mod check;
 pub mod document;
 pub mod report;
+pub mod schemes;
 pub mod sweep;
 
 use crate::engine::Backend;
@@ -36,6 +37,16 @@ pub struct Experiment {
     pub description: String,
     pub trials: u64,
     pub seed: u64,
+    /// The file's own schemes (`[scheme.NAME]`), in its order, listed in `schemes` or not.
+    /// Before `schemes`: reading them back defines them, so that the names after resolve.
+    #[serde(
+        default,
+        skip_serializing_if = "Vec::is_empty",
+        serialize_with = "schemes::serialize",
+        deserialize_with = "schemes::deserialize",
+        rename = "scheme"
+    )]
+    pub definitions: Vec<Scheme>,
     #[serde(serialize_with = "scheme_names", deserialize_with = "scheme_parse")]
     pub schemes: Vec<Scheme>,
     /// The channel and swarm as the file gives them, before any sweep.
@@ -71,6 +82,8 @@ struct FileSpec {
     trials: Option<i64>,
     seed: Option<i64>,
     schemes: Option<Vec<String>>,
+    #[serde(default)]
+    scheme: Option<toml::Table>,
     backend: Option<Backend>,
     precision: Option<Precision>,
     out: Option<PathBuf>,
@@ -130,7 +143,7 @@ fn toml_error(origin: &str, text: Option<&str>, e: toml::de::Error) -> InputErro
 
 /// serde's message in the words of an experiment file: "got a whole number (3), expected a
 /// table", not "invalid type: integer `3`, expected struct FileSwarm".
-fn plain(msg: &str) -> String {
+pub(crate) fn plain(msg: &str) -> String {
     let Some(rest) = msg.strip_prefix("invalid type: ") else {
         return msg.replace("unknown field", "unknown key").replace("unknown variant", "unknown value");
     };
@@ -277,14 +290,21 @@ fn alphas(f: &FileChannel) -> Res<Vec<f64>> {
     Ok(alphas)
 }
 
-fn schemes(names: Option<Vec<String>>) -> Res<Vec<Scheme>> {
-    let Some(names) = names else { return Ok(Scheme::ALL.to_vec()) };
+/// The schemes a file lists (without a list: every built-in, then the file's own).
+fn schemes(names: Option<Vec<String>>, defined: &[Scheme]) -> Res<Vec<Scheme>> {
+    let Some(names) = names else { return Ok(Scheme::ALL.iter().chain(defined).copied().collect()) };
+    let allowed = || Scheme::ALL.iter().chain(defined).map(|s| s.name()).collect::<Vec<_>>().join(", ");
     if names.is_empty() {
-        return Err(InputError::new(format!("schemes = [] is empty: list at least one of {}", Scheme::names())));
+        return Err(InputError::new(format!("schemes = [] is empty: list at least one of {}", allowed())));
     }
     let mut v: Vec<Scheme> = Vec::new();
     for (i, s) in names.iter().enumerate() {
-        let sc: Scheme = s.parse().map_err(|e| InputError::new(format!("schemes[{i}]: {e}")))?;
+        let sc = Scheme::ALL.iter().chain(defined).find(|x| x.name() == s).copied().ok_or_else(|| {
+            InputError::new(format!(
+                "schemes[{i}]: unknown scheme \"{s}\"; allowed: {} (or define it in a [scheme.{s}] table)",
+                allowed()
+            ))
+        })?;
         if v.contains(&sc) {
             return Err(InputError::new(format!("schemes[{i}] = \"{s}\" is listed twice: list each scheme once")));
         }
@@ -312,14 +332,12 @@ fn report_spec(f: &FileReport, schemes: &[Scheme]) -> Res<ReportSpec> {
             return Err(InputError::new(format!("{field} must name two schemes, e.g. [\"ee\", \"eef\"]")));
         };
         let scheme = |n: &String| -> Res<Scheme> {
-            let s: Scheme = n.parse().map_err(|e| InputError::new(format!("{field}: {e}")))?;
-            if !schemes.contains(&s) {
-                return Err(InputError::new(format!(
+            schemes.iter().find(|s| s.name() == n).copied().ok_or_else(|| {
+                InputError::new(format!(
                     "{field}: {n} is not one of the experiment's schemes ({})",
                     schemes.iter().map(|s| s.name()).collect::<Vec<_>>().join(", ")
-                )));
-            }
-            Ok(s)
+                ))
+            })
         };
         let pair = (scheme(a)?, scheme(b)?);
         if pair.0 == pair.1 {
@@ -393,7 +411,8 @@ impl Experiment {
         check_name(&name)?;
         let swarm = swarm_params(&f.swarm)?;
         let alphas = alphas(&f.channel)?;
-        let schemes = schemes(f.schemes)?;
+        let definitions = schemes::definitions(f.scheme.as_ref())?;
+        let schemes = schemes(f.schemes, &definitions)?;
         let channel = channel(&f.channel, &alphas)?;
         let trials = check_trials(f.trials.unwrap_or(1000).into())?;
         let seed = check_seed("seed", f.seed.unwrap_or(2015).into())?;
@@ -418,6 +437,7 @@ impl Experiment {
             description,
             trials,
             seed,
+            definitions,
             schemes,
             channel,
             alphas,
@@ -449,6 +469,18 @@ impl Experiment {
             Some(p) => Experiment::load(p, sets),
             None => Experiment::parse_with(DEFAULT_EXPERIMENT, "default experiment", "default", sets),
         }
+    }
+
+    /// The scheme a command line names: a built-in, or one the file defines.
+    pub fn scheme_named(&self, field: &str, name: &str) -> Res<Scheme> {
+        let known = || Scheme::ALL.iter().chain(&self.definitions);
+        known().find(|s| s.name() == name).copied().ok_or_else(|| {
+            let all: Vec<&str> = known().map(|s| s.name()).collect();
+            InputError::new(format!(
+                "{field}: unknown scheme \"{name}\"; allowed: {} (a scheme of your own: define it in the experiment file's [scheme.{name}])",
+                all.join(", ")
+            ))
+        })
     }
 
     /// Where outputs go unless the command line says otherwise.

@@ -17,7 +17,7 @@ use crate::model::params::{Consts, Frame};
 use crate::model::plan::{Cell, Plan, Point};
 use crate::model::real::Real;
 use crate::model::rng::{self, bits24, loss_words_lanes};
-use crate::model::scheme::Scheme;
+use crate::model::scheme::{Scheme, USER_CODE};
 use crate::model::start::{place, TooDense};
 use crate::model::step::{
     form_err, in_range, l_alpha, received, robot_update, root, vadd, vnorm, vselect, vsub, Beliefs, V2,
@@ -47,7 +47,8 @@ pub struct Scratch<R, const W: usize> {
     words: Vec<[u32; W]>,
     /// The receiving robot's packets of the step.
     inbox: Inbox<R, W>,
-    /// Per scheme code, the link memories of its type (a `Vec<M>`), kept for the next block.
+    /// Per scheme code (every user scheme shares one), the link memories of its type and
+    /// their `Memory::Batch` (a `Links<M>`), kept for the next block.
     links: Vec<Option<Box<dyn Any + Send>>>,
 }
 
@@ -65,7 +66,7 @@ impl<R: Real, const W: usize> Default for Scratch<R, W> {
             chain: Vec::new(),
             words: Vec::new(),
             inbox: Inbox::new(),
-            links: Scheme::ALL.iter().map(|_| None).collect(),
+            links: (0..=USER_CODE).map(|_| None).collect(),
         }
     }
 }
@@ -114,16 +115,19 @@ pub fn plain(p: &Point) -> bool {
     p.swarm.range.is_none() && p.channel.noise == 0.0 && p.swarm.conceal_horizon.is_none()
 }
 
+/// A cell's link memories and what their `predict_all` works in.
+type Links<M, B> = (Vec<M>, B);
+
 /// The link memories of `M` for a run of n robots, every one at its start.
 fn memories<'a, R: Real, const W: usize, M: Memory<R, Lanes<R, W>> + 'static>(
     slot: &'a mut Option<Box<dyn Any + Send>>,
     len: usize,
     k: &Consts<R>,
-) -> &'a mut Vec<M> {
-    let v = slot.get_or_insert_with(|| Box::new(Vec::<M>::new()));
-    let v = v.downcast_mut::<Vec<M>>().expect("one memory type per scheme code");
-    v.clear();
-    v.resize(len, M::start(Lanes::zero(), k));
+) -> &'a mut Links<M, M::Batch> {
+    let v = slot.get_or_insert_with(|| Box::new(Links::<M, M::Batch>::default()));
+    let v = v.downcast_mut::<Links<M, M::Batch>>().expect("one memory type per scheme code");
+    v.0.clear();
+    v.0.resize(len, M::start(Lanes::zero(), k));
     v
 }
 
@@ -140,9 +144,10 @@ pub fn lossy_block<R: Real, const W: usize, const PLAIN: bool, M: Memory<R, Lane
 ) -> [CellRun; W] {
     let n = s.pos0.len();
     let steps = plan.steps(cell);
-    let links = memories::<R, W, M>(&mut s.links[cell.scheme.code() as usize], n * n * 2, k);
+    let (links, batch) = memories::<R, W, M>(&mut s.links[cell.scheme.code() as usize], n * n * 2, k);
     let horizon = plan.point(cell).swarm.conceal_horizon.is_some();
-    let mut conceal = |inbox: &mut Inbox<R, W>| conceal_inbox::<R, W, PLAIN, M>(links, inbox, horizon, k);
+    let mut conceal =
+        |inbox: &mut Inbox<R, W>| conceal_inbox::<R, W, PLAIN, M>(links, batch, cell.scheme, inbox, horizon, k);
     let mut state = State {
         pos: &mut s.pos,
         next: &mut s.next,
@@ -255,11 +260,16 @@ simd_fn! {
     /// or all not (`inbox.first`): it stores only what was seen and lost.
     fn conceal_inbox<R: Real, const W: usize, const PLAIN: bool, M: Memory<R, Lanes<R, W>>>(
         links: &mut [M],
+        batch: &mut M::Batch,
+        scheme: Scheme,
         inbox: &mut Inbox<R, W>,
         horizon: bool,
         k: &Consts<R>,
     ) {
         let n = inbox.n;
+        if !inbox.first {
+            M::predict_all(links, batch, scheme, k);
+        }
         for i in 0..n {
             for j in 0..n {
                 if j == i {

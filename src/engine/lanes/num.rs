@@ -191,6 +191,14 @@ impl<R: Real, const W: usize> Num<R> for Lanes<R, W> {
         Lanes(map(self.0, Float::abs))
     }
     #[inline(always)]
+    fn exp(self) -> Self {
+        Lanes(map(self.0, Float::exp))
+    }
+    #[inline(always)]
+    fn ln(self) -> Self {
+        Lanes(map(self.0, Float::ln))
+    }
+    #[inline(always)]
     fn min(self, o: Self) -> Self {
         Lanes(zip(self.0, o.0, Float::min))
     }
