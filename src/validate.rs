@@ -135,7 +135,14 @@ fn schemes(gpu: &Gpu, plan: &Plan) -> Result<Check> {
     let plan = &plan.at_point(0);
     let k = Consts::<f32>::new(&plan.points[0].swarm);
     let (mut bad, mut worst) = (0usize, 0f64);
-    for s in Scheme::ALL {
+    // The built-ins, and the plan's own schemes.
+    let mut all = Scheme::ALL.to_vec();
+    for c in &plan.cells {
+        if !all.contains(&c.scheme) {
+            all.push(c.scheme);
+        }
+    }
+    for &s in &all {
         let cases: Vec<(Scheme, Vec<f32>)> = histories(s).into_iter().map(|h| (s, h)).collect();
         let got = gpu.predict_after(plan, &cases)?;
         for ((_, h), g) in cases.iter().zip(got) {
@@ -154,7 +161,7 @@ fn schemes(gpu: &Gpu, plan: &Plan) -> Result<Check> {
         detail: format!(
             "{} histories per scheme, {} schemes: {bad} outside 1e-5 relative / 1e-6 absolute (worst at {worst:.3} of the allowance)",
             SCHEME_CASES,
-            Scheme::ALL.len()
+            all.len()
         ),
     })
 }

@@ -159,8 +159,10 @@ pub struct LossyState<R: Real, M: LinkMemory<R>> {
     pub pos: Vec<V2<R>>,
     /// Link (i, j), coordinate c at (i·n + j)·2 + c; the diagonal is never touched.
     pub links: Vec<M>,
-    /// What a user scheme's program predicts in (`Memory::predict_all`).
+    /// What a user scheme's program predicts in (`Memory::predict_all`), and the memories
+    /// it predicts for: every link but the diagonal (i, i), which no robot receives.
     batch: <M as Memory<R, R>>::Batch,
+    off_diagonal: Vec<usize>,
     /// The robots' neighbors and selection margins of the last step.
     pub neighbors: Vec<Neighbors>,
     pub margins: Vec<R>,
@@ -182,6 +184,7 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
             pos: pos0.to_vec(),
             links: vec![M::start(R::zero(), k); n * n * 2],
             batch: Default::default(),
+            off_diagonal: (0..n * n * 2).filter(|m| (m / 2) % (n + 1) != 0).collect(),
             neighbors: vec![None; n],
             margins: vec![R::infinity(); n],
             lost_run: vec![0; n * n],
@@ -205,7 +208,7 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
         let mut err = R::zero();
         let (mut lost_count, mut drawn) = (0u32, 0u32);
         let mut finite = true;
-        <M as Memory<R, R>>::predict_all(&mut self.links, &mut self.batch, cell.scheme, k);
+        <M as Memory<R, R>>::predict_all(&mut self.links, &self.off_diagonal, &mut self.batch, cell.scheme, k);
         for i in 0..n {
             if draws {
                 for (g, w) in self.words.chunks_exact_mut(4).enumerate() {

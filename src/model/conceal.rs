@@ -90,11 +90,11 @@ pub trait Memory<R: Real, T: Num<R>>: Copy + Send + Sync {
     const WORDS: usize;
     /// What `predict_all` works in, kept by the engine from step to step.
     type Batch: Default + Send + Clone;
-    /// Before a step of `links`: a user scheme's program predicts for all of them at once
-    /// (its code is decoded once per chunk of links, not per link); the others predict in
-    /// `step`.
+    /// Before a step of `links`: a user scheme's program predicts for those the step may
+    /// conceal (the indices `wanted`) at once, its code decoded once per chunk of links rather than per
+    /// link; the others predict in `step`.
     #[inline(always)]
-    fn predict_all(_links: &mut [Self], _batch: &mut Self::Batch, _scheme: Scheme, _k: &Consts<R>) {}
+    fn predict_all(_links: &mut [Self], _wanted: &[usize], _batch: &mut Self::Batch, _scheme: Scheme, _k: &Consts<R>) {}
     /// The first sample (step 0, when every packet arrives, or back in range).
     fn start(x: T, k: &Consts<R>) -> Self;
     /// One step: `seen` where the packet arrived, a loss elsewhere. Returns the belief: what
@@ -196,15 +196,17 @@ impl<R: Real, T: Num<R> + Send + Sync> Memory<R, T> for Programmed<T> {
     const WORDS: usize = 4;
     type Batch = Registers<T, T::Mask>;
 
-    /// The program on every link's history, a chunk at a time. As for the built-ins, a value
-    /// that is not finite, or a history with fewer samples than the program reads, holds.
+    /// The program on the wanted links' histories, a chunk at a time. As for the built-ins, a
+    /// value that is not finite, or a history with fewer samples than the program reads,
+    /// holds.
     #[inline(always)]
-    fn predict_all(links: &mut [Self], regs: &mut Self::Batch, scheme: Scheme, k: &Consts<R>) {
+    fn predict_all(links: &mut [Self], wanted: &[usize], regs: &mut Self::Batch, scheme: Scheme, k: &Consts<R>) {
         let program = scheme.program().expect("a user scheme's memory runs its program");
         let needs = T::c(program.needs as f64);
-        for chunk in links.chunks_mut(CHUNK) {
-            let out = program.code.run(regs, chunk.len(), |s, v| chunk[v].history.h[s], k);
-            for (m, &p) in chunk.iter_mut().zip(out) {
+        for chunk in wanted.chunks(CHUNK) {
+            let out = program.code.run(regs, chunk.len(), |v| links[chunk[v]].history.h, k);
+            for (&m, &p) in chunk.iter().zip(out) {
+                let m = &mut links[m];
                 let last = m.history.h[3];
                 m.estimate = T::select(needs.le(m.history.len), finite_or_hold(p, last), last);
             }
@@ -449,7 +451,7 @@ pub fn predict_after<R: Real>(scheme: Scheme, samples: &[R], k: &Consts<R>) -> R
     fn run<R: Real, M: LinkMemory<R>>(scheme: Scheme, samples: &[R], k: &Consts<R>) -> R {
         let (mut m, mut batch) = (M::start(samples[0], k), M::Batch::default());
         for x in samples[1..].iter().map(|&x| Some(x)).chain([None]) {
-            M::predict_all(std::slice::from_mut(&mut m), &mut batch, scheme, k);
+            M::predict_all(std::slice::from_mut(&mut m), &[0], &mut batch, scheme, k);
             let belief = m.advance(x, k);
             if x.is_none() {
                 return belief;

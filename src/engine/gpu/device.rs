@@ -228,8 +228,7 @@ impl Gpu {
         let errors = Arc::new(Mutex::new(Vec::new()));
         let sink = errors.clone();
         device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| sink.lock().unwrap().push(e.to_string())));
-        // The probes live in the program of the smallest swarm.
-        let probes = Shape { robots: 3, trials_per_group: 1, scheme: crate::model::scheme::Scheme::Zoh };
+        let probes = probe_shape(crate::model::scheme::Scheme::Zoh);
         let (layout, layout_group) = swarm_layout(&device);
         let timestamp_period = timestamps.then(|| queue.get_timestamp_period() as f64);
         let gpu = Gpu {
@@ -423,8 +422,14 @@ impl Gpu {
     }
 }
 
+/// The probes live in the program of the smallest swarm; a user scheme's in its own program
+/// (which holds its function).
+pub(super) fn probe_shape(scheme: crate::model::scheme::Scheme) -> Shape {
+    Shape { robots: 3, trials_per_group: 1, scheme }
+}
+
 /// A pipeline of the program compiled for `shape`.
-fn compute_pipeline(
+pub(super) fn compute_pipeline(
     device: &wgpu::Device,
     shape: Shape,
     entry: &str,

@@ -1,7 +1,7 @@
 //! Test entry points: the WGSL generator and schemes on inputs the host chooses, for the
 //! agreement checks of `swarmplc validate`.
 
-use super::device::Gpu;
+use super::device::{compute_pipeline, probe_shape, Gpu};
 use super::run::entry;
 use super::shader::{binding_of, Params};
 use crate::model::plan::Plan;
@@ -18,8 +18,12 @@ impl Gpu {
     }
 
     /// conceal::predict_after of each (scheme, 1..=8 samples) on the GPU, with the model
-    /// constants of `plan`.
+    /// constants of `plan`; the cases name at most one user scheme (its program is compiled
+    /// for the call).
     pub fn predict_after(&self, plan: &Plan, cases: &[(Scheme, Vec<f32>)]) -> Result<Vec<f32>> {
+        let mut users = cases.iter().map(|c| c.0).filter(|s| s.program().is_some());
+        let user = users.next();
+        assert!(users.all(|s| Some(s) == user), "one user scheme per call");
         let mut words = Vec::with_capacity(cases.len() * 10);
         for (s, xs) in cases {
             assert!((1..=8).contains(&xs.len()), "1 to 8 samples per case");
@@ -29,7 +33,8 @@ impl Gpu {
         }
         let mut p = Params::new(plan);
         p.probe_cases = cases.len() as u32;
-        let out = self.probe(&self.conceal, p, &words, cases.len(), 1)?;
+        let user_pipeline = user.map(|u| compute_pipeline(&self.device, probe_shape(u), "conceal_probe", None));
+        let out = self.probe(user_pipeline.as_ref().unwrap_or(&self.conceal), p, &words, cases.len(), 1)?;
         Ok(out.into_iter().map(f32::from_bits).collect())
     }
 

@@ -4,6 +4,7 @@
 use crate::model::channel::{flags, Chain, ChannelModel};
 use crate::model::params::{Consts, Frame};
 use crate::model::plan::Plan;
+use crate::model::program::wgsl::f32_literal;
 use crate::model::program::Program;
 use crate::model::rng;
 use crate::model::scheme::Scheme;
@@ -263,7 +264,7 @@ pub fn header(shape: Shape) -> String {
         let _ = writeln!(h, "const {name}: u32 = {v:#010x}u;");
     }
     // The noise's constants and series (model::rng::noise_pair), as exact f32 bits.
-    let f = |x: f64| hex_f32(x as f32);
+    let f = |x: f64| f32_literal(x as f32);
     for (name, v) in [
         ("SQRT_2", std::f64::consts::SQRT_2),
         ("LN_2", std::f64::consts::LN_2),
@@ -325,14 +326,6 @@ fn channel_code() -> String {
     s += &by_model("chain_loses(state: u32) -> bool", &|c| format!("return {};", losing(c)), "return false;");
     s += &by_model("chain_remembers() -> bool", &|c| format!("return {};", c.remembers()), "return false;");
     s
-}
-
-/// A normal f32 as a WGSL hexadecimal literal: exactly that float, no decimal rounding.
-fn hex_f32(x: f32) -> String {
-    assert!(x.is_normal(), "{x} is not a normal float");
-    let bits = x.to_bits();
-    let sign = if x < 0.0 { "-" } else { "" };
-    format!("{sign}0x1.{:06x}p{}f", (bits & 0x7f_ffff) << 1, ((bits >> 23) & 0xff) as i32 - 127)
 }
 
 /// `mem_is_finite`, every word of a memory written out: llvmpipe counts every loop iteration

@@ -226,6 +226,8 @@ pub struct Inbox<R, const W: usize> {
     present: Vec<Mask<W>>,
     past_horizon: Vec<Mask<W>>,
     belief: Vec<V<R, W>>,
+    /// The link memories a user scheme predicts for (`Memory::predict_all`).
+    wanted: Vec<usize>,
 }
 
 impl<R: Real, const W: usize> Inbox<R, W> {
@@ -239,6 +241,7 @@ impl<R: Real, const W: usize> Inbox<R, W> {
             present: Vec::new(),
             past_horizon: Vec::new(),
             belief: Vec::new(),
+            wanted: Vec::new(),
         }
     }
 
@@ -268,7 +271,14 @@ simd_fn! {
     ) {
         let n = inbox.n;
         if !inbox.first {
-            M::predict_all(links, batch, scheme, k);
+            // The memories of links that lost the packet in some lane (never the diagonal).
+            inbox.wanted.clear();
+            for i in 0..n {
+                for j in (0..n).filter(|&j| j != i && Mask::any(inbox.lost[i * n + j])) {
+                    inbox.wanted.extend([(i * n + j) * 2, (i * n + j) * 2 + 1]);
+                }
+            }
+            M::predict_all(links, &inbox.wanted, batch, scheme, k);
         }
         for i in 0..n {
             for j in 0..n {

@@ -1,39 +1,110 @@
 //! A typed program as register code for the CPU engines: each node an instruction on a
 //! register of numbers or of conditions, registers reused once their value is dead. It runs on
 //! any `Num` (the reference engine's float, the SIMD engine's lanes) over a chunk of link
-//! memories at once: one pass per instruction over the chunk, so the decoding is paid once per
-//! chunk rather than once per link, and nothing is allocated once the registers exist.
+//! memories at once: one tight pass per instruction over the chunk, so the decoding is paid
+//! once per chunk rather than once per link, and nothing is allocated once the registers
+//! exist. A constant operand (a number, `eps`, `dt`, `du`) is folded into its instruction
+//! and a `not` into the comparison it negates: the same operations on the same values, fewer
+//! passes over the registers.
 
 use super::check::{Bin, Cmp, Node, Un};
 use crate::model::num::Num;
 use crate::model::params::Consts;
 use crate::model::real::Real;
 
-/// Link memories run together: the registers of a chunk stay in the first-level cache.
-pub const CHUNK: usize = 64;
+/// Link memories run together (a block of 10 robots: its ~150 lost links in two chunks; a
+/// register of 8 lanes of f32 is 4 KiB).
+pub const CHUNK: usize = 128;
 
-/// One instruction: the node, its operands and its destination being registers (of numbers,
-/// or of conditions for a comparison, `and`, `or`, `not` and a select's first operand).
+/// A number an instruction reads: a register, or a constant of the run.
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct Op {
-    dst: usize,
-    node: Node,
+enum Arg {
+    Reg(usize),
+    Lit(f64),
+    Eps,
+    Dt,
+    Du,
+}
+
+impl Arg {
+    #[inline(always)]
+    fn constant<R: Real, T: Num<R>>(self, k: &Consts<R>) -> Option<T> {
+        match self {
+            Arg::Reg(_) => None,
+            Arg::Lit(x) => Some(T::c(x)),
+            Arg::Eps => Some(T::splat(k.eps)),
+            Arg::Dt => Some(T::splat(k.dt)),
+            Arg::Du => Some(T::splat(k.spacing)),
+        }
+    }
+}
+
+/// One instruction; `dst` is a register of numbers, or of conditions for `Cmp`, `And`, `Or`
+/// and `Not`. A destination is never one of its instruction's operand registers.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Op {
+    /// A number into a register (a constant that is a select's arm or the value).
+    Set {
+        dst: usize,
+        x: Arg,
+    },
+    Un {
+        dst: usize,
+        f: Un,
+        a: usize,
+    },
+    Bin {
+        dst: usize,
+        f: Bin,
+        a: Arg,
+        b: Arg,
+    },
+    /// `a f b`, negated where `not` (a `not` of this comparison alone).
+    Cmp {
+        dst: usize,
+        f: Cmp,
+        a: Arg,
+        b: Arg,
+        not: bool,
+    },
+    And {
+        dst: usize,
+        a: usize,
+        b: usize,
+    },
+    Or {
+        dst: usize,
+        a: usize,
+        b: usize,
+    },
+    Not {
+        dst: usize,
+        a: usize,
+    },
+    Select {
+        dst: usize,
+        m: usize,
+        a: usize,
+        b: usize,
+    },
 }
 
 /// A program compiled for the CPU.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Code {
+    /// The samples read, (history slot, register): loaded in one pass before the ops.
+    samples: Vec<(usize, usize)>,
     ops: Vec<Op>,
     numbers: usize,
     conditions: usize,
     result: usize,
 }
 
-/// The registers of a chunk: register r of item v at r·CHUNK + v.
+/// The registers of a chunk: item v of register r at `numbers[r][v]`.
 #[derive(Clone)]
 pub struct Registers<T, M> {
-    numbers: Vec<T>,
-    conditions: Vec<M>,
+    numbers: Vec<[T; CHUNK]>,
+    conditions: Vec<[M; CHUNK]>,
 }
 
 impl<T, M> Default for Registers<T, M> {
@@ -42,142 +113,269 @@ impl<T, M> Default for Registers<T, M> {
     }
 }
 
+/// Hands out registers of one file; one is free again after its value's last reader.
+#[derive(Default)]
+struct File {
+    free: Vec<usize>,
+    count: usize,
+}
+
+impl File {
+    fn take(&mut self) -> usize {
+        self.free.pop().unwrap_or_else(|| {
+            self.count += 1;
+            self.count - 1
+        })
+    }
+}
+
 impl Code {
-    /// Allocates registers: a value's register is free again after its last reader.
+    /// Lowers the nodes: constants folded into their readers, a `not` that is a comparison's
+    /// only reader folded into it, registers allocated.
     pub fn new(nodes: &[Node]) -> Code {
-        let mut last = vec![0; nodes.len()];
-        for (i, n) in nodes.iter().enumerate() {
+        let result = nodes.len() - 1;
+        let constant = |i: usize| match nodes[i] {
+            Node::Lit(x) => Some(Arg::Lit(x)),
+            Node::Eps => Some(Arg::Eps),
+            Node::Dt => Some(Arg::Dt),
+            Node::Du => Some(Arg::Du),
+            _ => None,
+        };
+        let mut readers = vec![0usize; nodes.len()];
+        for n in nodes {
             for a in n.operands() {
+                readers[a] += 1;
+            }
+        }
+        // A comparison read by one `not` and nothing else is computed negated by it.
+        let folded: Vec<bool> = (0..nodes.len())
+            .map(|i| matches!(nodes[i], Node::Cmp(..)) && readers[i] == 1 && nodes.contains(&Node::Not(i)))
+            .collect();
+        // A constant gets a register only where an instruction other than a `Bin` or `Cmp`
+        // reads it (a select's arm, `-1`), or it is the value.
+        let whole = |i: usize| {
+            i == result
+                || nodes.iter().any(|m| !matches!(m, Node::Bin(..) | Node::Cmp(..)) && m.operands().contains(&i))
+        };
+        let owns = |i: usize| if constant(i).is_some() { whole(i) } else { !folded[i] };
+        // The registers each instruction reads (a folded comparison's operands for its `not`).
+        let reads = |i: usize| -> Vec<usize> {
+            let ops = match nodes[i] {
+                Node::Not(a) if folded[a] => nodes[a].operands(),
+                _ => nodes[i].operands(),
+            };
+            ops.into_iter().filter(|&a| owns(a)).collect()
+        };
+        let mut last = vec![0usize; nodes.len()];
+        for i in (0..nodes.len()).filter(|&i| owns(i)) {
+            for a in reads(i) {
                 last[a] = i;
             }
         }
-        let mut free: [Vec<usize>; 2] = [Vec::new(), Vec::new()];
-        let mut count = [0usize; 2];
-        let mut reg = vec![0usize; nodes.len()];
-        let mut ops = Vec::with_capacity(nodes.len());
-        for (i, n) in nodes.iter().enumerate() {
-            // Operands dying here give their registers back first: an instruction reads an
-            // item's operands before it writes its result.
-            for a in n.operands() {
-                if last[a] == i {
-                    let file = nodes[a].is_condition() as usize;
-                    if !free[file].contains(&reg[a]) {
-                        free[file].push(reg[a]);
-                    }
+        let mut files = [File::default(), File::default()];
+        let mut reg = vec![usize::MAX; nodes.len()];
+        let (mut samples, mut ops) = (Vec::new(), Vec::with_capacity(nodes.len()));
+        for i in (0..nodes.len()).filter(|&i| owns(i)) {
+            let dst = files[nodes[i].is_condition() as usize].take();
+            reg[i] = dst;
+            let arg = |a: usize| constant(a).unwrap_or(Arg::Reg(reg[a]));
+            ops.push(match nodes[i] {
+                Node::Lit(_) | Node::Eps | Node::Dt | Node::Du => Op::Set { dst, x: arg(i) },
+                Node::Sample(slot) => {
+                    // The checker puts the samples first: no register is freed before them.
+                    samples.push((slot, dst));
+                    continue;
+                }
+                Node::Un(f, a) => Op::Un { dst, f, a: reg[a] },
+                Node::Bin(f, a, b) => Op::Bin { dst, f, a: arg(a), b: arg(b) },
+                Node::Cmp(f, a, b) => Op::Cmp { dst, f, a: arg(a), b: arg(b), not: false },
+                Node::Not(c) => match nodes[c] {
+                    Node::Cmp(f, a, b) if folded[c] => Op::Cmp { dst, f, a: arg(a), b: arg(b), not: true },
+                    _ => Op::Not { dst, a: reg[c] },
+                },
+                Node::And(a, b) => Op::And { dst, a: reg[a], b: reg[b] },
+                Node::Or(a, b) => Op::Or { dst, a: reg[a], b: reg[b] },
+                Node::Select(m, a, b) => Op::Select { dst, m: reg[m], a: reg[a], b: reg[b] },
+            });
+            // Operands read for the last time free their registers, after the destination is
+            // taken: a destination is never an operand.
+            for a in reads(i) {
+                let file = &mut files[nodes[a].is_condition() as usize];
+                if last[a] == i && !file.free.contains(&reg[a]) {
+                    file.free.push(reg[a]);
                 }
             }
-            let file = n.is_condition() as usize;
-            reg[i] = free[file].pop().unwrap_or_else(|| {
-                count[file] += 1;
-                count[file] - 1
-            });
-            let r = |a: usize| reg[a];
-            let node = match *n {
-                Node::Un(f, a) => Node::Un(f, r(a)),
-                Node::Not(a) => Node::Not(r(a)),
-                Node::Bin(f, a, b) => Node::Bin(f, r(a), r(b)),
-                Node::Cmp(f, a, b) => Node::Cmp(f, r(a), r(b)),
-                Node::And(a, b) => Node::And(r(a), r(b)),
-                Node::Or(a, b) => Node::Or(r(a), r(b)),
-                Node::Select(c, a, b) => Node::Select(r(c), r(a), r(b)),
-                leaf => leaf,
-            };
-            ops.push(Op { dst: reg[i], node });
         }
-        let result = *reg.last().expect("a program has a value");
-        Code { ops, numbers: count[0], conditions: count[1], result }
+        Code { samples, ops, numbers: files[0].count, conditions: files[1].count, result: reg[result] }
     }
 
-    /// The program's value for items 0..n (n ≤ CHUNK), item v's history slot s being
-    /// `sample(s, v)`: the first n values of the result register.
+    /// The program's value for items 0..n (n ≤ CHUNK), item v's history being `history(v)`:
+    /// the first n values of the result register.
     #[inline(always)]
     pub fn run<'r, R: Real, T: Num<R>>(
         &self,
         regs: &'r mut Registers<T, T::Mask>,
         n: usize,
-        sample: impl Fn(usize, usize) -> T,
+        history: impl Fn(usize) -> [T; 4],
         k: &Consts<R>,
     ) -> &'r [T] {
-        debug_assert!(n <= CHUNK);
-        let (c, zero) = (CHUNK, T::zero());
-        if regs.numbers.len() < self.numbers * c || regs.conditions.len() < self.conditions * c {
-            regs.numbers.resize(self.numbers * c, zero);
-            regs.conditions.resize(self.conditions * c, T::mask(false));
+        assert!(n <= CHUNK);
+        if regs.numbers.len() < self.numbers || regs.conditions.len() < self.conditions {
+            regs.numbers.resize(self.numbers, [T::zero(); CHUNK]);
+            regs.conditions.resize(self.conditions, [T::mask(false); CHUNK]);
         }
         let (x, m) = (&mut regs.numbers, &mut regs.conditions);
+        for v in 0..n {
+            let h = history(v);
+            for &(slot, dst) in &self.samples {
+                x[dst][v] = h[slot];
+            }
+        }
         for op in &self.ops {
-            let d = op.dst * c;
-            match op.node {
-                Node::Lit(v) => x[d..d + n].fill(T::c(v)),
-                Node::Eps => x[d..d + n].fill(T::splat(k.eps)),
-                Node::Dt => x[d..d + n].fill(T::splat(k.dt)),
-                Node::Du => x[d..d + n].fill(T::splat(k.spacing)),
-                Node::Sample(s) => {
-                    for v in 0..n {
-                        x[d + v] = sample(s, v);
-                    }
-                }
-                Node::Un(f, a) => {
-                    let a = a * c;
-                    for v in 0..n {
-                        let y = x[a + v];
-                        x[d + v] = match f {
-                            Un::Neg => -y,
-                            Un::Abs => y.abs(),
-                            Un::Sqrt => y.sqrt(),
-                            Un::Exp => y.exp(),
-                            Un::Ln => y.ln(),
-                        };
-                    }
-                }
-                Node::Bin(f, a, b) => {
-                    let (a, b) = (a * c, b * c);
+            match *op {
+                Op::Set { dst, x: c } => x[dst][..n].fill(c.constant(k).expect("a constant")),
+                Op::Un { dst, f, a } => {
+                    let [o, a] = x.get_disjoint_mut([dst, a]).expect("registers apart");
                     match f {
-                        Bin::Add => each2(x, d, a, b, n, |p, q| p + q),
-                        Bin::Sub => each2(x, d, a, b, n, |p, q| p - q),
-                        Bin::Mul => each2(x, d, a, b, n, |p, q| p * q),
-                        Bin::Div => each2(x, d, a, b, n, |p, q| p / q),
-                        Bin::Min => each2(x, d, a, b, n, |p, q| p.min(q)),
-                        Bin::Max => each2(x, d, a, b, n, |p, q| p.max(q)),
+                        Un::Neg => map1(o, a, n, |y| -y),
+                        Un::Abs => map1(o, a, n, |y| y.abs()),
+                        Un::Sqrt => map1(o, a, n, |y| y.sqrt()),
+                        Un::Exp => map1(o, a, n, |y| y.exp()),
+                        Un::Ln => map1(o, a, n, |y| y.ln()),
                     }
                 }
-                Node::Cmp(f, a, b) => {
-                    let (a, b) = (a * c, b * c);
-                    for v in 0..n {
-                        let (p, q) = (x[a + v], x[b + v]);
-                        m[d + v] = match f {
-                            Cmp::Lt => p.lt(q),
-                            Cmp::Le => p.le(q),
-                            Cmp::Gt => q.lt(p),
-                            Cmp::Ge => q.le(p),
-                            Cmp::Eq => p.eq(q),
-                            Cmp::Ne => !p.eq(q),
-                        };
+                Op::Bin { dst, f, a, b } => match f {
+                    Bin::Add => numbers(x, dst, a, b, n, k, |p, q| p + q),
+                    Bin::Sub => numbers(x, dst, a, b, n, k, |p, q| p - q),
+                    Bin::Mul => numbers(x, dst, a, b, n, k, |p, q| p * q),
+                    Bin::Div => numbers(x, dst, a, b, n, k, |p, q| p / q),
+                    Bin::Min => numbers(x, dst, a, b, n, k, |p, q| p.min(q)),
+                    Bin::Max => numbers(x, dst, a, b, n, k, |p, q| p.max(q)),
+                },
+                Op::Cmp { dst, f, a, b, not } => {
+                    let o = &mut m[dst];
+                    match (f, not) {
+                        (Cmp::Lt, false) => compare(o, x, a, b, n, k, |p, q| p.lt(q)),
+                        (Cmp::Le, false) => compare(o, x, a, b, n, k, |p, q| p.le(q)),
+                        (Cmp::Gt, false) => compare(o, x, a, b, n, k, |p, q| q.lt(p)),
+                        (Cmp::Ge, false) => compare(o, x, a, b, n, k, |p, q| q.le(p)),
+                        (Cmp::Eq, false) => compare(o, x, a, b, n, k, |p, q| p.eq(q)),
+                        (Cmp::Ne, false) => compare(o, x, a, b, n, k, |p, q| !p.eq(q)),
+                        (Cmp::Lt, true) => compare(o, x, a, b, n, k, |p, q| !p.lt(q)),
+                        (Cmp::Le, true) => compare(o, x, a, b, n, k, |p, q| !p.le(q)),
+                        (Cmp::Gt, true) => compare(o, x, a, b, n, k, |p, q| !q.lt(p)),
+                        (Cmp::Ge, true) => compare(o, x, a, b, n, k, |p, q| !q.le(p)),
+                        (Cmp::Eq, true) => compare(o, x, a, b, n, k, |p, q| !p.eq(q)),
+                        (Cmp::Ne, true) => compare(o, x, a, b, n, k, |p, q| p.eq(q)),
                     }
                 }
-                Node::And(a, b) => each2(m, d, a * c, b * c, n, |p, q| p & q),
-                Node::Or(a, b) => each2(m, d, a * c, b * c, n, |p, q| p | q),
-                Node::Not(a) => {
-                    for v in 0..n {
-                        m[d + v] = !m[a * c + v];
-                    }
+                Op::And { dst, a, b } => map2(m, dst, a, b, n, |p, q| p & q),
+                Op::Or { dst, a, b } => map2(m, dst, a, b, n, |p, q| p | q),
+                Op::Not { dst, a } => {
+                    let [o, a] = m.get_disjoint_mut([dst, a]).expect("registers apart");
+                    map1(o, a, n, |p| !p);
                 }
-                Node::Select(w, a, b) => {
-                    let (w, a, b) = (w * c, a * c, b * c);
-                    for v in 0..n {
-                        x[d + v] = T::select(m[w + v], x[a + v], x[b + v]);
+                Op::Select { dst, m: w, a, b } => {
+                    let w = &m[w];
+                    if a == b {
+                        let [o, a] = x.get_disjoint_mut([dst, a]).expect("registers apart");
+                        o[..n].copy_from_slice(&a[..n]);
+                    } else {
+                        let [o, a, b] = x.get_disjoint_mut([dst, a, b]).expect("registers apart");
+                        for (((o, &w), &a), &b) in o[..n].iter_mut().zip(&w[..n]).zip(&a[..n]).zip(&b[..n]) {
+                            *o = T::select(w, a, b);
+                        }
                     }
                 }
             }
         }
-        &regs.numbers[self.result * c..self.result * c + n]
+        &regs.numbers[self.result][..n]
     }
 }
 
-/// `r[d + v] = f(r[a + v], r[b + v])` for v < n.
 #[inline(always)]
-fn each2<T: Copy>(r: &mut [T], d: usize, a: usize, b: usize, n: usize, f: impl Fn(T, T) -> T) {
-    for v in 0..n {
-        r[d + v] = f(r[a + v], r[b + v]);
+fn map1<T: Copy>(o: &mut [T; CHUNK], a: &[T; CHUNK], n: usize, f: impl Fn(T) -> T) {
+    for (o, &a) in o[..n].iter_mut().zip(&a[..n]) {
+        *o = f(a);
+    }
+}
+
+/// `o[v] = f(a[v], b[v])` over one file's registers (a and b may be one register).
+#[inline(always)]
+fn map2<T: Copy>(r: &mut [[T; CHUNK]], dst: usize, a: usize, b: usize, n: usize, f: impl Fn(T, T) -> T) {
+    if a == b {
+        let [o, a] = r.get_disjoint_mut([dst, a]).expect("registers apart");
+        for (o, &a) in o[..n].iter_mut().zip(&a[..n]) {
+            *o = f(a, a);
+        }
+    } else {
+        let [o, a, b] = r.get_disjoint_mut([dst, a, b]).expect("registers apart");
+        for ((o, &a), &b) in o[..n].iter_mut().zip(&a[..n]).zip(&b[..n]) {
+            *o = f(a, b);
+        }
+    }
+}
+
+/// A number instruction: each operand a register or a constant.
+#[inline(always)]
+fn numbers<R: Real, T: Num<R>>(
+    x: &mut [[T; CHUNK]],
+    dst: usize,
+    a: Arg,
+    b: Arg,
+    n: usize,
+    k: &Consts<R>,
+    f: impl Fn(T, T) -> T,
+) {
+    match (a, b) {
+        (Arg::Reg(a), Arg::Reg(b)) => map2(x, dst, a, b, n, f),
+        (Arg::Reg(a), c) => {
+            let c = c.constant(k).expect("a constant");
+            let [o, a] = x.get_disjoint_mut([dst, a]).expect("registers apart");
+            map1(o, a, n, |p| f(p, c));
+        }
+        (c, Arg::Reg(b)) => {
+            let c = c.constant(k).expect("a constant");
+            let [o, b] = x.get_disjoint_mut([dst, b]).expect("registers apart");
+            map1(o, b, n, |q| f(c, q));
+        }
+        (c, d) => x[dst][..n].fill(f(c.constant(k).expect("a constant"), d.constant(k).expect("a constant"))),
+    }
+}
+
+/// A comparison into a condition register; each operand a register or a constant.
+#[inline(always)]
+fn compare<R: Real, T: Num<R>>(
+    o: &mut [T::Mask; CHUNK],
+    x: &[[T; CHUNK]],
+    a: Arg,
+    b: Arg,
+    n: usize,
+    k: &Consts<R>,
+    f: impl Fn(T, T) -> T::Mask,
+) {
+    let get = |arg: Arg, v: usize| match arg {
+        Arg::Reg(r) => x[r][v],
+        c => c.constant(k).expect("a constant"),
+    };
+    match (a, b) {
+        (Arg::Reg(a), Arg::Reg(b)) => {
+            for ((o, &p), &q) in o[..n].iter_mut().zip(&x[a][..n]).zip(&x[b][..n]) {
+                *o = f(p, q);
+            }
+        }
+        (Arg::Reg(a), c) => {
+            let c = get(c, 0);
+            for (o, &p) in o[..n].iter_mut().zip(&x[a][..n]) {
+                *o = f(p, c);
+            }
+        }
+        (c, Arg::Reg(b)) => {
+            let c = get(c, 0);
+            for (o, &q) in o[..n].iter_mut().zip(&x[b][..n]) {
+                *o = f(c, q);
+            }
+        }
+        (c, d) => o[..n].fill(f(get(c, 0), get(d, 0))),
     }
 }
