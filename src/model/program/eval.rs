@@ -225,6 +225,8 @@ impl Code {
             regs.conditions.resize(self.conditions, [T::mask(false); CHUNK]);
         }
         let (x, m) = (&mut regs.numbers, &mut regs.conditions);
+        // Item by item: each memory is read once for all its samples.
+        #[allow(clippy::needless_range_loop)]
         for v in 0..n {
             let h = history(v);
             for &(slot, dst) in &self.samples {
