@@ -204,7 +204,7 @@ impl<R: Real, T: Num<R> + Send + Sync> Memory<R, T> for Programmed<T> {
         let program = scheme.program().expect("a user scheme's memory runs its program");
         let needs = T::c(program.needs as f64);
         for chunk in wanted.chunks(CHUNK) {
-            let out = program.code.run(regs, chunk.len(), |v| links[chunk[v]].history.h, k);
+            let out = program.code.run(regs, chunk.len(), |v| &links[chunk[v]].history.h, k);
             for (&m, &p) in chunk.iter().zip(out) {
                 let m = &mut links[m];
                 let last = m.history.h[3];

@@ -146,8 +146,12 @@ pub fn lossy_block<R: Real, const W: usize, const PLAIN: bool, M: Memory<R, Lane
     let steps = plan.steps(cell);
     let (links, batch) = memories::<R, W, M>(&mut s.links[cell.scheme.code() as usize], n * n * 2, k);
     let horizon = plan.point(cell).swarm.conceal_horizon.is_some();
-    let mut conceal =
-        |inbox: &mut Inbox<R, W>| conceal_inbox::<R, W, PLAIN, M>(links, batch, cell.scheme, inbox, horizon, k);
+    let mut conceal = |inbox: &mut Inbox<R, W>| {
+        if !inbox.first && cell.scheme.program().is_some() {
+            predict_block::<R, W, M>(links, batch, cell.scheme, inbox, k);
+        }
+        conceal_inbox::<R, W, PLAIN, M>(links, inbox, horizon, k)
+    };
     let mut state = State {
         pos: &mut s.pos,
         next: &mut s.next,
@@ -257,29 +261,39 @@ impl<R: Real, const W: usize> Inbox<R, W> {
 }
 
 simd_fn! {
+    /// A user scheme's predictions for the step (`Memory::predict_all`) on the memories of
+    /// the links that lost the packet in some lane (never the diagonal). Compiled apart from
+    /// `conceal_inbox`, once per precision rather than per step variant: its code is large.
+    fn predict_block<R: Real, const W: usize, M: Memory<R, Lanes<R, W>>>(
+        links: &mut [M],
+        batch: &mut M::Batch,
+        scheme: Scheme,
+        inbox: &mut Inbox<R, W>,
+        k: &Consts<R>,
+    ) {
+        let n = inbox.n;
+        inbox.wanted.clear();
+        for i in 0..n {
+            for j in (0..n).filter(|&j| j != i && Mask::any(inbox.lost[i * n + j])) {
+                inbox.wanted.extend([(i * n + j) * 2, (i * n + j) * 2 + 1]);
+            }
+        }
+        M::predict_all(links, &inbox.wanted, batch, scheme, k);
+    }
+}
+
+simd_fn! {
     /// The link memories (link l, coordinate c at 2l + c) take the step's packets of `inbox`
     /// and give the beliefs, as `LossyState::step` does per link; the diagonal is skipped. A
     /// plain step has every link present and none past a horizon, and its links are all new
     /// or all not (`inbox.first`): it stores only what was seen and lost.
     fn conceal_inbox<R: Real, const W: usize, const PLAIN: bool, M: Memory<R, Lanes<R, W>>>(
         links: &mut [M],
-        batch: &mut M::Batch,
-        scheme: Scheme,
         inbox: &mut Inbox<R, W>,
         horizon: bool,
         k: &Consts<R>,
     ) {
         let n = inbox.n;
-        if !inbox.first {
-            // The memories of links that lost the packet in some lane (never the diagonal).
-            inbox.wanted.clear();
-            for i in 0..n {
-                for j in (0..n).filter(|&j| j != i && Mask::any(inbox.lost[i * n + j])) {
-                    inbox.wanted.extend([(i * n + j) * 2, (i * n + j) * 2 + 1]);
-                }
-            }
-            M::predict_all(links, &inbox.wanted, batch, scheme, k);
-        }
         for i in 0..n {
             for j in 0..n {
                 if j == i {

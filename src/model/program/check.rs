@@ -186,12 +186,7 @@ impl Checker {
                         BinOp::Sub => Node::Bin(Bin::Sub, a, b),
                         BinOp::Mul => Node::Bin(Bin::Mul, a, b),
                         BinOp::Div => Node::Bin(Bin::Div, a, b),
-                        BinOp::Lt => Node::Cmp(Cmp::Lt, a, b),
-                        BinOp::Le => Node::Cmp(Cmp::Le, a, b),
-                        BinOp::Gt => Node::Cmp(Cmp::Gt, a, b),
-                        BinOp::Ge => Node::Cmp(Cmp::Ge, a, b),
-                        BinOp::Eq => Node::Cmp(Cmp::Eq, a, b),
-                        BinOp::Ne => Node::Cmp(Cmp::Ne, a, b),
+                        BinOp::Cmp(f) => Node::Cmp(*f, a, b),
                         BinOp::And | BinOp::Or => unreachable!("conditions above"),
                     }
                 }

@@ -20,6 +20,8 @@ pub const CHUNK: usize = 128;
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Arg {
     Reg(usize),
+    /// |register|: only as a comparison's left operand, a constant on its right.
+    Abs(usize),
     Lit(f64),
     Eps,
     Dt,
@@ -30,7 +32,7 @@ impl Arg {
     #[inline(always)]
     fn constant<R: Real, T: Num<R>>(self, k: &Consts<R>) -> Option<T> {
         match self {
-            Arg::Reg(_) => None,
+            Arg::Reg(_) | Arg::Abs(_) => None,
             Arg::Lit(x) => Some(T::c(x)),
             Arg::Eps => Some(T::splat(k.eps)),
             Arg::Dt => Some(T::splat(k.dt)),
@@ -59,13 +61,15 @@ enum Op {
         a: Arg,
         b: Arg,
     },
-    /// `a f b`, negated where `not` (a `not` of this comparison alone).
+    /// `a f b`, negated where `not`, and-ed with condition register `and`; `f` is `Lt`,
+    /// `Le` or `Eq` (`normal`).
     Cmp {
         dst: usize,
         f: Cmp,
         a: Arg,
         b: Arg,
         not: bool,
+        and: usize,
     },
     And {
         dst: usize,
@@ -97,6 +101,8 @@ pub struct Code {
     ops: Vec<Op>,
     numbers: usize,
     conditions: usize,
+    /// The condition register that holds `true`.
+    all: usize,
     result: usize,
 }
 
@@ -130,8 +136,8 @@ impl File {
 }
 
 impl Code {
-    /// Lowers the nodes: constants folded into their readers, a `not` that is a comparison's
-    /// only reader folded into it, registers allocated.
+    /// Lowers the nodes: constants folded into their readers, some nodes computed inside
+    /// their only reader's instruction (below), registers allocated.
     pub fn new(nodes: &[Node]) -> Code {
         let result = nodes.len() - 1;
         let constant = |i: usize| match nodes[i] {
@@ -147,38 +153,70 @@ impl Code {
                 readers[a] += 1;
             }
         }
-        // A comparison read by one `not` and nothing else is computed negated by it.
-        let folded: Vec<bool> = (0..nodes.len())
-            .map(|i| matches!(nodes[i], Node::Cmp(..)) && readers[i] == 1 && nodes.contains(&Node::Not(i)))
-            .collect();
+        // Computed inside its only reader: a comparison read by a `not` (negated there); a
+        // comparison, or such a `not`, read by an `and` (and-ed there with the other operand);
+        // `abs(x)` compared with a constant on its right (the guard `abs(x) < eps`).
+        let mut absorbed = vec![false; nodes.len()];
+        for i in 0..nodes.len() {
+            match nodes[i] {
+                Node::Not(c) if matches!(nodes[c], Node::Cmp(..)) && readers[c] == 1 => absorbed[c] = true,
+                Node::And(a, b) => {
+                    let cmp_like = |x: usize| {
+                        readers[x] == 1
+                            && (matches!(nodes[x], Node::Cmp(..)) || matches!(nodes[x], Node::Not(c) if absorbed[c]))
+                    };
+                    if cmp_like(b) {
+                        absorbed[b] = true;
+                    } else if cmp_like(a) {
+                        absorbed[a] = true;
+                    }
+                }
+                Node::Cmp(f, a, b) => {
+                    let (_, l, r, _) = normal(f, a, b);
+                    if matches!(nodes[l], Node::Un(Un::Abs, _)) && readers[l] == 1 && constant(r).is_some() {
+                        absorbed[l] = true;
+                    }
+                }
+                _ => {}
+            }
+        }
         // A constant gets a register only where an instruction other than a `Bin` or `Cmp`
         // reads it (a select's arm, `-1`), or it is the value.
         let whole = |i: usize| {
             i == result
                 || nodes.iter().any(|m| !matches!(m, Node::Bin(..) | Node::Cmp(..)) && m.operands().contains(&i))
         };
-        let owns = |i: usize| if constant(i).is_some() { whole(i) } else { !folded[i] };
-        // The registers each instruction reads (a folded comparison's operands for its `not`).
-        let reads = |i: usize| -> Vec<usize> {
-            let ops = match nodes[i] {
-                Node::Not(a) if folded[a] => nodes[a].operands(),
-                _ => nodes[i].operands(),
-            };
-            ops.into_iter().filter(|&a| owns(a)).collect()
-        };
+        let owns = |i: usize| if constant(i).is_some() { whole(i) } else { !absorbed[i] };
+        let reads: Vec<Vec<usize>> = (0..nodes.len()).map(|i| registers_read(nodes, i, &absorbed, &owns)).collect();
         let mut last = vec![0usize; nodes.len()];
         for i in (0..nodes.len()).filter(|&i| owns(i)) {
-            for a in reads(i) {
+            for &a in &reads[i] {
                 last[a] = i;
             }
         }
         let mut files = [File::default(), File::default()];
+        // Condition register 0 holds `true`: what a comparison that ands nothing ands.
+        let all = files[1].take();
         let mut reg = vec![usize::MAX; nodes.len()];
         let (mut samples, mut ops) = (Vec::new(), Vec::with_capacity(nodes.len()));
         for i in (0..nodes.len()).filter(|&i| owns(i)) {
             let dst = files[nodes[i].is_condition() as usize].take();
             reg[i] = dst;
             let arg = |a: usize| constant(a).unwrap_or(Arg::Reg(reg[a]));
+            // Comparison c (negated where `not`), and-ed with condition register `and`.
+            let cmp = |c: usize, not: bool, and: usize| {
+                let Node::Cmp(f, a, b) = nodes[c] else { unreachable!("a comparison") };
+                let (f, l, r, flip) = normal(f, a, b);
+                let l = match nodes[l] {
+                    Node::Un(Un::Abs, x) if absorbed[l] => Arg::Abs(reg[x]),
+                    _ => arg(l),
+                };
+                Op::Cmp { dst, f, a: l, b: arg(r), not: not != flip, and }
+            };
+            let cmp_like = |x: usize, and: usize| match nodes[x] {
+                Node::Not(c) => cmp(c, true, and),
+                _ => cmp(x, false, and),
+            };
             ops.push(match nodes[i] {
                 Node::Lit(_) | Node::Eps | Node::Dt | Node::Du => Op::Set { dst, x: arg(i) },
                 Node::Sample(slot) => {
@@ -188,35 +226,35 @@ impl Code {
                 }
                 Node::Un(f, a) => Op::Un { dst, f, a: reg[a] },
                 Node::Bin(f, a, b) => Op::Bin { dst, f, a: arg(a), b: arg(b) },
-                Node::Cmp(f, a, b) => Op::Cmp { dst, f, a: arg(a), b: arg(b), not: false },
-                Node::Not(c) => match nodes[c] {
-                    Node::Cmp(f, a, b) if folded[c] => Op::Cmp { dst, f, a: arg(a), b: arg(b), not: true },
-                    _ => Op::Not { dst, a: reg[c] },
-                },
+                Node::Cmp(..) => cmp(i, false, all),
+                Node::Not(c) if absorbed[c] => cmp(c, true, all),
+                Node::Not(c) => Op::Not { dst, a: reg[c] },
+                Node::And(a, b) if absorbed[b] => cmp_like(b, reg[a]),
+                Node::And(a, b) if absorbed[a] => cmp_like(a, reg[b]),
                 Node::And(a, b) => Op::And { dst, a: reg[a], b: reg[b] },
                 Node::Or(a, b) => Op::Or { dst, a: reg[a], b: reg[b] },
                 Node::Select(m, a, b) => Op::Select { dst, m: reg[m], a: reg[a], b: reg[b] },
             });
             // Operands read for the last time free their registers, after the destination is
             // taken: a destination is never an operand.
-            for a in reads(i) {
+            for &a in &reads[i] {
                 let file = &mut files[nodes[a].is_condition() as usize];
                 if last[a] == i && !file.free.contains(&reg[a]) {
                     file.free.push(reg[a]);
                 }
             }
         }
-        Code { samples, ops, numbers: files[0].count, conditions: files[1].count, result: reg[result] }
+        Code { samples, ops, numbers: files[0].count, conditions: files[1].count, all, result: reg[result] }
     }
 
     /// The program's value for items 0..n (n ≤ CHUNK), item v's history being `history(v)`:
     /// the first n values of the result register.
     #[inline(always)]
-    pub fn run<'r, R: Real, T: Num<R>>(
+    pub fn run<'r, 'h, R: Real, T: Num<R> + 'h>(
         &self,
         regs: &'r mut Registers<T, T::Mask>,
         n: usize,
-        history: impl Fn(usize) -> [T; 4],
+        history: impl Fn(usize) -> &'h [T; 4],
         k: &Consts<R>,
     ) -> &'r [T] {
         assert!(n <= CHUNK);
@@ -225,6 +263,7 @@ impl Code {
             regs.conditions.resize(self.conditions, [T::mask(false); CHUNK]);
         }
         let (x, m) = (&mut regs.numbers, &mut regs.conditions);
+        m[self.all][..n].fill(T::mask(true));
         // Item by item: each memory is read once for all its samples.
         #[allow(clippy::needless_range_loop)]
         for v in 0..n {
@@ -254,21 +293,17 @@ impl Code {
                     Bin::Min => numbers(x, dst, a, b, n, k, |p, q| p.min(q)),
                     Bin::Max => numbers(x, dst, a, b, n, k, |p, q| p.max(q)),
                 },
-                Op::Cmp { dst, f, a, b, not } => {
-                    let o = &mut m[dst];
+                Op::Cmp { dst, f, a, b, not, and } => {
+                    let [o, w] = m.get_disjoint_mut([dst, and]).expect("registers apart");
+                    let w = &*w;
                     match (f, not) {
-                        (Cmp::Lt, false) => compare(o, x, a, b, n, k, |p, q| p.lt(q)),
-                        (Cmp::Le, false) => compare(o, x, a, b, n, k, |p, q| p.le(q)),
-                        (Cmp::Gt, false) => compare(o, x, a, b, n, k, |p, q| q.lt(p)),
-                        (Cmp::Ge, false) => compare(o, x, a, b, n, k, |p, q| q.le(p)),
-                        (Cmp::Eq, false) => compare(o, x, a, b, n, k, |p, q| p.eq(q)),
-                        (Cmp::Ne, false) => compare(o, x, a, b, n, k, |p, q| !p.eq(q)),
-                        (Cmp::Lt, true) => compare(o, x, a, b, n, k, |p, q| !p.lt(q)),
-                        (Cmp::Le, true) => compare(o, x, a, b, n, k, |p, q| !p.le(q)),
-                        (Cmp::Gt, true) => compare(o, x, a, b, n, k, |p, q| !q.lt(p)),
-                        (Cmp::Ge, true) => compare(o, x, a, b, n, k, |p, q| !q.le(p)),
-                        (Cmp::Eq, true) => compare(o, x, a, b, n, k, |p, q| !p.eq(q)),
-                        (Cmp::Ne, true) => compare(o, x, a, b, n, k, |p, q| p.eq(q)),
+                        (Cmp::Lt, false) => compare(o, w, x, a, b, n, k, |p, q| p.lt(q)),
+                        (Cmp::Le, false) => compare(o, w, x, a, b, n, k, |p, q| p.le(q)),
+                        (Cmp::Eq, false) => compare(o, w, x, a, b, n, k, |p, q| p.eq(q)),
+                        (Cmp::Lt, true) => compare(o, w, x, a, b, n, k, |p, q| !p.lt(q)),
+                        (Cmp::Le, true) => compare(o, w, x, a, b, n, k, |p, q| !p.le(q)),
+                        (Cmp::Eq, true) => compare(o, w, x, a, b, n, k, |p, q| !p.eq(q)),
+                        (Cmp::Gt | Cmp::Ge | Cmp::Ne, _) => unreachable!("`normal` rewrites {f:?}"),
                     }
                 }
                 Op::And { dst, a, b } => map2(m, dst, a, b, n, |p, q| p & q),
@@ -293,6 +328,31 @@ impl Code {
         }
         &regs.numbers[self.result][..n]
     }
+}
+
+/// A comparison as `Lt`, `Le` or `Eq` on (perhaps swapped) operands, and whether to negate
+/// it: `a > b` is `b < a`, `a != b` is `not (a == b)`, the same bits.
+fn normal<A>(f: Cmp, a: A, b: A) -> (Cmp, A, A, bool) {
+    match f {
+        Cmp::Gt => (Cmp::Lt, b, a, false),
+        Cmp::Ge => (Cmp::Le, b, a, false),
+        Cmp::Ne => (Cmp::Eq, a, b, true),
+        _ => (f, a, b, false),
+    }
+}
+
+/// The nodes with registers that node i's instruction reads: its operands, through those
+/// computed inside it.
+fn registers_read(nodes: &[Node], i: usize, absorbed: &[bool], owns: &dyn Fn(usize) -> bool) -> Vec<usize> {
+    let mut out = Vec::new();
+    for a in nodes[i].operands() {
+        if absorbed[a] {
+            out.extend(registers_read(nodes, a, absorbed, owns));
+        } else if owns(a) {
+            out.push(a);
+        }
+    }
+    out
 }
 
 #[inline(always)]
@@ -345,10 +405,13 @@ fn numbers<R: Real, T: Num<R>>(
     }
 }
 
-/// A comparison into a condition register; each operand a register or a constant.
+/// A comparison into a condition register, and-ed with `w`; each operand a register, a
+/// constant, or (left) the absolute value of a register.
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn compare<R: Real, T: Num<R>>(
     o: &mut [T::Mask; CHUNK],
+    w: &[T::Mask; CHUNK],
     x: &[[T; CHUNK]],
     a: Arg,
     b: Arg,
@@ -356,28 +419,36 @@ fn compare<R: Real, T: Num<R>>(
     k: &Consts<R>,
     f: impl Fn(T, T) -> T::Mask,
 ) {
-    let get = |arg: Arg, v: usize| match arg {
-        Arg::Reg(r) => x[r][v],
-        c => c.constant(k).expect("a constant"),
-    };
+    let out = o[..n].iter_mut().zip(&w[..n]);
     match (a, b) {
         (Arg::Reg(a), Arg::Reg(b)) => {
-            for ((o, &p), &q) in o[..n].iter_mut().zip(&x[a][..n]).zip(&x[b][..n]) {
-                *o = f(p, q);
+            for (((o, &w), &p), &q) in out.zip(&x[a][..n]).zip(&x[b][..n]) {
+                *o = f(p, q) & w;
             }
         }
         (Arg::Reg(a), c) => {
-            let c = get(c, 0);
-            for (o, &p) in o[..n].iter_mut().zip(&x[a][..n]) {
-                *o = f(p, c);
+            let c = c.constant(k).expect("a constant");
+            for ((o, &w), &p) in out.zip(&x[a][..n]) {
+                *o = f(p, c) & w;
+            }
+        }
+        (Arg::Abs(a), c) => {
+            let c = c.constant(k).expect("a constant on the right of an absolute value");
+            for ((o, &w), &p) in out.zip(&x[a][..n]) {
+                *o = f(p.abs(), c) & w;
             }
         }
         (c, Arg::Reg(b)) => {
-            let c = get(c, 0);
-            for (o, &q) in o[..n].iter_mut().zip(&x[b][..n]) {
-                *o = f(c, q);
+            let c = c.constant(k).expect("a constant");
+            for ((o, &w), &q) in out.zip(&x[b][..n]) {
+                *o = f(c, q) & w;
             }
         }
-        (c, d) => o[..n].fill(f(get(c, 0), get(d, 0))),
+        (c, d) => {
+            let v = f(c.constant(k).expect("a constant"), d.constant(k).expect("a constant"));
+            for (o, &w) in out {
+                *o = v & w;
+            }
+        }
     }
 }

@@ -1,6 +1,7 @@
 //! The grammar of a scheme's program (docs/schemes.md), on winnow: the text into an untyped
 //! tree whose every node keeps its byte span, for `check` to type and to point errors at.
 
+use super::check::Cmp;
 use super::ProgramError;
 use std::ops::Range;
 use winnow::combinator::{alt, cut_err, delimited, opt, preceded, repeat, separated};
@@ -27,12 +28,7 @@ pub enum BinOp {
     Sub,
     Mul,
     Div,
-    Lt,
-    Le,
-    Gt,
-    Ge,
-    Eq,
-    Ne,
+    Cmp(Cmp),
     And,
     Or,
 }
@@ -278,12 +274,12 @@ fn sum(i: &mut In) -> Res<Expr> {
 fn comparison(i: &mut In) -> Res<Expr> {
     // Two-character operators first: `<=` is not `<` then `=`.
     let ops = [
-        ("<=", BinOp::Le),
-        (">=", BinOp::Ge),
-        ("==", BinOp::Eq),
-        ("!=", BinOp::Ne),
-        ("<", BinOp::Lt),
-        (">", BinOp::Gt),
+        ("<=", BinOp::Cmp(Cmp::Le)),
+        (">=", BinOp::Cmp(Cmp::Ge)),
+        ("==", BinOp::Cmp(Cmp::Eq)),
+        ("!=", BinOp::Cmp(Cmp::Ne)),
+        ("<", BinOp::Cmp(Cmp::Lt)),
+        (">", BinOp::Cmp(Cmp::Gt)),
     ];
     left(i, &ops, sum)
 }
