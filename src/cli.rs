@@ -252,9 +252,8 @@ pub struct PredictArgs {
     /// Float type of the prediction.
     #[arg(long, value_enum, default_value = "f64")]
     precision: Precision,
-    /// [FILE] X...: an experiment file first where the scheme is one of its own (its swarm's
-    /// dt and spacing are the program's), then the samples, oldest first (at least the
-    /// scheme needs).
+    /// An experiment file first, where the scheme is one of its own (its swarm's dt and
+    /// spacing are the program's); then the samples, oldest first (at least the scheme needs).
     #[arg(required = true, allow_negative_numbers = true, value_name = "[FILE] X")]
     values: Vec<String>,
 }
