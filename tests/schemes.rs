@@ -266,3 +266,21 @@ fn the_schemes_page_and_the_file_name_the_same_programs() {
     assert!(doc.contains(my_eef.source.trim()), "docs/schemes.md shows my_eef as the file has it");
     assert!(exp.schemes.iter().filter(|s| matches!(s, Scheme::User(_))).count() == 8);
 }
+
+#[test]
+fn exp_and_ln_agree_between_the_gpu_and_the_cpu_within_1e_6_relative() {
+    let Some(g) = gpu("exp_and_ln_agree_between_the_gpu_and_the_cpu_within_1e_6_relative") else { return };
+    let text =
+        "trials = 4\nschemes = [\"growth\"]\n[scheme.growth]\nneeds = 2\npredict = \"exp(x3) + ln(abs(x2) + 1)\"\n";
+    let exp = Experiment::parse(text, "test", "test").unwrap();
+    let plan = exp.plan();
+    let s = exp.schemes[0];
+    let cases: Vec<(Scheme, Vec<f32>)> =
+        (0..500).map(|i| (s, vec![(i as f32 * 0.37).sin() * 3.0, (i as f32 * 0.11).cos() * 3.0])).collect();
+    let got = g.predict_after(&plan, &cases).unwrap();
+    let k = swarmplc::model::params::Consts::<f32>::new(&plan.points[0].swarm);
+    for ((_, h), g) in cases.iter().zip(got) {
+        let want = swarmplc::model::conceal::predict_after(s, h, &k);
+        assert!(((g - want) / want).abs() <= 1e-6, "{h:?}: GPU {g}, CPU {want}");
+    }
+}

@@ -185,7 +185,8 @@ impl<R: Real, T: Num<R> + Send + Sync, const S: u8> Memory<R, T> for History<T, 
 }
 
 /// A user scheme's memory: a history, and what `predict_all` made of it for the coming step
-/// (the program's value, or the last value where it holds).
+/// (the program's value, or the last value where it holds). Its history only keeps samples:
+/// a user scheme's code names no built-in, so its own `step` is never called.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Programmed<T> {
     pub history: History<T, { crate::model::scheme::USER_CODE }>,
