@@ -284,3 +284,14 @@ fn exp_and_ln_agree_between_the_gpu_and_the_cpu_within_1e_6_relative() {
         assert!(((g - want) / want).abs() <= 1e-6, "{h:?}: GPU {g}, CPU {want}");
     }
 }
+
+#[test]
+fn every_scheme_of_the_file_has_a_look_of_its_own() {
+    let exp = custom(&[]);
+    let looks: Vec<_> = exp.schemes.iter().map(|s| s.style()).collect();
+    for (i, a) in looks.iter().enumerate() {
+        for (j, b) in looks.iter().enumerate().skip(i + 1) {
+            assert!(a != b, "{} and {} are drawn alike", exp.schemes[i], exp.schemes[j]);
+        }
+    }
+}

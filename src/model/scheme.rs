@@ -224,15 +224,21 @@ impl UserScheme {
     }
 }
 
-// Looks of user schemes: the palette's remaining colours with line patterns and markers the
-// built-ins do not pair them with.
-const USER_LOOKS: [Style; 6] = [
+// Looks of user schemes, in the order an experiment file defines them: colours the built-ins
+// do not use, each with its own line pattern and marker (twelve before one repeats).
+const USER_LOOKS: [Style; 12] = [
     look([120, 120, 120], Dashed, Star),
     look([0, 90, 50], Dotted, Circle),
     look([160, 30, 90], Solid, Plus),
     look([60, 60, 160], Dashed, TriangleDown),
     look([150, 80, 20], Dotted, Square),
     look([90, 150, 150], Solid, Cross),
+    look([200, 60, 60], Dotted, Diamond),
+    look([60, 150, 60], Solid, Triangle),
+    look([120, 70, 170], Dotted, Cross),
+    look([180, 150, 40], Solid, Circle),
+    look([40, 110, 170], Dashed, Plus),
+    look([150, 100, 100], Dashed, Square),
 ];
 
 /// The code every user scheme has in the shaders (one program per scheme: no two meet).
