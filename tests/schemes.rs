@@ -99,7 +99,7 @@ fn file_with(dir: &Path, name: &str, needs: &str, predict: &str) -> String {
 fn a_bad_program_is_refused_at_load_with_its_line_column_and_what_was_expected() {
     let dir = tempfile::tempdir().unwrap();
     let deep = format!("{}x3{}", "(".repeat(70), ")".repeat(70));
-    let long = format!("x3{}", " + x3".repeat(900));
+    let long = format!("x3{}", " + é".repeat(900));
     let cases: Vec<(&str, &str, &str, &str)> = vec![
         // (name, needs, program, what the error line says)
         ("mine", "2", "x3 +", "line 1, column 5: expected a number, a name, a call, `(` or `if`, found the end"),
@@ -116,6 +116,7 @@ fn a_bad_program_is_refused_at_load_with_its_line_column_and_what_was_expected()
         ("mine", "2", "let a = x3 a", "line 1, column 12: expected an operator, or `;` or a new line"),
         ("mine", "2", "(x3 + x2", "line 1, column 9: expected `)`"),
         ("mine", "2", "1e999", "line 1, column 1: this number is beyond the float range"),
+        ("mine", "2", "x3 × 2", "line 1, column 4: expected an operator or the end of the program, found `×"),
         ("mine", "2", &deep, "at most 64 levels of nesting"),
         ("mine", "2", &long, "over the limit of 4096"),
         ("eef", "2", "x3", "scheme.eef: \"eef\" is a built-in scheme's name"),

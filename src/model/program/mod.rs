@@ -29,13 +29,23 @@ impl ProgramError {
 
     /// "line L, column C: MESSAGE", and the line of `src` with a caret under the place.
     pub fn render(&self, src: &str) -> (String, String) {
-        let start = self.span.start.min(src.len());
+        // Spans are bytes; a place inside a character (a limit cut through one) is its start.
+        let floor = |mut i: usize| {
+            i = i.min(src.len());
+            while !src.is_char_boundary(i) {
+                i -= 1;
+            }
+            i
+        };
+        let start = floor(self.span.start);
         let line_start = src[..start].rfind('\n').map_or(0, |p| p + 1);
         let line_end = src[start..].find('\n').map_or(src.len(), |p| start + p);
         let line = src[..start].matches('\n').count() + 1;
         let column = src[line_start..start].chars().count() + 1;
         let text = &src[line_start..line_end];
-        let width = src[start..self.span.end.clamp(start, line_end.max(start + 1).min(src.len()))].chars().count();
+        let end = floor(self.span.end.min(line_end)).max(start);
+        // At least one caret: under the character the error points at.
+        let width = src[start..end].chars().count();
         let caret = format!("{}{}", " ".repeat(column - 1), "^".repeat(width.max(1)));
         (format!("line {line}, column {column}: {}", self.message), format!("    {text}\n    {caret}"))
     }
