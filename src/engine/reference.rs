@@ -160,7 +160,8 @@ pub struct LossyState<R: Real, M: LinkMemory<R>> {
     /// Link (i, j), coordinate c at (i·n + j)·2 + c; the diagonal is never touched.
     pub links: Vec<M>,
     /// What a user scheme's program predicts in (`Memory::predict_all`), and the memories
-    /// it predicts for: every link but the diagonal (i, i), which no robot receives.
+    /// it predicts for: every link but the diagonal (i, i), which no robot receives (listed
+    /// on a user scheme's first step).
     batch: <M as Memory<R, R>>::Batch,
     off_diagonal: Vec<usize>,
     /// The robots' neighbors and selection margins of the last step.
@@ -184,7 +185,7 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
             pos: pos0.to_vec(),
             links: vec![M::start(R::zero(), k); n * n * 2],
             batch: Default::default(),
-            off_diagonal: (0..n * n * 2).filter(|m| (m / 2) % (n + 1) != 0).collect(),
+            off_diagonal: Vec::new(),
             neighbors: vec![None; n],
             margins: vec![R::infinity(); n],
             lost_run: vec![0; n * n],
@@ -208,7 +209,13 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
         let mut err = R::zero();
         let (mut lost_count, mut drawn) = (0u32, 0u32);
         let mut finite = true;
-        <M as Memory<R, R>>::predict_all(&mut self.links, &self.off_diagonal, &mut self.batch, cell.scheme, k);
+        if cell.scheme.program().is_some() {
+            // Listed on a user scheme's first step only: a built-in never reads the list.
+            if self.off_diagonal.is_empty() {
+                self.off_diagonal = (0..n * n * 2).filter(|m| (m / 2) % (n + 1) != 0).collect();
+            }
+            <M as Memory<R, R>>::predict_all(&mut self.links, &self.off_diagonal, &mut self.batch, cell.scheme, k);
+        }
         for i in 0..n {
             if draws {
                 for (g, w) in self.words.chunks_exact_mut(4).enumerate() {
