@@ -8,7 +8,7 @@
 
 use crate::model::scheme::Scheme;
 use crate::report::cost::SchemeCost;
-use crate::report::stats::{holm, mean, SignedRank, Stream};
+use crate::report::stats::{holm, mean, SignedRank};
 use crate::report::summary::{compare, Column, PairStats, Stats};
 use crate::report::tables::{ClaimRow, GroupKey, Layout};
 use crate::spec::sweep::SweepValue;
@@ -121,8 +121,7 @@ struct Test<'a, T> {
 fn family<T>(tests: Vec<Test<'_, T>>) -> Vec<(T, PairStats, Option<f64>)> {
     // No bootstrap: a claim's effect is the Hodges–Lehmann estimate, whose interval comes from
     // the signed-rank statistic (distribution-free).
-    let stats: Vec<(T, PairStats)> =
-        tests.into_iter().map(|t| (t.label, compare(t.a, t.b, 0, [0, 0], Stream::default()))).collect();
+    let stats: Vec<(T, PairStats)> = tests.into_iter().map(|t| (t.label, compare(t.a, t.b))).collect();
     let defined: Vec<f64> = stats.iter().filter_map(|(_, s)| s.p()).collect();
     let mut adjusted = holm(&defined).into_iter();
     stats

@@ -2,6 +2,7 @@
 //! writer), the aggregates behind `curves.csv`, the statistics, the claims, the figures and
 //! the page. Nothing here writes to disk: `build` returns the files, the run layer writes them.
 
+pub mod bootstrap;
 pub mod claims;
 pub mod cost;
 pub mod curves;

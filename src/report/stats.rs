@@ -1,27 +1,12 @@
 //! Summaries and paired comparisons of per-trial values: median, interquartile mean, seeded
-//! percentile bootstrap, the Wilcoxon signed-rank test (normal approximation with tie
+//! percentile bootstrap (`bootstrap`), the Wilcoxon signed-rank test (normal approximation with tie
 //! correction, no continuity correction: scipy's `wilcoxon(d, method="approx")`) with its
 //! rank-biserial correlation and Hodges–Lehmann estimate, and Holm's adjustment. Checked against scipy and statsmodels fixtures (tests/data/stats_fixtures.json).
 //!
 //! Every function terminates on any input. A statistic is None when its input is empty,
 //! holds a NaN, or when the result is not a finite number, so a table never receives one.
 
-use crate::model::rng;
-use crate::simd::simd_fn;
-use rayon::prelude::*;
-
-/// Counter word c3 of the bootstrap's random streams (the engines use 0x01… for placement),
-/// to which a stream's kind is added.
-pub const BOOTSTRAP_STREAM: u32 = 0x0400_0000;
-
-/// One bootstrap's random stream: counters [id, resample, group, BOOTSTRAP_STREAM + kind].
-/// `kind` (< 2²⁴) says what is resampled (a table's column, a table's comparisons, a claim)
-/// and `id` which one, so no two intervals that should be independent share a stream.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct Stream {
-    pub kind: u32,
-    pub id: u32,
-}
+pub use crate::report::bootstrap::{bootstrap, bootstrap_ci, intervals, Job, Statistic, Stream, BOOTSTRAP_STREAM};
 
 /// `x` when it is a finite number.
 fn finite(x: f64) -> Option<f64> {
@@ -215,76 +200,4 @@ pub fn holm(p: &[f64]) -> Vec<f64> {
         out[i] = running;
     }
     out
-}
-
-/// The mean of the middle half of `v` (the values after cutting ⌊n/4⌋ from each end), found
-/// by selection rather than sorting; `v` is reordered.
-fn middle_mean(v: &mut [f64]) -> f64 {
-    let (n, cut) = (v.len(), v.len() / 4);
-    if cut > 0 {
-        v.select_nth_unstable_by(cut - 1, f64::total_cmp);
-        let rest = &mut v[cut..];
-        rest.select_nth_unstable_by(n - 2 * cut, f64::total_cmp);
-    }
-    v[cut..n - cut].iter().sum::<f64>() / (n - 2 * cut) as f64
-}
-
-/// A statistic the bootstrap resamples.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Statistic {
-    Mean,
-    /// The interquartile mean (`iqm`).
-    Iqm,
-}
-
-/// 95 % percentile-bootstrap interval of the mean of `x`: `resamples` resamples drawn from the
-/// Philox stream (key, `stream`), so the same inputs give the same interval.
-pub fn bootstrap_ci(x: &[f64], resamples: usize, key: [u32; 2], stream: Stream) -> Option<(f64, f64)> {
-    bootstrap(x, Statistic::Mean, resamples, key, stream)
-}
-
-simd_fn! {
-    /// Resample `b` of `x` into `sample` and its statistic. Counter [id, b, g, ·] gives
-    /// the words of draws 4g..4g+3, 8 groups at a time (Philox in vector lanes).
-    fn resample(x: &[f64], statistic: Statistic, b: u32, key: [u32; 2], stream: Stream, sample: &mut Vec<f64>) -> f64 {
-        const LANES: usize = 8;
-        let n = x.len();
-        sample.clear();
-        for g0 in (0..n.div_ceil(4)).step_by(LANES) {
-            let groups = std::array::from_fn(|l| (g0 + l) as u32);
-            let w = rng::philox4x32_10_lanes([[stream.id; LANES], [b; LANES], groups, [BOOTSTRAP_STREAM + stream.kind; LANES]], key);
-            // Draw 4g + c is word c of group g, lane g − g0.
-            for d in 0..(n - 4 * g0).min(4 * LANES) {
-                // A 32-bit word scaled to an index in 0..n (bias below 2⁻³² · n).
-                let word = w[d % 4][d / 4] as u64;
-                sample.push(x[((word * n as u64) >> 32) as usize]);
-            }
-        }
-        match statistic {
-            Statistic::Mean => sample.iter().sum::<f64>() / n as f64,
-            Statistic::Iqm => middle_mean(sample),
-        }
-    }
-}
-
-/// 95 % percentile-bootstrap interval of `statistic` of `x` (see `bootstrap_ci`).
-pub fn bootstrap(
-    x: &[f64],
-    statistic: Statistic,
-    resamples: usize,
-    key: [u32; 2],
-    stream: Stream,
-) -> Option<(f64, f64)> {
-    let x = usable(x)?;
-    let n = x.len();
-    if resamples == 0 {
-        return None;
-    }
-    // Resamples in parallel, collected in order: the interval does not depend on threads.
-    let values: Vec<f64> = (0..resamples as u32)
-        .into_par_iter()
-        .map_init(|| Vec::with_capacity(n), |sample, b| resample(x, statistic, b, key, stream, sample))
-        .collect();
-    let s = sorted(&values);
-    Some((finite(quantile_sorted(&s, 0.025))?, finite(quantile_sorted(&s, 0.975))?))
 }

@@ -6,27 +6,24 @@
 use crate::model::rng;
 use crate::model::scheme::Scheme;
 use crate::report::stats::{
-    bootstrap, hodges_lehmann, holm, iqm, mean, median, sd, signed_rank, SignedRank, Statistic, Stream,
+    hodges_lehmann, holm, intervals, iqm, mean, median, sd, signed_rank, Job, SignedRank, Statistic, Stream,
 };
-use crate::report::tables::{read_each, trial_keys, Describe, Layout, PairRow, SummaryRow, TrialRow};
+use crate::report::tables::{read_each, trial_keys, Describe, GroupKey, Layout, PairRow, SummaryRow, TrialRow};
 use crate::spec::Experiment;
 use anyhow::Result;
+use rayon::prelude::*;
 use std::ops::Range;
 use std::path::Path;
 
 pub const DEFAULT_BOOTSTRAP: usize = 2000;
 
-/// Kinds of bootstrap stream (`stats::Stream`). A column's intervals resample the trials of
-/// its group (point and α) with one stream per group and statistic, the same for every scheme
-/// of the group: the intervals of a group are paired (every scheme sees the same resampled
-/// trials) and stratified (each group resampled on its own). The mean difference of each row
-/// of pairs.csv has a stream of its own (`id` = its row).
-const L_MEAN_STREAM: u32 = 0;
-const L_FINAL_STREAM: u32 = 2;
-const EST_ERR_STREAM: u32 = 4;
-/// A column's IQM: its mean's kind + 1.
-const IQM_OFFSET: u32 = 1;
-const PAIR_STREAM: u32 = 6;
+/// Kinds of bootstrap stream (`stats::Stream`). Every interval of a group (point and α)
+/// resamples the group's trials with one set of indices (`id` = the group): every column,
+/// scheme and paired difference sees the same resampled trials (paired, as the design is),
+/// and each group is resampled on its own (stratified). A cell whose est_err column is shorter
+/// (trials that lost no packet have none) resamples it with a set of its own (`id` = the cell).
+const GROUP_STREAM: u32 = 8;
+const EST_ERR_STREAM: u32 = 9;
 
 /// One cell's per-trial values, in trial order.
 #[derive(Clone, Default)]
@@ -76,12 +73,15 @@ pub fn columns(trials_csv: &Path, layout: &Layout, trials: Range<u64>) -> Result
     Ok(cols)
 }
 
-/// mean, sd, median, IQM and the bootstrap intervals of the mean and the IQM of one column;
-/// `stream` is the mean's, the IQM's kind follows it.
-fn describe(x: &[f64], resamples: usize, key: [u32; 2], stream: Stream) -> Describe {
-    let ci = bootstrap(x, Statistic::Mean, resamples, key, stream);
-    let iqm_stream = Stream { kind: stream.kind + IQM_OFFSET, ..stream };
-    let iqm_ci = bootstrap(x, Statistic::Iqm, resamples, key, iqm_stream);
+/// The bootstrap jobs of one column: its mean and its IQM.
+fn jobs(x: &[f64]) -> [Job<'_>; 2] {
+    [Job { x, statistic: Statistic::Mean }, Job { x, statistic: Statistic::Iqm }]
+}
+
+type Interval = Option<(f64, f64)>;
+
+/// mean, sd, median, IQM of one column, with the bootstrap intervals of its mean and IQM.
+fn describe(x: &[f64], [ci, iqm_ci]: [Interval; 2]) -> Describe {
     Describe {
         mean: mean(x),
         sd: sd(x),
@@ -94,21 +94,27 @@ fn describe(x: &[f64], resamples: usize, key: [u32; 2], stream: Stream) -> Descr
     }
 }
 
+/// The paired differences d = a − b.
+fn differences(a: &[f64], b: &[f64]) -> Vec<f64> {
+    a.iter().zip(b).map(|(x, y)| x - y).collect()
+}
+
 /// The paired comparison of A's and B's per-trial values (lower is better), on d = a − b:
 /// the signed-rank test and its rank-biserial r, the Hodges–Lehmann estimate with its
-/// interval, the mean difference (descriptive) with a bootstrap interval from `stream`
-/// (none when `resamples` is 0), and the paired probability that A is better.
-pub fn compare(a: &[f64], b: &[f64], resamples: usize, key: [u32; 2], stream: Stream) -> PairStats {
-    let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| x - y).collect();
+/// interval, the mean difference (descriptive), and the paired probability that A is better.
+pub fn compare(a: &[f64], b: &[f64]) -> PairStats {
+    paired(&differences(a, b))
+}
+
+fn paired(d: &[f64]) -> PairStats {
     let n = d.len() as u64;
     let wins = d.iter().filter(|&&v| v < 0.0).count() as u64;
     let ties = d.iter().filter(|&&v| v == 0.0).count() as u64;
-    let hl = hodges_lehmann(&d);
+    let hl = hodges_lehmann(d);
     PairStats {
         n,
-        mean_diff: mean(&d),
-        ci: bootstrap(&d, Statistic::Mean, resamples, key, stream),
-        test: signed_rank(&d),
+        mean_diff: mean(d),
+        test: signed_rank(d),
         hl: hl.map(|h| h.0),
         hl_ci: hl.and_then(|h| h.1),
         wins,
@@ -120,7 +126,6 @@ pub fn compare(a: &[f64], b: &[f64], resamples: usize, key: [u32; 2], stream: St
 pub struct PairStats {
     pub n: u64,
     pub mean_diff: Option<f64>,
-    pub ci: Option<(f64, f64)>,
     /// None when every difference is zero.
     pub test: Option<SignedRank>,
     pub hl: Option<f64>,
@@ -155,58 +160,105 @@ pub fn stats(
     let key = rng::key_of(exp.seed);
     let all = columns(trials_csv, layout, trials)?;
     let schemes: &[Scheme] = &exp.schemes;
+    // Groups in parallel (each is resampled on its own), collected in order.
+    let groups: Vec<(Vec<SummaryRow>, Vec<PairRow>)> = layout
+        .groups
+        .par_iter()
+        .zip(all.par_chunks(schemes.len()))
+        .enumerate()
+        .map(|(gi, (group, cols))| group_stats(layout, schemes, gi, group, cols, resamples, key))
+        .collect();
+    let (summary, pairs) = groups.into_iter().fold((Vec::new(), Vec::new()), |(mut s, mut p), (gs, gp)| {
+        s.extend(gs);
+        p.extend(gp);
+        (s, p)
+    });
+    Ok(Stats { summary, pairs, columns: all, resamples })
+}
+
+/// The summary rows and pairs of group `gi` (one point and α), whose cells' columns are `cols`.
+fn group_stats(
+    layout: &Layout,
+    schemes: &[Scheme],
+    gi: usize,
+    group: &GroupKey,
+    cols: &[Column],
+    resamples: usize,
+    key: [u32; 2],
+) -> (Vec<SummaryRow>, Vec<PairRow>) {
     let (mut summary, mut pairs) = (Vec::new(), Vec::new());
-    for (gi, (group, cols)) in layout.groups.iter().zip(all.chunks(schemes.len())).enumerate() {
-        let stream = |kind: u32| Stream { kind, id: gi as u32 };
-        let iqms: Vec<f64> = cols.iter().map(|c| iqm(&c.l_mean).unwrap_or(f64::INFINITY)).collect();
-        for (k, c) in cols.iter().enumerate() {
-            let converged: Vec<f64> = c.converge.iter().flatten().copied().collect();
-            let trials = c.converge.len();
-            summary.push(SummaryRow {
-                cell: layout.cells[layout.cell(gi, k)].clone(),
-                trials: trials as u64,
-                l_mean: describe(&c.l_mean, resamples, key, stream(L_MEAN_STREAM)),
-                l_final: describe(&c.l_final, resamples, key, stream(L_FINAL_STREAM)),
-                est_err: describe(&c.est_err, resamples, key, stream(EST_ERR_STREAM)),
-                converge_step_median: median(&converged),
-                converged_fraction: (trials > 0).then(|| converged.len() as f64 / trials as f64),
-                diverged_fraction: (trials > 0).then(|| c.diverged as f64 / trials as f64),
-                rank: 1 + iqms.iter().filter(|&&m| m < iqms[k]).count(),
-            });
-        }
-        let first = pairs.len();
-        for a in 0..cols.len() {
-            for b in a + 1..cols.len() {
-                let id = pairs.len() as u32;
-                let s = compare(&cols[a].l_mean, &cols[b].l_mean, resamples, key, Stream { kind: PAIR_STREAM, id });
-                pairs.push(PairRow {
-                    group: group.clone(),
-                    a: schemes[a],
-                    b: schemes[b],
-                    trials: s.n,
-                    mean_diff: s.mean_diff,
-                    ci_low: s.ci.map(|c| c.0),
-                    ci_high: s.ci.map(|c| c.1),
-                    hl: s.hl,
-                    hl_ci_low: s.hl_ci.map(|c| c.0),
-                    hl_ci_high: s.hl_ci.map(|c| c.1),
-                    p_wilcoxon: s.p(),
-                    p_holm: None,
-                    rank_biserial: s.test.map(|t| t.rank_biserial()),
-                    p_better: s.p_better(),
-                    wins: s.wins,
-                    ties: s.ties,
-                    losses: s.n - s.wins - s.ties,
-                });
-            }
-        }
-        // Holm within the group, over the pairs that have a p-value (identical schemes have none).
-        let group_pairs = &mut pairs[first..];
-        let defined: Vec<f64> = group_pairs.iter().filter_map(|p| p.p_wilcoxon).collect();
-        let mut adjusted = holm(&defined).into_iter();
-        for p in group_pairs.iter_mut().filter(|p| p.p_wilcoxon.is_some()) {
-            p.p_holm = adjusted.next();
+    let iqms: Vec<f64> = cols.iter().map(|c| iqm(&c.l_mean).unwrap_or(f64::INFINITY)).collect();
+    let pair_of: Vec<(usize, usize)> = (0..cols.len()).flat_map(|a| (a + 1..cols.len()).map(move |b| (a, b))).collect();
+    let d: Vec<Vec<f64>> = pair_of.iter().map(|&(a, b)| differences(&cols[a].l_mean, &cols[b].l_mean)).collect();
+    // Every interval of the group on the group's one index set, in this order: per cell
+    // l_mean, l_final (mean, IQM), then each pair's mean difference; est_err columns as
+    // long as the group join them, the others are resampled apart.
+    let trials = cols.first().map_or(0, |c| c.l_mean.len());
+    let full = |c: &Column| c.est_err.len() == trials;
+    let mut group_jobs: Vec<Job> = Vec::new();
+    for c in cols {
+        group_jobs.extend(jobs(&c.l_mean).into_iter().chain(jobs(&c.l_final)));
+        if full(c) {
+            group_jobs.extend(jobs(&c.est_err));
         }
     }
-    Ok(Stats { summary, pairs, columns: all, resamples })
+    group_jobs.extend(d.iter().map(|x| Job { x, statistic: Statistic::Mean }));
+    let mut ci = intervals(&group_jobs, resamples, key, Stream { kind: GROUP_STREAM, id: gi as u32 }).into_iter();
+    let mut two = || [ci.next().flatten(), ci.next().flatten()];
+    for (k, c) in cols.iter().enumerate() {
+        let converged: Vec<f64> = c.converge.iter().flatten().copied().collect();
+        let trials = c.converge.len();
+        let cell = layout.cell(gi, k);
+        let (l_mean, l_final) = (two(), two());
+        let est_err = match full(c) {
+            true => two(),
+            false => {
+                let own = Stream { kind: EST_ERR_STREAM, id: cell as u32 };
+                let v = intervals(&jobs(&c.est_err), resamples, key, own);
+                [v[0], v[1]]
+            }
+        };
+        summary.push(SummaryRow {
+            cell: layout.cells[cell].clone(),
+            trials: trials as u64,
+            l_mean: describe(&c.l_mean, l_mean),
+            l_final: describe(&c.l_final, l_final),
+            est_err: describe(&c.est_err, est_err),
+            converge_step_median: median(&converged),
+            converged_fraction: (trials > 0).then(|| converged.len() as f64 / trials as f64),
+            diverged_fraction: (trials > 0).then(|| c.diverged as f64 / trials as f64),
+            rank: 1 + iqms.iter().filter(|&&m| m < iqms[k]).count(),
+        });
+    }
+    for (&(a, b), d) in pair_of.iter().zip(&d) {
+        let s = paired(d);
+        let ci = ci.next().flatten();
+        pairs.push(PairRow {
+            group: group.clone(),
+            a: schemes[a],
+            b: schemes[b],
+            trials: s.n,
+            mean_diff: s.mean_diff,
+            ci_low: ci.map(|c| c.0),
+            ci_high: ci.map(|c| c.1),
+            hl: s.hl,
+            hl_ci_low: s.hl_ci.map(|c| c.0),
+            hl_ci_high: s.hl_ci.map(|c| c.1),
+            p_wilcoxon: s.p(),
+            p_holm: None,
+            rank_biserial: s.test.map(|t| t.rank_biserial()),
+            p_better: s.p_better(),
+            wins: s.wins,
+            ties: s.ties,
+            losses: s.n - s.wins - s.ties,
+        });
+    }
+    // Holm within the group, over the pairs that have a p-value (identical schemes have none).
+    let group_pairs = &mut pairs[..];
+    let defined: Vec<f64> = group_pairs.iter().filter_map(|p| p.p_wilcoxon).collect();
+    let mut adjusted = holm(&defined).into_iter();
+    for p in group_pairs.iter_mut().filter(|p| p.p_wilcoxon.is_some()) {
+        p.p_holm = adjusted.next();
+    }
+    (summary, pairs)
 }
