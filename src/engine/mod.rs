@@ -73,7 +73,7 @@ impl CpuEngine {
         }
     }
 
-    /// The engine and how it computes here: "simd (avx2, 8 lanes in f32)", "reference".
+    /// The engine and how it computes here: "simd (avx2, 16 lanes in f32)", "reference".
     pub fn describe(self, precision: Precision) -> String {
         match self {
             CpuEngine::Simd => {

@@ -1,5 +1,5 @@
 //! The SIMD engine: the reference engine's trials, W at a time in the lanes of vector
-//! registers (8 in f32, 8 in f64), bit for bit the same results. Blocks run in
+//! registers (16 in f32, 8 in f64), bit for bit the same results. Blocks run in
 //! parallel, each worker with its own reused buffers (`block::Scratch`).
 //!
 //! A chunk whose length is not a multiple of W ends in a partial block: its spare lanes run
@@ -21,8 +21,11 @@ use rayon::prelude::*;
 use std::ops::Range;
 use std::sync::atomic::Ordering;
 
-/// Trials per block in f32 and in f64.
-pub const LANES_F32: usize = 8;
+/// Trials per block in f32 and in f64. Sixteen f32 lanes are two AVX2 vectors (one of
+/// AVX-512) per operation: the second vector's independent work fills the first's latency,
+/// and the per-link bookkeeping is shared by twice the trials (1.17–1.19× eight lanes on AVX2;
+/// 32 lanes spilled registers and were slower, BENCHMARKS.md).
+pub const LANES_F32: usize = 16;
 pub const LANES_F64: usize = 8;
 
 /// Runs trials `range` of the plan, results in trial order (`reference::run_chunk`'s).

@@ -13,7 +13,7 @@ use crate::model::params::Consts;
 use crate::model::real::Real;
 
 /// Link memories run together (a block of 10 robots: its ~150 lost links in two chunks; a
-/// register of 8 lanes of f32 is 4 KiB).
+/// register of 16 lanes of f32 is 8 KiB).
 pub const CHUNK: usize = 128;
 
 /// A number an instruction reads: a register, or a constant of the run.
