@@ -74,7 +74,11 @@ fn every_job_equals_the_plain_bootstrap_of_its_column() {
             for (job, got) in jobs.iter().zip(&got) {
                 let (lo, hi) = got.unwrap();
                 let (plo, phi) = plain(job.x, job.statistic, resamples as u32, key, stream);
-                assert!(close(lo, plo) && close(hi, phi), "n {n}, {resamples} resamples, {:?}: {lo} {hi} vs {plo} {phi}", job.statistic);
+                assert!(
+                    close(lo, plo) && close(hi, phi),
+                    "n {n}, {resamples} resamples, {:?}: {lo} {hi} vs {plo} {phi}",
+                    job.statistic
+                );
             }
         }
     }
@@ -82,7 +86,12 @@ fn every_job_equals_the_plain_bootstrap_of_its_column() {
     // mean is +inf in the resamples that draw it, so its upper bound is not finite.
     let mut x: Vec<f64> = (0..40).map(|i| i as f64).collect();
     x[7] = f64::INFINITY;
-    let got = intervals(&[Job { x: &x, statistic: Statistic::Iqm }, Job { x: &x, statistic: Statistic::Mean }], 300, key, stream);
+    let got = intervals(
+        &[Job { x: &x, statistic: Statistic::Iqm }, Job { x: &x, statistic: Statistic::Mean }],
+        300,
+        key,
+        stream,
+    );
     let (lo, hi) = got[0].unwrap();
     let (plo, phi) = plain(&x, Statistic::Iqm, 300, key, stream);
     assert!(close(lo, plo) && close(hi, phi));

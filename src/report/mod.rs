@@ -17,6 +17,7 @@ pub mod tables;
 use crate::spec::Experiment;
 use anyhow::Result;
 use plot::Look;
+use rayon::prelude::*;
 use std::ops::Range;
 use std::path::Path;
 use summary::Stats;
@@ -130,13 +131,15 @@ pub fn build(
 
 /// Each figure as SVG, PNG and PDF.
 pub fn figure_files(figures: &[figures::Named], look: Look) -> Result<Vec<OutFile>> {
-    let mut files = Vec::new();
-    for f in figures {
+    // Figures in parallel (and each one's PNG beside its PDF), collected in order.
+    let each = figures.par_iter().map(|f| {
         let svg = f.figure.svg(look);
         let (png, pdf) = render::copies(&svg, look)?;
-        files.push(OutFile { name: format!("{}.png", f.stem), bytes: png });
-        files.push(OutFile { name: format!("{}.pdf", f.stem), bytes: pdf });
-        files.push(OutFile { name: format!("{}.svg", f.stem), bytes: svg.into_bytes() });
-    }
-    Ok(files)
+        Ok([
+            OutFile { name: format!("{}.png", f.stem), bytes: png },
+            OutFile { name: format!("{}.pdf", f.stem), bytes: pdf },
+            OutFile { name: format!("{}.svg", f.stem), bytes: svg.into_bytes() },
+        ])
+    });
+    Ok(each.collect::<Result<Vec<_>>>()?.into_iter().flatten().collect())
 }

@@ -27,7 +27,8 @@ fn tree(svg: &str) -> Result<usvg::Tree> {
 /// The figure's PNG and PDF copies, from one parse of its SVG.
 pub fn copies(svg: &str, look: Look) -> Result<(Vec<u8>, Vec<u8>)> {
     let t = tree(svg)?;
-    Ok((png_of(&t, look)?, pdf_of(&t)?))
+    let (png, pdf) = rayon::join(|| png_of(&t, look), || pdf_of(&t));
+    Ok((png?, pdf?))
 }
 
 /// The figure as PNG at the look's scale, with its resolution recorded where the look has one.

@@ -96,6 +96,17 @@ pub fn twin<R: Real, const W: usize>(
     Ok(())
 }
 
+/// Lanes p·H.. of the block `wide` (its starts and twin) into `part`, whose cells then run
+/// those H trials.
+pub fn part_of<R: Real, const W: usize, const H: usize>(wide: &Scratch<R, W>, part: &mut Scratch<R, H>, p: usize) {
+    let narrow = |v: &V<R, W>| -> V<R, H> { v.map(|c| Lanes(std::array::from_fn(|l| c.0[p * H + l]))) };
+    part.pos0.clear();
+    part.pos0.extend(wide.pos0.iter().map(narrow));
+    part.ideal.clear();
+    part.ideal.extend(wide.ideal.iter().map(narrow));
+    part.rel.reset(wide.pos0.len());
+}
+
 simd_fn! {
     fn ideal_block<R: Real, const W: usize>(
         steps: usize,

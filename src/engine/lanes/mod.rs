@@ -12,7 +12,7 @@ use crate::engine::{check_stop, TRIALS_DONE};
 use crate::error::InputError;
 use crate::model::outcome::{CellRun, TrialResult};
 use crate::model::params::Consts;
-use crate::model::plan::Plan;
+use crate::model::plan::{Cell, Plan};
 use crate::model::real::{Precision, Real};
 use crate::model::scheme::with_memory;
 use block::{lossy_block, plain, Scratch};
@@ -27,21 +27,29 @@ use std::sync::atomic::Ordering;
 /// 32 lanes spilled registers and were slower, BENCHMARKS.md).
 pub const LANES_F32: usize = 16;
 pub const LANES_F64: usize = 8;
+/// Trials a filter's cell runs at once: a block is split into parts this wide for it. A
+/// filter's memory (up to 9 floats a link) at 16 lanes spilled: ekf ran 3.5× slower than at 8.
+pub const FILTER_LANES: usize = 8;
 
 /// Runs trials `range` of the plan, results in trial order (`reference::run_chunk`'s).
 pub fn run_chunk(plan: &Plan, precision: Precision, range: Range<u64>) -> anyhow::Result<Vec<TrialResult>> {
     match precision {
-        Precision::F32 => go::<f32, LANES_F32>(plan, range),
-        Precision::F64 => go::<f64, LANES_F64>(plan, range),
+        Precision::F32 => go::<f32, LANES_F32, FILTER_LANES>(plan, range),
+        Precision::F64 => go::<f64, LANES_F64, FILTER_LANES>(plan, range),
     }
 }
 
-fn go<R: Real, const W: usize>(plan: &Plan, range: Range<u64>) -> anyhow::Result<Vec<TrialResult>> {
+/// A worker's buffers for blocks of W trials, and for the parts of H trials a filter's cell
+/// runs in.
+type Buffers<R, const W: usize, const H: usize> = (Scratch<R, W>, Scratch<R, H>);
+
+fn go<R: Real, const W: usize, const H: usize>(plan: &Plan, range: Range<u64>) -> anyhow::Result<Vec<TrialResult>> {
+    const { assert!(W % H == 0) };
     let consts = plan.consts::<R>();
     let blocks: Vec<u64> = range.clone().step_by(W).collect();
     let done: Vec<Vec<TrialResult>> = blocks
         .into_par_iter()
-        .map_init(Scratch::<R, W>::default, |scratch, first| {
+        .map_init(Buffers::<R, W, H>::default, |scratch, first| {
             check_stop()?;
             let valid = (range.end - first).min(W as u64) as usize;
             let trials = std::array::from_fn(|l| (first + l.min(valid - 1) as u64) as u32);
@@ -55,13 +63,13 @@ fn go<R: Real, const W: usize>(plan: &Plan, range: Range<u64>) -> anyhow::Result
 
 /// Every cell of the block of trials `first..` (`trials`, padded), in plan order; the first
 /// `valid` lanes' results.
-fn run_block<R: Real, const W: usize>(
+fn run_block<R: Real, const W: usize, const H: usize>(
     plan: &Plan,
     consts: &[Consts<R>],
     first: u64,
     trials: [u32; W],
     valid: usize,
-    scratch: &mut Scratch<R, W>,
+    (scratch, part): &mut Buffers<R, W, H>,
 ) -> Result<Vec<TrialResult>, InputError> {
     let mut cells: Vec<Vec<CellRun>> = (0..valid).map(|_| Vec::with_capacity(plan.cells.len())).collect();
     let mut twin_of = None;
@@ -71,14 +79,35 @@ fn run_block<R: Real, const W: usize>(
             block::twin(plan, plan.point(cell), k, trials, scratch).map_err(|e| InputError::new(e.to_string()))?;
             twin_of = Some(cell.point);
         }
-        let runs = if plain(plan.point(cell)) {
-            with_memory!(cell.scheme, Lanes<R, W>, lossy_block::<R, W, true>(plan, k, cell, trials, scratch))
+        let runs: Vec<CellRun> = if cell.scheme.is_filter() && H < W {
+            (0..W / H)
+                .flat_map(|p| {
+                    let lanes = std::array::from_fn(|l| trials[p * H + l]);
+                    block::part_of(scratch, part, p);
+                    cell_runs::<R, H>(plan, k, cell, lanes, part)
+                })
+                .collect()
         } else {
-            with_memory!(cell.scheme, Lanes<R, W>, lossy_block::<R, W, false>(plan, k, cell, trials, scratch))
+            cell_runs::<R, W>(plan, k, cell, trials, scratch).into()
         };
         for (c, run) in cells.iter_mut().zip(runs) {
             c.push(run);
         }
     }
     Ok(cells.into_iter().zip(first..).map(|(cells, trial)| TrialResult { trial, cells }).collect())
+}
+
+/// One cell's lossy runs of a block whose twin `scratch` holds.
+fn cell_runs<R: Real, const W: usize>(
+    plan: &Plan,
+    k: &Consts<R>,
+    cell: &Cell,
+    trials: [u32; W],
+    scratch: &mut Scratch<R, W>,
+) -> [CellRun; W] {
+    if plain(plan.point(cell)) {
+        with_memory!(cell.scheme, Lanes<R, W>, lossy_block::<R, W, true>(plan, k, cell, trials, scratch))
+    } else {
+        with_memory!(cell.scheme, Lanes<R, W>, lossy_block::<R, W, false>(plan, k, cell, trials, scratch))
+    }
 }
