@@ -89,6 +89,10 @@ pub fn vselect<R: Real, T: Num<R>>(m: T::Mask, a: V2<T>, b: V2<T>) -> V2<T> {
 pub struct Beliefs<T, M> {
     pub x: Vec<T>,
     pub y: Vec<T>,
+    /// |r_j| by the plain root, taken when the belief is set: both scans read it, so each
+    /// belief's root is taken once (a third of a robot-step's square roots were the second
+    /// scan's).
+    root: Vec<T>,
     /// Robots in C_i this step (all of them without a communication range).
     pub present: Vec<M>,
 }
@@ -98,7 +102,7 @@ impl<T: Copy, M: Copy> Beliefs<T, M> {
     where
         T: Num<R, Mask = M>,
     {
-        let mut b = Beliefs { x: Vec::new(), y: Vec::new(), present: Vec::new() };
+        let mut b = Beliefs { x: Vec::new(), y: Vec::new(), root: Vec::new(), present: Vec::new() };
         b.reset(n);
         b
     }
@@ -108,7 +112,7 @@ impl<T: Copy, M: Copy> Beliefs<T, M> {
     where
         T: Num<R, Mask = M>,
     {
-        for (v, x) in [(&mut self.x, T::zero()), (&mut self.y, T::zero())] {
+        for (v, x) in [(&mut self.x, T::zero()), (&mut self.y, T::zero()), (&mut self.root, T::zero())] {
             v.clear();
             v.resize(n, x);
         }
@@ -125,9 +129,13 @@ impl<T: Copy, M: Copy> Beliefs<T, M> {
     }
 
     #[inline(always)]
-    pub fn set(&mut self, j: usize, r: V2<T>) {
+    pub fn set<R: Real>(&mut self, j: usize, r: V2<T>)
+    where
+        T: Num<R, Mask = M>,
+    {
         self.x[j] = r[0];
         self.y[j] = r[1];
+        self.root[j] = root(r);
     }
 
     #[inline(always)]
@@ -141,7 +149,8 @@ impl<T: Copy, M: Copy> Beliefs<T, M> {
     where
         T: Num<R, Mask = M>,
     {
-        T::select(self.present[j], norm::<R, T, SCALED>(self.get(j)), T::splat(R::max_value()))
+        let d = if SCALED { vnorm(self.get(j)) } else { self.root[j] };
+        T::select(self.present[j], d, T::splat(R::max_value()))
     }
 }
 

@@ -485,10 +485,10 @@ simd_fn! {
                 };
                 if PLAIN {
                     // Every robot is present (`State::reset` made them so).
-                    st.rel.set(j, r);
+                    st.rel.set::<R>(j, r);
                 } else {
                     st.rel.present[j] = present;
-                    st.rel.set(j, vselect(present, r, st.rel.get(j)));
+                    st.rel.set::<R>(j, vselect(present, r, st.rel.get(j)));
                 }
                 finite = finite & (!present | (r[0].is_finite() & r[1].is_finite()));
                 // The plain root here; `robot_err` turns +inf where one overflowed.
