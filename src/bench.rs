@@ -1,6 +1,7 @@
 //! `swarmplc bench`: robot-steps per second on the paper configuration (n = 10, 210 steps, the
 //! ideal twin plus one lossy cell at α = 0.2), for several batch sizes and both engines side by
-//! side, no files written. A robot-step is one robot's whole update in one run.
+//! side, no files written; with `--robots`, the same against the swarm's size. A robot-step is
+//! one robot's whole update in one run.
 
 use crate::engine::Engine;
 use crate::model::conceal::LinkMemory;
@@ -9,7 +10,7 @@ use crate::model::real::{Precision, Real};
 use crate::model::scheme::{with_memory, Scheme};
 use crate::report::cost::{self, SchemeCost};
 use crate::report::figures::Named;
-use crate::report::plot::{style_of, Figure, Panel, Series};
+use crate::report::plot::{style_of, Figure, Look, Panel, Series};
 use crate::report::tables::{read_all, GroupKey, Layout, Record, SummaryRow};
 use crate::report::{figure_files, OutFile, ReportChoices};
 use crate::run::rebuild::{add_files, rebuild, COST_FIGURE};
@@ -20,10 +21,14 @@ use anyhow::Result;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-/// The benchmark's experiment: the paper's swarm, `scheme` at α = 0.2.
-pub fn bench_experiment(trials: u64, scheme: Scheme) -> Experiment {
-    let mut text =
-        format!("name = \"bench\"\ntrials = {trials}\nseed = 1\nschemes = [\"{scheme}\"]\n[channel]\nalpha = [0.2]\n");
+/// The swarm of the paper, which `bench` times unless `--robots` says otherwise.
+pub const PAPER_ROBOTS: usize = 10;
+
+/// The benchmark's experiment: the paper's swarm of `robots`, `scheme` at α = 0.2.
+pub fn bench_experiment(trials: u64, scheme: Scheme, robots: usize) -> Experiment {
+    let mut text = format!(
+        "name = \"bench\"\ntrials = {trials}\nseed = 1\nschemes = [\"{scheme}\"]\n[swarm]\nrobots = {robots}\n[channel]\nalpha = [0.2]\n"
+    );
     if scheme.program().is_some() {
         let tables = toml::Table::from_iter([("scheme".to_string(), toml::Value::Table(to_toml(&[scheme])))]);
         text += &toml::to_string(&tables).expect("a scheme's table is TOML");
@@ -85,6 +90,118 @@ pub fn bench(
     }
     Ok(best.expect("at least one repetition"))
 }
+
+/// One engine at one swarm size (`bench --robots`).
+#[derive(Clone, Debug)]
+pub struct SizeRow {
+    pub robots: usize,
+    pub row: BenchRow,
+    /// Trials the engine runs at once (its threads × its lanes, at most the trials).
+    pub in_flight: u64,
+    /// The most heap bytes the run held at once beyond what was live before it (`heap`);
+    /// None where the counting allocator is not installed.
+    pub peak_bytes: Option<u64>,
+}
+
+impl SizeRow {
+    /// Wall-clock nanoseconds per link update (one robot's view of one other robot).
+    pub fn ns_per_link(&self) -> f64 {
+        1e9 / (self.row.rate() * (self.robots - 1) as f64)
+    }
+
+    pub fn bytes_per_trial(&self) -> Option<f64> {
+        self.peak_bytes.map(|b| b as f64 / self.in_flight as f64)
+    }
+}
+
+/// Trials of the size sweep at n robots: `trials` at the paper's n, as many link updates at
+/// every other n (∝ 1/n², a robot-step at n robots updates n − 1 links), and at least `least`.
+pub fn trials_at(trials: u64, robots: usize, least: u64) -> u64 {
+    let scaled = trials as f64 * (PAPER_ROBOTS as f64 / robots as f64).powi(2);
+    (scaled.round() as u64).max(least).max(1)
+}
+
+/// `bench` of one engine at one size, with the memory it took.
+pub fn bench_size(
+    engine: &Engine,
+    exp: &Experiment,
+    robots: usize,
+    precision: Precision,
+    opts: &RunOptions,
+    repeat: usize,
+    lanes: u64,
+) -> Result<SizeRow> {
+    let (row, peak_bytes) = crate::heap::peak_since(|| bench(engine, exp, precision, opts, repeat));
+    let row = row?;
+    let threads = opts.threads.unwrap_or_else(rayon::current_num_threads) as u64;
+    Ok(SizeRow { robots, in_flight: (threads * lanes).min(exp.trials), peak_bytes, row })
+}
+
+/// `cost_vs_robots.csv` and `fig_cost_vs_robots` (SVG, PNG, PDF) of a size sweep.
+pub fn size_files(rows: &[SizeRow], note: &str) -> Result<Vec<OutFile>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record([
+        "engine",
+        "robots",
+        "trials",
+        "robot_steps",
+        "wall_s",
+        "robot_steps_per_s",
+        "ns_per_link",
+        "peak_mib",
+        "mib_per_trial",
+    ])?;
+    let mib = |b: Option<f64>| b.map_or(String::new(), |b| format!("{:.3}", b / 1048576.0));
+    for r in rows {
+        w.write_record([
+            r.row.engine.to_string(),
+            r.robots.to_string(),
+            r.row.trials.to_string(),
+            r.row.robot_steps.to_string(),
+            r.row.best_s.to_string(),
+            format!("{:.4e}", r.row.rate()),
+            format!("{:.3}", r.ns_per_link()),
+            mib(r.peak_bytes.map(|b| b as f64)),
+            mib(r.bytes_per_trial()),
+        ])?;
+    }
+    let csv = w.into_inner().map_err(|e| anyhow::anyhow!("writing cost_vs_robots.csv: {e}"))?;
+    let mut engines: Vec<&str> = rows.iter().map(|r| r.row.engine).collect();
+    engines.dedup();
+    engines.sort_unstable();
+    engines.dedup();
+    let styles = [Scheme::Zoh, Scheme::Linear, Scheme::Ee];
+    let panel = |title: &str, y: &str, value: &dyn Fn(&SizeRow) -> Option<f64>| {
+        let series = engines
+            .iter()
+            .zip(styles.iter().cycle())
+            .map(|(&e, &s)| Series {
+                label: e.into(),
+                style: style_of(s),
+                points: rows
+                    .iter()
+                    .filter(|r| r.row.engine == e)
+                    .filter_map(|r| Some((r.robots as f64, value(r)?)))
+                    .collect(),
+                band: Vec::new(),
+            })
+            .collect();
+        Panel { x_log: true, ..Panel::lines(title, "robots n", y, series) }
+    };
+    let panels = vec![
+        panel("Throughput", "robot-steps/s", &|r| Some(r.row.rate())),
+        panel("Cost per link", "ns per link update", &|r| Some(r.ns_per_link())),
+        panel("Memory", "MiB per trial in flight", &|r| r.bytes_per_trial().map(|b| b / 1048576.0)),
+    ];
+    let figure = Figure::grid("Cost against swarm size", panels, 3, note);
+    let mut files =
+        figure_files(&[Named { stem: SIZE_FIGURE.into(), figure, caption: String::new() }], Look::default())?;
+    files.push(OutFile { name: SIZE_TABLE.into(), bytes: csv });
+    Ok(files)
+}
+
+pub const SIZE_FIGURE: &str = "fig_cost_vs_robots";
+pub const SIZE_TABLE: &str = "cost_vs_robots.csv";
 
 /// Times `calls` concealments and as many arrivals per scheme, single threaded, on memories
 /// that have seen eight samples of a converging motion.

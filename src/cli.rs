@@ -1,7 +1,10 @@
 //! The command line: one `Args` struct and one function per command; each parses what it was
 //! given, calls the library and prints.
 
-use crate::bench::{bench, bench_experiment, scheme_costs, write_cost_plot, BenchRow};
+use crate::bench::{
+    bench, bench_experiment, bench_size, scheme_costs, size_files, trials_at, write_cost_plot, BenchRow, SizeRow,
+    PAPER_ROBOTS, SIZE_FIGURE,
+};
 use crate::engine::gpu::{list_adapters, Gpu};
 use crate::engine::{Backend, CpuEngine, Engine, EngineRequest, DEFAULT_GPU_MEMORY_MIB};
 use crate::error::InputError;
@@ -464,6 +467,16 @@ pub struct BenchArgs {
     /// writes fig_cost_vs_accuracy.svg into it.
     #[arg(long, requires = "schemes")]
     accuracy: Option<PathBuf>,
+    /// Instead: cost against swarm size, at these robot counts (comma-separated, 3 to 1024):
+    /// robot-steps/s, ns per link update and memory per trial of each engine. The first
+    /// --trials size is the trials at n = 10; other sizes run as many link updates (trials
+    /// ∝ 1/n², at least one block per thread).
+    #[arg(long, value_delimiter = ',', conflicts_with = "schemes")]
+    robots: Vec<i128>,
+    /// With --robots: a folder to write cost_vs_robots.csv and fig_cost_vs_robots (SVG, PNG,
+    /// PDF) into (created if missing; files of those names there are replaced).
+    #[arg(long, requires = "robots")]
+    out: Option<PathBuf>,
     #[command(flatten)]
     gpu: GpuArgs,
 }
@@ -488,6 +501,17 @@ fn bench_command(a: BenchArgs) -> Result<()> {
             quiet: true,
         };
         engines.push(Engine::open(&req)?);
+    }
+    if !a.robots.is_empty() {
+        let robots: Vec<usize> = a
+            .robots
+            .iter()
+            .map(|&n| crate::spec::check::int_in("--robots", n, 3, 1024).map(|n| n as usize))
+            .collect::<Result<_, _>>()?;
+        let scheme = a.scheme.first().map_or(Ok(crate::model::scheme::Scheme::Eef), |s| {
+            s.parse().map_err(|e: String| InputError::new(format!("--scheme: {e}")))
+        })?;
+        return bench_robots(&engines, &robots, sizes[0], scheme, a.precision, &opts, a.repeat, a.out.as_deref());
     }
     for e in &engines {
         let how = match e {
@@ -523,7 +547,7 @@ fn bench_command(a: BenchArgs) -> Result<()> {
     for &n in &sizes {
         let mut first: Vec<BenchRow> = Vec::new();
         for (k, &scheme) in schemes.iter().enumerate() {
-            let exp = bench_experiment(n, scheme);
+            let exp = bench_experiment(n, scheme, PAPER_ROBOTS);
             let rows: Vec<BenchRow> =
                 engines.iter().map(|e| bench(e, &exp, a.precision, &opts, a.repeat)).collect::<Result<_>>()?;
             print_bench_rows(n, scheme, &rows);
@@ -564,6 +588,71 @@ fn print_bench_rows(n: u64, scheme: Scheme, rows: &[BenchRow]) {
     }
 }
 
+/// `bench --robots`: each engine at each swarm size, side by side; the table and figure into
+/// `out` when given.
+#[allow(clippy::too_many_arguments)]
+fn bench_robots(
+    engines: &[Engine],
+    robots: &[usize],
+    trials: u64,
+    scheme: crate::model::scheme::Scheme,
+    precision: Precision,
+    opts: &RunOptions,
+    repeat: usize,
+    out: Option<&Path>,
+) -> Result<()> {
+    let threads = opts.threads.unwrap_or_else(rayon::current_num_threads) as u64;
+    let widest = engines.iter().map(|e| lanes_of(e, precision)).max().unwrap_or(1);
+    println!(
+        "scheme {scheme}, {}, alpha 0.2, 210 steps; {trials} trials at n = {PAPER_ROBOTS}, as many link updates at every n; best of {repeat}",
+        precision.name()
+    );
+    println!(
+        "{:>6} {:>7} {:>9} {:>12} {:>9} {:>14} {:>8} {:>9} {:>10}",
+        "robots", "trials", "engine", "robot-steps", "wall_s", "robot-steps/s", "ns/link", "peak_MiB", "MiB/trial"
+    );
+    let mut rows: Vec<SizeRow> = Vec::new();
+    for &n in robots {
+        let exp = bench_experiment(trials_at(trials, n, threads * widest), scheme, n);
+        for e in engines {
+            let r = bench_size(e, &exp, n, precision, opts, repeat, lanes_of(e, precision))?;
+            let mib = |b: Option<f64>| b.map_or("-".to_string(), |b| format!("{:.2}", b / 1048576.0));
+            println!(
+                "{:>6} {:>7} {:>9} {:>12.4e} {:>9.4} {:>14.4e} {:>8.3} {:>9} {:>10}",
+                n,
+                r.row.trials,
+                r.row.engine,
+                r.row.robot_steps as f64,
+                r.row.best_s,
+                r.row.rate(),
+                r.ns_per_link(),
+                mib(r.peak_bytes.map(|b| b as f64)),
+                mib(r.bytes_per_trial())
+            );
+            rows.push(r);
+        }
+    }
+    if let Some(dir) = out {
+        std::fs::create_dir_all(dir).map_err(|e| InputError::new(format!("--out {}: {e}", dir.display())))?;
+        let note = format!(
+            "{scheme} at alpha 0.2, {}, {threads} threads on {}; memory: the most heap a run held, over the trials it ran at once.",
+            precision.name(),
+            crate::engine::cpu_name()
+        );
+        crate::run::output::write_files(dir, &size_files(&rows, &note)?)?;
+        println!("wrote {}", dir.join(format!("{SIZE_FIGURE}.svg")).display());
+    }
+    Ok(())
+}
+
+/// Trials an engine's worker runs at once (a GPU's memory is its own: 1 here).
+fn lanes_of(e: &Engine, precision: Precision) -> u64 {
+    match e {
+        Engine::Cpu(c) => c.lanes(precision) as u64,
+        Engine::Gpu(_) => 1,
+    }
+}
+
 /// `bench --schemes`: the cost table of BENCHMARKS.md.
 fn bench_schemes(
     trials: u64,
@@ -591,7 +680,13 @@ fn bench_schemes(
         println!("wrote {}", write_cost_plot(dir, &costs)?.display());
     }
     for c in costs {
-        let row = bench(&Engine::Cpu(CpuEngine::Simd), &bench_experiment(trials, c.scheme), precision, opts, repeat)?;
+        let row = bench(
+            &Engine::Cpu(CpuEngine::Simd),
+            &bench_experiment(trials, c.scheme, PAPER_ROBOTS),
+            precision,
+            opts,
+            repeat,
+        )?;
         let threads = opts.threads.unwrap_or_else(rayon::current_num_threads);
         println!(
             "{:>7} {:>13.2} {:>12.2} {:>15} {:>14.4e} {:>16.1}",

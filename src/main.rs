@@ -3,6 +3,10 @@ use std::process::ExitCode;
 use swarmplc::error::InputError;
 use swarmplc::run::runner::Interrupted;
 
+/// Counts the heap, for `bench --robots`' memory per trial.
+#[global_allocator]
+static HEAP: swarmplc::heap::Counting = swarmplc::heap::Counting;
+
 /// One line, whatever the message quotes: control characters (a newline or NUL in a name the
 /// user gave) are shown escaped.
 fn one_line(msg: &str) -> String {

@@ -2,7 +2,7 @@
 //! one line naming the field, nothing written).
 
 mod common;
-use common::{stderr, stdout, swarmplc, trials_of};
+use common::{first_error_line, stderr, stdout, swarmplc, trials_of};
 use swarmplc::model::scheme::Scheme;
 use swarmplc::report::tables::{read_all, robot_keys, TraceRow};
 
@@ -411,4 +411,38 @@ fn bench_schemes_plots_cost_against_accuracy() {
     assert!((estimate - ns["eef"] / ns["zoh"]).abs() < 1e-9 * estimate, "{estimate} against {ns:?}");
     let page = fs::read_to_string(out.join("report.html")).unwrap();
     assert!(page.contains("ns per concealment against zoh") && !page.contains("not measured for this folder"));
+}
+
+#[test]
+fn bench_robots_writes_cost_against_swarm_size() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = swarmplc(dir.path(), &["bench", "--robots", "10,20", "--trials", "64", "--repeat", "1", "--out", "sizes"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let table = fs::read_to_string(dir.path().join("sizes/cost_vs_robots.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = table.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 4, "two sizes × two engines:\n{table}");
+    for r in &rows {
+        let (n, trials, steps, wall) = (
+            r[1].parse::<f64>().unwrap(),
+            r[2].parse::<u64>().unwrap(),
+            r[3].parse::<f64>().unwrap(),
+            r[4].parse::<f64>().unwrap(),
+        );
+        // A trial is the twin and one lossy run of n robots over 210 steps; at 20 robots the
+        // trials are a quarter (as many link updates), but at least one block per thread.
+        assert_eq!(steps, 2.0 * n * 210.0 * trials as f64, "{r:?}");
+        if n == 20.0 {
+            assert!(trials >= 16, "{r:?}");
+        }
+        let (rate, ns) = (r[5].parse::<f64>().unwrap(), r[6].parse::<f64>().unwrap());
+        assert!((rate * wall / steps - 1.0).abs() < 1e-3, "{r:?}");
+        assert!((ns * rate * (n - 1.0) / 1e9 - 1.0).abs() < 1e-2, "{r:?}");
+        assert!(r[8].parse::<f64>().unwrap() > 0.0, "the counting allocator saw the trials' memory: {r:?}");
+    }
+    for ext in ["svg", "png", "pdf"] {
+        assert!(dir.path().join(format!("sizes/fig_cost_vs_robots.{ext}")).is_file());
+    }
+    let o = swarmplc(dir.path(), &["bench", "--robots", "10,2000"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(first_error_line(&o).contains("--robots"), "{}", stderr(&o));
 }

@@ -73,16 +73,24 @@ impl CpuEngine {
         }
     }
 
+    /// Trials a worker thread runs at once.
+    pub fn lanes(self, precision: Precision) -> usize {
+        match (self, precision) {
+            (CpuEngine::Simd, Precision::F32) => lanes::LANES_F32,
+            (CpuEngine::Simd, Precision::F64) => lanes::LANES_F64,
+            (CpuEngine::Reference, _) => 1,
+        }
+    }
+
     /// The engine and how it computes here: "simd (avx2, 16 lanes in f32)", "reference".
     pub fn describe(self, precision: Precision) -> String {
         match self {
-            CpuEngine::Simd => {
-                let lanes = match precision {
-                    Precision::F32 => lanes::LANES_F32,
-                    Precision::F64 => lanes::LANES_F64,
-                };
-                format!("simd ({}, {lanes} lanes in {})", crate::simd::instruction_set(), precision.name())
-            }
+            CpuEngine::Simd => format!(
+                "simd ({}, {} lanes in {})",
+                crate::simd::instruction_set(),
+                self.lanes(precision),
+                precision.name()
+            ),
             CpuEngine::Reference => "reference".into(),
         }
     }
@@ -243,7 +251,7 @@ impl Engine {
     }
 }
 
-fn cpu_name() -> String {
+pub(crate) fn cpu_name() -> String {
     let model = std::fs::read_to_string("/proc/cpuinfo").ok().and_then(|s| {
         s.lines().find(|l| l.starts_with("model name")).and_then(|l| l.split(':').nth(1)).map(|m| m.trim().to_string())
     });
