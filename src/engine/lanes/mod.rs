@@ -44,7 +44,7 @@ pub fn run_chunk(plan: &Plan, precision: Precision, range: Range<u64>) -> anyhow
 type Buffers<R, const W: usize, const H: usize> = (Scratch<R, W>, Scratch<R, H>);
 
 fn go<R: Real, const W: usize, const H: usize>(plan: &Plan, range: Range<u64>) -> anyhow::Result<Vec<TrialResult>> {
-    const { assert!(W % H == 0) };
+    const { assert!(W.is_multiple_of(H)) };
     let consts = plan.consts::<R>();
     let blocks: Vec<u64> = range.clone().step_by(W).collect();
     let done: Vec<Vec<TrialResult>> = blocks
