@@ -3,7 +3,9 @@
 would, vectorised over trials and senders, so BENCHMARKS.md can say what the Rust engines gain
 over it. Not bit-identical to swarmplc (numpy's generator, not Philox; f32 throughout), but
 the same model: the paper's swarm (n = 10, 210 steps, d_u = 1, a = k = 1, T = 0.1), each
-trial the ideal twin plus one lossy run with eef at α = 0.2, relative frame.
+trial the ideal twin plus one lossy run with eef at α = 0.2, relative frame. It prints the
+mean l_mean (the mean of l_α(1..S)) with its standard error, to check against
+`swarmplc run` of the same cell (BENCHMARKS.md).
 
     python3 scripts/numpy_peer.py --trials 4096 --repeat 3
 """
@@ -51,44 +53,42 @@ def update(rel, i):
 
 
 def eef(h):
-    """eef on histories h (..., 4), oldest first; linear out of its domain, hold if not finite."""
+    """eef on histories h (..., 4), oldest first; linear out of its domain (|b2| < ε, |b1| < ε
+    or q outside (0, 1): MODEL.md §3 with its erratum), hold if not finite."""
     x0, x1, x2, x3 = h[..., 0], h[..., 1], h[..., 2], h[..., 3]
     lin = x3 + x3 - x2
     b2 = x0 - x1 - x1 + x2
     b1 = x1 - x2 - x2 + x3
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         q = b1 / b2
-        fits = (np.abs(b2) >= EPS) & (q > 0) & (q < 1)
+        fits = (np.abs(b2) >= EPS) & (np.abs(b1) >= EPS) & (q > 0) & (q < 1)
         pred = np.where(fits, lin + b1 * q, lin)
     return np.where(np.isfinite(pred), pred, x3)
 
 
 def trial_batch(trials, rng):
+    """Each trial's l_mean: the ideal twin and the lossy run stepped side by side."""
     pos0 = (rng.random((trials, N, 2), dtype=F) * F(2.0 * np.sqrt(N))).astype(F)
-    # The ideal twin.
-    pos = pos0.copy()
-    for _ in range(STEPS):
-        nxt = pos.copy()
-        for i in range(N):
-            nxt[:, i] += update(pos - pos[:, i : i + 1], i)
-        pos = nxt
-    ideal_final = pos
-    # The lossy run: link (i, j) keeps 4 samples of r_ij per coordinate.
-    pos = pos0.copy()
+    ideal, pos = pos0.copy(), pos0.copy()
+    # Link (i, j) keeps the last 4 values of r_ij per coordinate, oldest first; after step s
+    # it holds s + 1 of them (MODEL.md §2): eef needs 4, so it runs from step 4, and a loss
+    # before then holds the last value.
     hist = np.zeros((trials, N, N, 2, 4), dtype=F)
-    hist[..., 3] = pos[:, None, :, :] - pos[:, :, None, :]
+    l_sum = np.zeros(trials)
     for s in range(STEPS):
-        nxt = pos.copy()
+        nxt_ideal, nxt = ideal.copy(), pos.copy()
         lost = rng.random((trials, N, N), dtype=F) < F(ALPHA) if s > 0 else np.zeros((trials, N, N), bool)
         for i in range(N):
+            nxt_ideal[:, i] += update(ideal - ideal[:, i : i + 1], i)
             truth = pos - pos[:, i : i + 1]
             h = hist[:, i]
-            est = eef(h) if s >= 3 else h[..., 3]
+            est = eef(h) if s >= 4 else h[..., 3]
             belief = np.where(lost[:, i, :, None], est, truth)
             hist[:, i] = np.concatenate([h[..., 1:], belief[..., None]], axis=-1)
             nxt[:, i] += update(belief, i)
-        pos = nxt
-    return np.abs(pos - ideal_final).sum()
+        ideal, pos = nxt_ideal, nxt
+        l_sum += norm(pos - ideal).mean(axis=1)  # l_α(s + 1)
+    return l_sum / STEPS
 
 
 def main():
@@ -97,16 +97,19 @@ def main():
     ap.add_argument("--repeat", type=int, default=3)
     a = ap.parse_args()
     rng = np.random.default_rng(1)
-    best = min(timed(a.trials, rng) for _ in range(a.repeat))
+    runs = [timed(a.trials, rng) for _ in range(a.repeat)]
+    best = min(t for t, _ in runs)
     steps = 2 * N * STEPS * a.trials
+    l_mean = np.concatenate([l for _, l in runs])
     print(f"numpy {np.__version__}: {a.trials} trials, {steps:.4e} robot-steps, best {best:.3f} s, "
-          f"{steps / best:.4e} robot-steps/s")
+          f"{steps / best:.4e} robot-steps/s; mean l_mean {l_mean.mean():.5f} ± {l_mean.std(ddof=1) / np.sqrt(len(l_mean)):.5f} "
+          f"(standard error, {len(l_mean)} trials)")
 
 
 def timed(trials, rng):
     start = time.perf_counter()
-    trial_batch(trials, rng)
-    return time.perf_counter() - start
+    l_mean = trial_batch(trials, rng)
+    return time.perf_counter() - start, l_mean
 
 
 if __name__ == "__main__":
