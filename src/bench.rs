@@ -99,7 +99,8 @@ pub struct SizeRow {
     /// Trials the engine runs at once (its threads × its lanes, at most the trials).
     pub in_flight: u64,
     /// The most heap bytes the run held at once beyond what was live before it (`heap`);
-    /// None where the counting allocator is not installed.
+    /// None where the counting allocator is not installed, and for the GPU engine (whose
+    /// trials live in device memory).
     pub peak_bytes: Option<u64>,
 }
 
@@ -133,6 +134,7 @@ pub fn bench_size(
 ) -> Result<SizeRow> {
     let (row, peak_bytes) = crate::heap::peak_since(|| bench(engine, exp, precision, opts, repeat));
     let row = row?;
+    let peak_bytes = peak_bytes.filter(|_| matches!(engine, Engine::Cpu(_)));
     let threads = opts.threads.unwrap_or_else(rayon::current_num_threads) as u64;
     Ok(SizeRow { robots, in_flight: (threads * lanes).min(exp.trials), peak_bytes, row })
 }

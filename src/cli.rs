@@ -645,7 +645,7 @@ fn bench_robots(
     Ok(())
 }
 
-/// Trials an engine's worker runs at once (a GPU's memory is its own: 1 here).
+/// Trials an engine's worker runs at once (the GPU's are not counted: its memory is its own).
 fn lanes_of(e: &Engine, precision: Precision) -> u64 {
     match e {
         Engine::Cpu(c) => c.lanes(precision) as u64,
