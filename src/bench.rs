@@ -168,10 +168,12 @@ pub fn size_files(rows: &[SizeRow], note: &str) -> Result<Vec<OutFile>> {
         ])?;
     }
     let csv = w.into_inner().map_err(|e| anyhow::anyhow!("writing cost_vs_robots.csv: {e}"))?;
-    let mut engines: Vec<&str> = rows.iter().map(|r| r.row.engine).collect();
-    engines.dedup();
-    engines.sort_unstable();
-    engines.dedup();
+    let mut engines: Vec<&str> = Vec::new();
+    for r in rows {
+        if !engines.contains(&r.row.engine) {
+            engines.push(r.row.engine);
+        }
+    }
     let styles = [Scheme::Zoh, Scheme::Linear, Scheme::Ee];
     let panel = |title: &str, y: &str, value: &dyn Fn(&SizeRow) -> Option<f64>| {
         let series = engines

@@ -485,6 +485,11 @@ fn bench_command(a: BenchArgs) -> Result<()> {
     let sizes: Vec<u64> = a.trials.into_iter().map(check_trials).collect::<Result<_, _>>()?;
     crate::spec::check::int_in("--repeat", a.repeat as i128, 1, 1000)?;
     let opts = RunOptions { threads: check_threads(a.threads)?, ..a.gpu.options()? };
+    let robots: Vec<usize> = a
+        .robots
+        .iter()
+        .map(|&n| crate::spec::check::int_in("--robots", n, 3, 1024).map(|n| n as usize))
+        .collect::<Result<_, _>>()?;
     if a.schemes {
         return bench_schemes(sizes[0], a.precision, &opts, a.repeat, a.accuracy.as_deref());
     }
@@ -501,17 +506,6 @@ fn bench_command(a: BenchArgs) -> Result<()> {
             quiet: true,
         };
         engines.push(Engine::open(&req)?);
-    }
-    if !a.robots.is_empty() {
-        let robots: Vec<usize> = a
-            .robots
-            .iter()
-            .map(|&n| crate::spec::check::int_in("--robots", n, 3, 1024).map(|n| n as usize))
-            .collect::<Result<_, _>>()?;
-        let scheme = a.scheme.first().map_or(Ok(crate::model::scheme::Scheme::Eef), |s| {
-            s.parse().map_err(|e: String| InputError::new(format!("--scheme: {e}")))
-        })?;
-        return bench_robots(&engines, &robots, sizes[0], scheme, a.precision, &opts, a.repeat, a.out.as_deref());
     }
     for e in &engines {
         let how = match e {
@@ -531,6 +525,9 @@ fn bench_command(a: BenchArgs) -> Result<()> {
             }),
         })
         .collect::<Result<_, _>>()?;
+    if !robots.is_empty() {
+        return bench_robots(&engines, &robots, sizes[0], schemes[0], a.precision, &opts, a.repeat, a.out.as_deref());
+    }
     println!(
         "scheme {}, {}, alpha 0.2, 10 robots, 210 steps; a trial is 2 runs (ideal twin + lossy); best of {}",
         schemes.iter().map(|s| s.name()).collect::<Vec<_>>().join(", "),

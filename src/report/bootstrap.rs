@@ -9,6 +9,7 @@
 //! on the instruction set.
 
 use crate::model::rng;
+use crate::report::stats::quantile;
 use crate::simd::simd_fn;
 use rayon::prelude::*;
 
@@ -141,18 +142,6 @@ pub fn bootstrap(
 /// 95 % percentile-bootstrap interval of the mean of `x`.
 pub fn bootstrap_ci(x: &[f64], resamples: usize, key: [u32; 2], stream: Stream) -> Option<(f64, f64)> {
     bootstrap(x, Statistic::Mean, resamples, key, stream)
-}
-
-/// The q-quantile of `v` by linear interpolation (numpy's default), by selection; `v` is
-/// reordered and not empty.
-fn quantile(v: &mut [f64], q: f64) -> f64 {
-    let h = (v.len() - 1) as f64 * q;
-    let (lo, frac) = (h.floor() as usize, h - h.floor());
-    let (_, &mut at, above) = v.select_nth_unstable_by(lo, f64::total_cmp);
-    match above.iter().copied().min_by(f64::total_cmp) {
-        Some(next) if frac > 0.0 => at + frac * (next - at),
-        _ => at,
-    }
 }
 
 simd_fn! {

@@ -38,19 +38,20 @@ fn sorted(x: &[f64]) -> Vec<f64> {
     v
 }
 
-/// The q-quantile of sorted values by linear interpolation (numpy's default); `v` not empty.
-fn quantile_sorted(v: &[f64], q: f64) -> f64 {
+/// The q-quantile of `v` by linear interpolation (numpy's default), by selection; `v` is
+/// reordered and not empty.
+pub(crate) fn quantile(v: &mut [f64], q: f64) -> f64 {
     let h = (v.len() - 1) as f64 * q;
     let (lo, frac) = (h.floor() as usize, h - h.floor());
-    if lo + 1 < v.len() && frac > 0.0 {
-        v[lo] + frac * (v[lo + 1] - v[lo])
-    } else {
-        v[lo]
+    let (_, &mut at, above) = v.select_nth_unstable_by(lo, f64::total_cmp);
+    match above.iter().copied().min_by(f64::total_cmp) {
+        Some(next) if frac > 0.0 => at + frac * (next - at),
+        _ => at,
     }
 }
 
 pub fn median(x: &[f64]) -> Option<f64> {
-    finite(quantile_sorted(&sorted(usable(x)?), 0.5))
+    finite(quantile(&mut usable(x)?.to_vec(), 0.5))
 }
 
 /// Interquartile mean: the mean after cutting ⌊n/4⌋ values from each end (scipy's

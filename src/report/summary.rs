@@ -168,12 +168,8 @@ pub fn stats(
         .enumerate()
         .map(|(gi, (group, cols))| group_stats(layout, schemes, gi, group, cols, resamples, key))
         .collect();
-    let (summary, pairs) = groups.into_iter().fold((Vec::new(), Vec::new()), |(mut s, mut p), (gs, gp)| {
-        s.extend(gs);
-        p.extend(gp);
-        (s, p)
-    });
-    Ok(Stats { summary, pairs, columns: all, resamples })
+    let (summary, pairs): (Vec<_>, Vec<_>) = groups.into_iter().unzip();
+    Ok(Stats { summary: summary.concat(), pairs: pairs.concat(), columns: all, resamples })
 }
 
 /// The summary rows and pairs of group `gi` (one point and α), whose cells' columns are `cols`.
