@@ -23,16 +23,39 @@ pub const MAX_PLACEMENT_ATTEMPTS: u32 = 1000;
 /// lets the SIMD engine draw for a block of trials in vector instructions).
 #[inline(always)]
 fn philox_round<const W: usize>(c: [[u32; W]; 4], k: [u32; 2]) -> [[u32; W]; 4] {
+    let (hi0, lo0) = mul_wide(PHILOX_M0, c[0]);
+    let (hi1, lo1) = mul_wide(PHILOX_M1, c[2]);
     let mut out = [[0u32; W]; 4];
     for l in 0..W {
-        let p0 = PHILOX_M0 as u64 * c[0][l] as u64;
-        let p1 = PHILOX_M1 as u64 * c[2][l] as u64;
-        out[0][l] = (p1 >> 32) as u32 ^ c[1][l] ^ k[0];
-        out[1][l] = p1 as u32;
-        out[2][l] = (p0 >> 32) as u32 ^ c[3][l] ^ k[1];
-        out[3][l] = p0 as u32;
+        out[0][l] = hi1[l] ^ c[1][l] ^ k[0];
+        out[1][l] = lo1[l];
+        out[2][l] = hi0[l] ^ c[3][l] ^ k[1];
+        out[3][l] = lo0[l];
     }
     out
+}
+
+/// The high and low words of m·x in every lane. Lanes are taken in pairs as one u64 (lane 2p
+/// low), each multiplied as `(x & 0xFFFFFFFF)·m` and `(x >> 32)·m`: the form x86's 32×32→64
+/// vector multiply (`pmuludq`) computes directly, where a product of widened u32 lanes costs
+/// two widenings and the shuffles back (Philox was 43 % of a lossy step that way).
+#[inline(always)]
+fn mul_wide<const W: usize>(m: u32, x: [u32; W]) -> ([u32; W], [u32; W]) {
+    let (mut hi, mut lo) = ([0u32; W], [0u32; W]);
+    let m = m as u64;
+    for p in 0..W / 2 {
+        let pair = x[2 * p] as u64 | (x[2 * p + 1] as u64) << 32;
+        let (even, odd) = ((pair & 0xFFFF_FFFF) * m, (pair >> 32) * m);
+        let l = (even & 0xFFFF_FFFF) | odd << 32;
+        let h = even >> 32 | (odd & !0xFFFF_FFFF);
+        [lo[2 * p], lo[2 * p + 1]] = [l as u32, (l >> 32) as u32];
+        [hi[2 * p], hi[2 * p + 1]] = [h as u32, (h >> 32) as u32];
+    }
+    if W % 2 == 1 {
+        let p = m * x[W - 1] as u64;
+        (hi[W - 1], lo[W - 1]) = ((p >> 32) as u32, p as u32);
+    }
+    (hi, lo)
 }
 
 /// Philox4x32 with 10 rounds on W counters (lanes) under one key.

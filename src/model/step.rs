@@ -166,9 +166,17 @@ pub fn received<R: Real, T: Num<R>>(pos: &[V2<T>], i: usize, j: usize, frame: Fr
 }
 
 /// Whether a robot at relative position `truth` is within communication range.
+///
+/// This function and the metrics below avoid `Option::map_or` and `Iterator::fold`: those
+/// generic callees were not inlined into the SIMD engine's multiversioned step, so they ran as
+/// baseline-SSE2 calls (with `vzeroupper` and their vectors through memory), 45 % of the
+/// twin's time.
 #[inline(always)]
 pub fn in_range<R: Real, T: Num<R>>(truth: V2<T>, range: Option<R>) -> T::Mask {
-    range.map_or(T::mask(true), |r| vnorm(truth).le(T::splat(r)))
+    match range {
+        None => T::mask(true),
+        Some(r) => vnorm(truth).le(T::splat(r)),
+    }
 }
 
 /// A scan for the smallest score: its robot, its belief, the runner-up's score, and whether
@@ -354,13 +362,19 @@ pub fn form_err_term<R: Real, T: Num<R>>(pos: &[V2<T>], i: usize, spacing: R) ->
 /// form_err: the robots' terms summed in robot order, over n.
 #[inline(always)]
 pub fn form_err<R: Real, T: Num<R>>(pos: &[V2<T>], spacing: R) -> T {
-    let total = (0..pos.len()).fold(T::zero(), |acc, i| acc + form_err_term(pos, i, spacing));
+    let mut total = T::zero();
+    for i in 0..pos.len() {
+        total = total + form_err_term(pos, i, spacing);
+    }
     total / T::c(pos.len() as f64)
 }
 
 /// l_α: the mean distance between the lossy and the ideal swarm, summed in robot order.
 #[inline(always)]
 pub fn l_alpha<R: Real, T: Num<R>>(lossy: &[V2<T>], ideal: &[V2<T>]) -> T {
-    let total = lossy.iter().zip(ideal).fold(T::zero(), |acc, (p, q)| acc + vnorm(vsub(*p, *q)));
+    let mut total = T::zero();
+    for (p, q) in lossy.iter().zip(ideal) {
+        total = total + vnorm(vsub(*p, *q));
+    }
     total / T::c(lossy.len() as f64)
 }

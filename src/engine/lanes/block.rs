@@ -27,6 +27,19 @@ use std::any::Any;
 
 type V<R, const W: usize> = V2<Lanes<R, W>>;
 
+/// Lanes the ideal twin runs at: a block's twin is computed in parts this wide. At 16 lanes
+/// (two AVX2 vectors per value) its neighbor scans spilled registers and the twin ran 1.3×
+/// slower per trial than at 8, while the lossy step is faster at 16 (the same split of the
+/// lossy step's scans measured slower: BENCHMARKS.md).
+pub const TWIN_LANES: usize = 8;
+type Narrow<R> = Lanes<R, TWIN_LANES>;
+
+/// Lanes p·H.. of `v`.
+#[inline(always)]
+fn lanes_of<T: Copy, const W: usize, const H: usize>(v: [T; W], p: usize) -> [T; H] {
+    std::array::from_fn(|l| v[p * H + l])
+}
+
 /// A worker's buffers, reused from block to block: nothing is allocated per trial or per
 /// step, only the result series each trial returns.
 pub struct Scratch<R, const W: usize> {
@@ -38,6 +51,9 @@ pub struct Scratch<R, const W: usize> {
     pos: Vec<V<R, W>>,
     next: Vec<V<R, W>>,
     rel: Beliefs<Lanes<R, W>, Mask<W>>,
+    /// A part of the twin: its start, trajectory and next positions, and its beliefs.
+    twin_part: (Vec<V2<Narrow<R>>>, Vec<V2<Narrow<R>>>, Vec<V2<Narrow<R>>>),
+    twin_rel: Beliefs<Narrow<R>, Mask<TWIN_LANES>>,
     /// Per link (i·n + j): consecutive losses, no memory yet (out of range since the last
     /// packet), the channel chain's state.
     lost_run: Vec<[u32; W]>,
@@ -61,6 +77,8 @@ impl<R: Real, const W: usize> Default for Scratch<R, W> {
             pos: Vec::new(),
             next: Vec::new(),
             rel: Beliefs::new(0),
+            twin_part: Default::default(),
+            twin_rel: Beliefs::new(0),
             lost_run: Vec::new(),
             fresh: Vec::new(),
             chain: Vec::new(),
@@ -89,22 +107,35 @@ pub fn twin<R: Real, const W: usize>(
             p[1].0[l] = q[1];
         }
     }
-    s.rel.reset(n);
-    s.next.clear();
-    s.next.resize(n, [Lanes::zero(); 2]);
-    ideal_block(point.swarm.steps, k, &s.pos0, &mut s.ideal, &mut s.rel, &mut s.next);
+    let steps = point.swarm.steps;
+    s.ideal.clear();
+    s.ideal.resize((steps + 1) * n, [Lanes::zero(); 2]);
+    // The twin runs in parts of TWIN_LANES lanes, each scattered into the block's trajectory.
+    let (pos0, traj, next) = &mut s.twin_part;
+    for p in 0..W / TWIN_LANES {
+        pos0.clear();
+        pos0.extend(s.pos0.iter().map(|v| v.map(|c| Lanes(lanes_of(c.0, p)))));
+        s.twin_rel.reset(n);
+        next.clear();
+        next.resize(n, [Lanes::zero(); 2]);
+        ideal_block(steps, k, pos0, traj, &mut s.twin_rel, next);
+        for (wide, part) in s.ideal.iter_mut().zip(traj.iter()) {
+            for c in 0..2 {
+                wide[c].0[p * TWIN_LANES..(p + 1) * TWIN_LANES].copy_from_slice(&part[c].0);
+            }
+        }
+    }
     Ok(())
 }
 
 /// Lanes p·H.. of the block `wide` (its starts and twin) into `part`, whose cells then run
 /// those H trials.
 pub fn part_of<R: Real, const W: usize, const H: usize>(wide: &Scratch<R, W>, part: &mut Scratch<R, H>, p: usize) {
-    let narrow = |v: &V<R, W>| -> V<R, H> { v.map(|c| Lanes(std::array::from_fn(|l| c.0[p * H + l]))) };
+    let narrow = |v: &V<R, W>| -> V<R, H> { v.map(|c| Lanes(lanes_of(c.0, p))) };
     part.pos0.clear();
     part.pos0.extend(wide.pos0.iter().map(narrow));
     part.ideal.clear();
     part.ideal.extend(wide.ideal.iter().map(narrow));
-    part.rel.reset(wide.pos0.len());
 }
 
 simd_fn! {
