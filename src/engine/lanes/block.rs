@@ -40,6 +40,15 @@ fn lanes_of<T: Copy, const W: usize, const H: usize>(v: [T; W], p: usize) -> [T;
     std::array::from_fn(|l| v[p * H + l])
 }
 
+/// A part of a block's twin (`TWIN_LANES` of its trials): start, trajectory, next positions
+/// and a robot's beliefs.
+struct TwinPart<R> {
+    pos0: Vec<V2<Narrow<R>>>,
+    traj: Vec<V2<Narrow<R>>>,
+    next: Vec<V2<Narrow<R>>>,
+    rel: Beliefs<Narrow<R>, Mask<TWIN_LANES>>,
+}
+
 /// A worker's buffers, reused from block to block: nothing is allocated per trial or per
 /// step, only the result series each trial returns.
 pub struct Scratch<R, const W: usize> {
@@ -51,9 +60,7 @@ pub struct Scratch<R, const W: usize> {
     pos: Vec<V<R, W>>,
     next: Vec<V<R, W>>,
     rel: Beliefs<Lanes<R, W>, Mask<W>>,
-    /// A part of the twin: its start, trajectory and next positions, and its beliefs.
-    twin_part: (Vec<V2<Narrow<R>>>, Vec<V2<Narrow<R>>>, Vec<V2<Narrow<R>>>),
-    twin_rel: Beliefs<Narrow<R>, Mask<TWIN_LANES>>,
+    twin_part: TwinPart<R>,
     /// Per link (i·n + j): consecutive losses, no memory yet (out of range since the last
     /// packet), the channel chain's state.
     lost_run: Vec<[u32; W]>,
@@ -77,8 +84,7 @@ impl<R: Real, const W: usize> Default for Scratch<R, W> {
             pos: Vec::new(),
             next: Vec::new(),
             rel: Beliefs::new(0),
-            twin_part: Default::default(),
-            twin_rel: Beliefs::new(0),
+            twin_part: TwinPart { pos0: Vec::new(), traj: Vec::new(), next: Vec::new(), rel: Beliefs::new(0) },
             lost_run: Vec::new(),
             fresh: Vec::new(),
             chain: Vec::new(),
@@ -111,15 +117,14 @@ pub fn twin<R: Real, const W: usize>(
     s.ideal.clear();
     s.ideal.resize((steps + 1) * n, [Lanes::zero(); 2]);
     // The twin runs in parts of TWIN_LANES lanes, each scattered into the block's trajectory.
-    let (pos0, traj, next) = &mut s.twin_part;
+    let t = &mut s.twin_part;
     for p in 0..W / TWIN_LANES {
-        pos0.clear();
-        pos0.extend(s.pos0.iter().map(|v| v.map(|c| Lanes(lanes_of(c.0, p)))));
-        s.twin_rel.reset(n);
-        next.clear();
-        next.resize(n, [Lanes::zero(); 2]);
-        ideal_block(steps, k, pos0, traj, &mut s.twin_rel, next);
-        for (wide, part) in s.ideal.iter_mut().zip(traj.iter()) {
+        t.pos0.clear();
+        t.pos0.extend(s.pos0.iter().map(|v| v.map(|c| Lanes(lanes_of(c.0, p)))));
+        t.rel.reset(n);
+        refill(&mut t.next, n, [Lanes::zero(); 2]);
+        ideal_block(steps, k, &t.pos0, &mut t.traj, &mut t.rel, &mut t.next);
+        for (wide, part) in s.ideal.iter_mut().zip(&t.traj) {
             for c in 0..2 {
                 wide[c].0[p * TWIN_LANES..(p + 1) * TWIN_LANES].copy_from_slice(&part[c].0);
             }
