@@ -68,6 +68,10 @@ pub struct Scratch<R, const W: usize> {
     chain: Vec<[u32; W]>,
     /// Loss words of the receiving robot, per sender.
     words: Vec<[u32; W]>,
+    /// Every loss word of the block's run, step by step and receiver by receiver (each
+    /// receiver's `words`), drawn once for all cells of a point when several draw: the words
+    /// are the trial's, not the cell's (MODEL.md §4). Empty when each cell draws its own.
+    shared_words: Vec<[u32; W]>,
     /// The receiving robot's packets of the step.
     inbox: Inbox<R, W>,
     /// Per scheme code (every user scheme shares one), the link memories of its type and
@@ -89,20 +93,27 @@ impl<R: Real, const W: usize> Default for Scratch<R, W> {
             fresh: Vec::new(),
             chain: Vec::new(),
             words: Vec::new(),
+            shared_words: Vec::new(),
             inbox: Inbox::new(),
             links: (0..=USER_CODE).map(|_| None).collect(),
         }
     }
 }
 
-/// Places the block's starts (lane l: trial `trials[l]`) and computes its ideal twin.
+/// Bytes of a worker's `shared_words` at most (1.6 MB for the paper's swarm in f32); a larger
+/// run draws its words per cell.
+const SHARED_WORDS_BYTES: usize = 4 << 20;
+
+/// Places the block's starts (lane l: trial `trials[l]`) and computes the ideal twin of point
+/// `at`, and its loss words where several of its cells draw them.
 pub fn twin<R: Real, const W: usize>(
     plan: &Plan,
-    point: &Point,
+    at: usize,
     k: &Consts<R>,
     trials: [u32; W],
     s: &mut Scratch<R, W>,
 ) -> Result<(), TooDense> {
+    let point = &plan.points[at];
     let n = point.swarm.robots;
     s.pos0.clear();
     s.pos0.resize(n, [Lanes::zero(); 2]);
@@ -130,7 +141,33 @@ pub fn twin<R: Real, const W: usize>(
             }
         }
     }
+    let drawing = plan.cells.iter().filter(|c| c.point == at && c.threshold > 0).count();
+    let len = steps * n * n.div_ceil(4) * 4;
+    s.shared_words.clear();
+    if drawing > 1 && len * size_of::<[u32; W]>() <= SHARED_WORDS_BYTES {
+        loss_words_block(plan.key, trials, steps, n, &mut s.shared_words);
+    }
     Ok(())
+}
+
+/// Receiver i's loss words at step s (`rng::loss_words_lanes` for each group of senders).
+#[inline(always)]
+fn receiver_words<const W: usize>(key: [u32; 2], trials: [u32; W], s: usize, i: usize, out: &mut [[u32; W]]) {
+    for (g, w) in out.chunks_exact_mut(4).enumerate() {
+        w.copy_from_slice(&loss_words_lanes(key, trials, s as u32, i as u32, g as u32));
+    }
+}
+
+simd_fn! {
+    /// Every receiver's loss words of steps 1..steps (step 0 draws none), in `shared_words`'s
+    /// layout.
+    fn loss_words_block<const W: usize>(key: [u32; 2], trials: [u32; W], steps: usize, n: usize, out: &mut Vec<[u32; W]>) {
+        let per = n.div_ceil(4) * 4;
+        out.resize(steps * n * per, [0; W]);
+        for (at, words) in out.chunks_exact_mut(per).enumerate().skip(n) {
+            receiver_words(key, trials, at / n, at % n, words);
+        }
+    }
 }
 
 /// Lanes p·H.. of the block `wide` (its starts and twin) into `part`, whose cells then run
@@ -141,6 +178,8 @@ pub fn part_of<R: Real, const W: usize, const H: usize>(wide: &Scratch<R, W>, pa
     part.pos0.extend(wide.pos0.iter().map(narrow));
     part.ideal.clear();
     part.ideal.extend(wide.ideal.iter().map(narrow));
+    part.shared_words.clear();
+    part.shared_words.extend(wide.shared_words.iter().map(|w| lanes_of(*w, p)));
 }
 
 simd_fn! {
@@ -207,6 +246,7 @@ pub fn lossy_block<R: Real, const W: usize, const PLAIN: bool, M: Memory<R, Lane
         fresh: &mut s.fresh,
         chain: &mut s.chain,
         words: &mut s.words,
+        shared_words: &s.shared_words,
         inbox: &mut s.inbox,
     };
     state.reset(&s.pos0);
@@ -391,6 +431,7 @@ struct State<'a, R, const W: usize> {
     fresh: &'a mut Vec<Mask<W>>,
     chain: &'a mut Vec<[u32; W]>,
     words: &'a mut Vec<[u32; W]>,
+    shared_words: &'a [[u32; W]],
     inbox: &'a mut Inbox<R, W>,
 }
 
@@ -449,9 +490,10 @@ simd_fn! {
         inbox.first = s == 0;
         for i in 0..n {
             if draws {
-                for g in 0..n.div_ceil(4) {
-                    let w = loss_words_lanes(plan.key, trials, s as u32, i as u32, g as u32);
-                    st.words[4 * g..4 * g + 4].copy_from_slice(&w);
+                let per = st.words.len();
+                match st.shared_words.get((s * n + i) * per..(s * n + i + 1) * per) {
+                    Some(w) => st.words.copy_from_slice(w),
+                    None => receiver_words(plan.key, trials, s, i, st.words),
                 }
             }
             for j in (0..n).filter(|&j| j != i) {
