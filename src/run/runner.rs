@@ -71,6 +71,8 @@ pub fn with_threads<T: Send>(threads: Option<usize>, body: impl FnOnce() -> T + 
 }
 
 /// Runs the plan's trials from `from` on `engine`, handing each chunk to `sink` in trial order.
+/// A chunk's sink (its rows, curves and checkpoint) runs while the engine computes the next
+/// chunk, so the workers do not wait on it; an error of either stops the run, the sink's first.
 pub fn run_chunks(
     engine: &Engine,
     plan: &Plan,
@@ -83,10 +85,19 @@ pub fn run_chunks(
         let chunk = engine.chunk_size(plan, opts.chunk, opts.gpu_memory)?;
         let mut timing = GpuTiming::default();
         let mut per_chunk = Vec::new();
+        let mut finished: Option<Vec<TrialResult>> = None;
         for range in chunks_from(plan, from, chunk) {
-            let (trials, t) = engine.run_chunk(plan, precision, range)?;
+            let (computed, sunk) = rayon::join(
+                || engine.run_chunk(plan, precision, range),
+                || finished.take().map_or(Ok(()), |trials| sink(&trials)),
+            );
+            sunk?;
+            let (trials, t) = computed?;
             per_chunk.push(t.kernel_s.unwrap_or(t.compute_s));
             timing += t;
+            finished = Some(trials);
+        }
+        if let Some(trials) = finished {
             sink(&trials)?;
         }
         let gpu = match engine {
