@@ -404,12 +404,24 @@ pub(crate) fn filter_step<R: Real, T: Num<R>, F: Filter<R, T>>(
     let last = f.estimate();
     let mut predicted = *f;
     predicted.predict(k);
-    let predicted = F::choose(predicted.finite(), predicted, F::first(last, k));
+    let predicted = restart_where_not_finite(predicted, last, k);
     let mut updated = predicted;
     updated.update(seen, k);
-    let updated = F::choose(updated.finite(), updated, F::first(seen, k));
+    let updated = restart_where_not_finite(updated, seen, k);
     *f = F::choose(arrived, updated, predicted);
     T::select(arrived, seen, predicted.estimate())
+}
+
+/// `f`, restarted from `x` in the lanes where a float of its state is not finite. Every float
+/// is finite nearly always, so the selects (one per float) are skipped then: the same result.
+#[inline(always)]
+fn restart_where_not_finite<R: Real, T: Num<R>, F: Filter<R, T>>(f: F, x: T, k: &Consts<R>) -> F {
+    let finite = f.finite();
+    if T::any(!finite) {
+        F::choose(finite, f, F::first(x, k))
+    } else {
+        f
+    }
 }
 
 /// The memory of a filter type (a blanket impl would overlap `History`'s); the scheme registry
