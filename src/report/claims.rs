@@ -13,6 +13,7 @@ use crate::report::summary::{compare, Column, PairStats, Stats};
 use crate::report::tables::{ClaimRow, GroupKey, Layout};
 use crate::spec::sweep::SweepValue;
 use crate::spec::Experiment;
+use rayon::prelude::*;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Verdict {
@@ -118,10 +119,10 @@ struct Test<'a, T> {
 }
 
 /// Tests a family of comparisons and adjusts within it: each with its Holm p.
-fn family<T>(tests: Vec<Test<'_, T>>) -> Vec<(T, PairStats, Option<f64>)> {
+fn family<T: Send>(tests: Vec<Test<'_, T>>) -> Vec<(T, PairStats, Option<f64>)> {
     // No bootstrap: a claim's effect is the Hodges–Lehmann estimate, whose interval comes from
-    // the signed-rank statistic (distribution-free).
-    let stats: Vec<(T, PairStats)> = tests.into_iter().map(|t| (t.label, compare(t.a, t.b))).collect();
+    // the signed-rank statistic (distribution-free). The comparisons run in parallel, in order.
+    let stats: Vec<(T, PairStats)> = tests.into_par_iter().map(|t| (t.label, compare(t.a, t.b))).collect();
     let defined: Vec<f64> = stats.iter().filter_map(|(_, s)| s.p()).collect();
     let mut adjusted = holm(&defined).into_iter();
     stats
