@@ -1,5 +1,9 @@
 //! The command line: one `Args` struct and one function per command; each parses what it was
 //! given, calls the library and prints.
+//!
+//! The doc comments here are the `--help` text, where `<name>` is the usual placeholder, not
+//! HTML.
+#![allow(rustdoc::invalid_html_tags)]
 
 use crate::bench::{
     bench, bench_experiment, bench_size, scheme_costs, size_files, trials_at, write_cost_plot, BenchRow, SizeRow,
