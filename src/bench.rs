@@ -122,6 +122,21 @@ pub fn trials_at(trials: u64, robots: usize, least: u64) -> u64 {
     (scaled.round() as u64).max(least).max(1)
 }
 
+/// Worker threads a CPU run uses.
+pub fn threads(opts: &RunOptions) -> usize {
+    opts.threads.unwrap_or_else(rayon::current_num_threads)
+}
+
+/// Trials a CPU engine runs at once: its threads × its lanes (one lane a thread counted for the
+/// GPU, whose trials live in its own memory and have no heap figure).
+pub fn in_flight(engine: &Engine, precision: Precision, opts: &RunOptions) -> u64 {
+    let lanes = match engine {
+        Engine::Cpu(c) => c.lanes(precision),
+        Engine::Gpu(_) => 1,
+    };
+    (threads(opts) * lanes) as u64
+}
+
 /// `bench` of one engine at one size, with the memory it took.
 pub fn bench_size(
     engine: &Engine,
@@ -130,13 +145,11 @@ pub fn bench_size(
     precision: Precision,
     opts: &RunOptions,
     repeat: usize,
-    lanes: u64,
 ) -> Result<SizeRow> {
     let (row, peak_bytes) = crate::heap::peak_since(|| bench(engine, exp, precision, opts, repeat));
     let row = row?;
     let peak_bytes = peak_bytes.filter(|_| matches!(engine, Engine::Cpu(_)));
-    let threads = opts.threads.unwrap_or_else(rayon::current_num_threads) as u64;
-    Ok(SizeRow { robots, in_flight: (threads * lanes).min(exp.trials), peak_bytes, row })
+    Ok(SizeRow { robots, in_flight: in_flight(engine, precision, opts).min(exp.trials), peak_bytes, row })
 }
 
 /// `cost_vs_robots.csv` and `fig_cost_vs_robots` (SVG, PNG, PDF) of a size sweep.

@@ -6,8 +6,8 @@
 #![allow(rustdoc::invalid_html_tags)]
 
 use crate::bench::{
-    bench, bench_experiment, bench_size, scheme_costs, size_files, trials_at, write_cost_plot, BenchRow, SizeRow,
-    PAPER_ROBOTS, SIZE_FIGURE,
+    bench, bench_experiment, bench_size, in_flight, scheme_costs, size_files, threads, trials_at, write_cost_plot,
+    BenchRow, SizeRow, PAPER_ROBOTS, SIZE_FIGURE,
 };
 use crate::engine::gpu::{list_adapters, Gpu};
 use crate::engine::{Backend, CpuEngine, Engine, EngineRequest, DEFAULT_GPU_MEMORY_MIB};
@@ -602,8 +602,7 @@ fn bench_robots(
     repeat: usize,
     out: Option<&Path>,
 ) -> Result<()> {
-    let threads = opts.threads.unwrap_or_else(rayon::current_num_threads) as u64;
-    let widest = engines.iter().map(|e| lanes_of(e, precision)).max().unwrap_or(1);
+    let widest = engines.iter().map(|e| in_flight(e, precision, opts)).max().unwrap_or(1);
     println!(
         "scheme {scheme}, {}, alpha 0.2, 210 steps; {trials} trials at n = {PAPER_ROBOTS}, as many link updates at every n; best of {repeat}",
         precision.name()
@@ -614,9 +613,9 @@ fn bench_robots(
     );
     let mut rows: Vec<SizeRow> = Vec::new();
     for &n in robots {
-        let exp = bench_experiment(trials_at(trials, n, threads * widest), scheme, n);
+        let exp = bench_experiment(trials_at(trials, n, widest), scheme, n);
         for e in engines {
-            let r = bench_size(e, &exp, n, precision, opts, repeat, lanes_of(e, precision))?;
+            let r = bench_size(e, &exp, n, precision, opts, repeat)?;
             let mib = |b: Option<f64>| b.map_or("-".to_string(), |b| format!("{:.2}", b / 1048576.0));
             println!(
                 "{:>6} {:>7} {:>9} {:>12.4e} {:>9.4} {:>14.4e} {:>8.3} {:>9} {:>10}",
@@ -636,22 +635,15 @@ fn bench_robots(
     if let Some(dir) = out {
         std::fs::create_dir_all(dir).map_err(|e| InputError::new(format!("--out {}: {e}", dir.display())))?;
         let note = format!(
-            "{scheme} at alpha 0.2, {}, {threads} threads on {}; memory: the most heap a run held, over the trials it ran at once.",
+            "{scheme} at alpha 0.2, {}, {} threads on {}; memory: the most heap a run held, over the trials it ran at once.",
             precision.name(),
+            threads(opts),
             crate::engine::cpu_name()
         );
         crate::run::output::write_files(dir, &size_files(&rows, &note)?)?;
         println!("wrote {}", dir.join(format!("{SIZE_FIGURE}.svg")).display());
     }
     Ok(())
-}
-
-/// Trials an engine's worker runs at once (the GPU's are not counted: its memory is its own).
-fn lanes_of(e: &Engine, precision: Precision) -> u64 {
-    match e {
-        Engine::Cpu(c) => c.lanes(precision) as u64,
-        Engine::Gpu(_) => 1,
-    }
 }
 
 /// `bench --schemes`: the cost table of BENCHMARKS.md.
@@ -688,7 +680,7 @@ fn bench_schemes(
             opts,
             repeat,
         )?;
-        let threads = opts.threads.unwrap_or_else(rayon::current_num_threads);
+        let threads = threads(opts);
         println!(
             "{:>7} {:>13.2} {:>12.2} {:>15} {:>14.4e} {:>16.1}",
             c.scheme.name(),

@@ -23,8 +23,8 @@ pub const MAX_PLACEMENT_ATTEMPTS: u32 = 1000;
 /// lets the SIMD engine draw for a block of trials in vector instructions).
 #[inline(always)]
 fn philox_round<const W: usize>(c: [[u32; W]; 4], k: [u32; 2]) -> [[u32; W]; 4] {
-    let (hi0, lo0) = mul_wide(PHILOX_M0, c[0]);
-    let (hi1, lo1) = mul_wide(PHILOX_M1, c[2]);
+    let (hi0, lo0) = mulhilo(PHILOX_M0, c[0]);
+    let (hi1, lo1) = mulhilo(PHILOX_M1, c[2]);
     let mut out = [[0u32; W]; 4];
     for l in 0..W {
         out[0][l] = hi1[l] ^ c[1][l] ^ k[0];
@@ -35,12 +35,13 @@ fn philox_round<const W: usize>(c: [[u32; W]; 4], k: [u32; 2]) -> [[u32; W]; 4] 
     out
 }
 
-/// The high and low words of m·x in every lane. Lanes are taken in pairs as one u64 (lane 2p
-/// low), each multiplied as `(x & 0xFFFFFFFF)·m` and `(x >> 32)·m`: the form x86's 32×32→64
-/// vector multiply (`pmuludq`) computes directly, where a product of widened u32 lanes costs
-/// two widenings and the shuffles back (Philox was 43 % of a lossy step that way).
+/// The high and low words of m·x in every lane (`mulhilo` of shaders/rng.wgsl, lane by lane).
+/// Lanes are taken in pairs as one u64 (lane 2p low), each multiplied as `(x & 0xFFFFFFFF)·m`
+/// and `(x >> 32)·m`: the form x86's 32×32→64 vector multiply (`pmuludq`) computes directly,
+/// where a product of widened u32 lanes costs two widenings and the shuffles back (Philox was
+/// 43 % of a lossy step that way).
 #[inline(always)]
-fn mul_wide<const W: usize>(m: u32, x: [u32; W]) -> ([u32; W], [u32; W]) {
+fn mulhilo<const W: usize>(m: u32, x: [u32; W]) -> ([u32; W], [u32; W]) {
     let (mut hi, mut lo) = ([0u32; W], [0u32; W]);
     let m = m as u64;
     for p in 0..W / 2 {

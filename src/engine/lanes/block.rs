@@ -104,16 +104,14 @@ impl<R: Real, const W: usize> Default for Scratch<R, W> {
 /// run draws its words per cell.
 const SHARED_WORDS_BYTES: usize = 4 << 20;
 
-/// Places the block's starts (lane l: trial `trials[l]`) and computes the ideal twin of point
-/// `at`, and its loss words where several of its cells draw them.
+/// Places the block's starts (lane l: trial `trials[l]`) and computes its ideal twin.
 pub fn twin<R: Real, const W: usize>(
     plan: &Plan,
-    at: usize,
+    point: &Point,
     k: &Consts<R>,
     trials: [u32; W],
     s: &mut Scratch<R, W>,
 ) -> Result<(), TooDense> {
-    let point = &plan.points[at];
     let n = point.swarm.robots;
     s.pos0.clear();
     s.pos0.resize(n, [Lanes::zero(); 2]);
@@ -141,13 +139,19 @@ pub fn twin<R: Real, const W: usize>(
             }
         }
     }
+    Ok(())
+}
+
+/// The block's loss words at point `at`, drawn once into `shared_words` where several of its
+/// cells draw them and they fit; else `shared_words` is left empty and each cell draws its own.
+pub fn share_words<R: Real, const W: usize>(plan: &Plan, at: usize, trials: [u32; W], s: &mut Scratch<R, W>) {
+    let swarm = &plan.points[at].swarm;
     let drawing = plan.cells.iter().filter(|c| c.point == at && c.threshold > 0).count();
-    let len = steps * n * n.div_ceil(4) * 4;
+    let len = swarm.steps * swarm.robots * swarm.robots.div_ceil(4) * 4;
     s.shared_words.clear();
     if drawing > 1 && len * size_of::<[u32; W]>() <= SHARED_WORDS_BYTES {
-        loss_words_block(plan.key, trials, steps, n, &mut s.shared_words);
+        loss_words_block(plan.key, trials, swarm.steps, swarm.robots, &mut s.shared_words);
     }
-    Ok(())
 }
 
 /// Receiver i's loss words at step s (`rng::loss_words_lanes` for each group of senders).

@@ -76,7 +76,8 @@ fn run_block<R: Real, const W: usize, const H: usize>(
     for cell in &plan.cells {
         let k = &consts[cell.point];
         if twin_of != Some(cell.point) {
-            block::twin(plan, cell.point, k, trials, scratch).map_err(|e| InputError::new(e.to_string()))?;
+            block::twin(plan, plan.point(cell), k, trials, scratch).map_err(|e| InputError::new(e.to_string()))?;
+            block::share_words(plan, cell.point, trials, scratch);
             twin_of = Some(cell.point);
         }
         let runs: Vec<CellRun> = if cell.scheme.is_filter() && H < W {
