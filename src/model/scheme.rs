@@ -98,14 +98,19 @@ macro_rules! schemes {
 
         /// Calls `$f::<$g.., M>($args)` with M the memory of `$scheme` on numbers `$t` (the
         /// run's float, or a block of them): one monomorphised copy per scheme, so an engine's
-        /// inner loop has no dispatch.
+        /// inner loop has no dispatch. With `filters Wrap[A..] U`, a filter's memory is instead
+        /// `Wrap<Filter<U>, A..>` (the SIMD engine keeps a block's filters in parts).
         macro_rules! with_memory {
             ($d scheme:expr, $d t:ty, $d f:ident :: < $d ($d g:tt),* > ($d ($d arg:expr),* $d (,)?)) => {{
+                use $d crate::model::scheme::Same;
+                $d crate::model::scheme::with_memory!($d scheme, $d t, filters Same[] $d t, $d f::<$d ($d g),*>($d ($d arg),*))
+            }};
+            ($d scheme:expr, $d t:ty, filters $d w:ident [$d ($d wa:tt),*] $d ft:ty, $d f:ident :: < $d ($d g:tt),* > ($d ($d arg:expr),* $d (,)?)) => {{
                 use $d crate::model::conceal::{Ekf, History, KfCv, Programmed};
                 use $d crate::model::scheme::{Builtin, Scheme};
                 match $d scheme {
                     $(Scheme::Builtin(Builtin::$hv) => $d f::<$d ($d g,)* History<$d t, { Builtin::$hv as u8 }>>($d ($d arg),*),)*
-                    $(Scheme::Builtin(Builtin::$fv) => $d f::<$d ($d g,)* $filter<$d t>>($d ($d arg),*),)*
+                    $(Scheme::Builtin(Builtin::$fv) => $d f::<$d ($d g,)* $d w<$filter<$d ft>, $d ($d wa),*>>($d ($d arg),*),)*
                     Scheme::User(_) => $d f::<$d ($d g,)* Programmed<$d t>>($d ($d arg),*),
                 }
             }};
@@ -180,6 +185,9 @@ const fn look(rgb: [u8; 3], dash: Dash, marker: Marker) -> Style {
 }
 use Dash::*;
 use Marker::*;
+
+/// A type as it is: `with_memory!`'s wrapper of a filter's memory where none is asked for.
+pub type Same<T> = T;
 
 /// A concealment scheme: built in, or a program of the experiment's.
 #[derive(Clone, Copy)]

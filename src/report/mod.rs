@@ -103,16 +103,12 @@ pub fn build(
     say: &dyn Fn(&str),
 ) -> Result<Vec<OutFile>> {
     say(&format!("statistics of {} cells, {} bootstrap resamples", layout.cells.len(), opts.bootstrap));
-    let stats: Stats = summary::stats(&dir.join(TrialRow::FILE), exp, layout, trials, opts.bootstrap)?;
-    // Every row is read and checked; only those the figures draw are kept.
-    let drawn = figures::drawn_groups(exp, layout);
-    let mut curves: Vec<CurveRow> = Vec::new();
-    read_each(&dir.join(CurveRow::FILE), &layout.sweep, step_keys(&layout.cells, &layout.steps), |r: CurveRow| {
-        if drawn.iter().any(|g| g.alpha == r.cell.alpha && g.sweep == r.cell.sweep) {
-            curves.push(r);
-        }
-        Ok(())
-    })?;
+    // The curves are read while the statistics are computed: neither needs the other.
+    let (stats, curves) = rayon::join(
+        || summary::stats(&dir.join(TrialRow::FILE), exp, layout, trials, opts.bootstrap),
+        || drawn_curves(dir, exp, layout),
+    );
+    let (stats, curves): (Stats, Vec<CurveRow>) = (stats?, curves?);
     let claims = claims::claims(exp, layout, &stats, cost::read(dir)?.as_deref());
     let claim_rows: Vec<&ClaimRow> = claims.iter().flat_map(|c| &c.rows).collect();
     let mut files = vec![
@@ -121,12 +117,24 @@ pub fn build(
         OutFile::table::<ClaimRow>(&layout.sweep, claim_rows)?,
     ];
     let figures = figures::figures(exp, layout, &curves, &stats, opts.centre);
-    for (k, f) in figures.iter().enumerate() {
-        say(&format!("figure {} of {}: {}", k + 1, figures.len(), f.stem));
-        files.extend(figure_files(std::slice::from_ref(f), opts.look)?);
-    }
+    let stems: Vec<&str> = figures.iter().map(|f| f.stem.as_str()).collect();
+    say(&format!("{} figures: {}", figures.len(), stems.join(", ")));
+    files.extend(figure_files(&figures, opts.look)?);
     files.push(OutFile { name: "report.html".into(), bytes: page::page(exp, &stats, &claims, &figures).into_bytes() });
     Ok(files)
+}
+
+/// The rows of `curves.csv` that the figures draw; every row is read and checked.
+fn drawn_curves(dir: &Path, exp: &Experiment, layout: &Layout) -> Result<Vec<CurveRow>> {
+    let drawn = figures::drawn_groups(exp, layout);
+    let mut curves = Vec::new();
+    read_each(&dir.join(CurveRow::FILE), &layout.sweep, step_keys(&layout.cells, &layout.steps), |r: CurveRow| {
+        if drawn.iter().any(|g| g.alpha == r.cell.alpha && g.sweep == r.cell.sweep) {
+            curves.push(r);
+        }
+        Ok(())
+    })?;
+    Ok(curves)
 }
 
 /// Each figure as SVG, PNG and PDF.

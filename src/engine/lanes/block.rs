@@ -6,7 +6,7 @@
 //! The step's functions are compiled once per instruction set (`crate::simd`) and chosen at
 //! run time; everything they call is `#[inline(always)]`, so it is compiled for the same set.
 
-use super::num::{Lanes, Mask};
+use super::num::{lanes_of, Lanes, Mask};
 use crate::engine::reference::ideal_twin_into;
 use crate::model::channel::{channel_step, LinkWords};
 use crate::model::conceal::Memory;
@@ -33,12 +33,6 @@ type V<R, const W: usize> = V2<Lanes<R, W>>;
 /// lossy step's scans measured slower: BENCHMARKS.md).
 pub const TWIN_LANES: usize = 8;
 type Narrow<R> = Lanes<R, TWIN_LANES>;
-
-/// Lanes p·H.. of `v`.
-#[inline(always)]
-fn lanes_of<T: Copy, const W: usize, const H: usize>(v: [T; W], p: usize) -> [T; H] {
-    std::array::from_fn(|l| v[p * H + l])
-}
 
 /// A part of a block's twin (`TWIN_LANES` of its trials): start, trajectory, next positions
 /// and a robot's beliefs.
@@ -172,18 +166,6 @@ simd_fn! {
             receiver_words(key, trials, at / n, at % n, words);
         }
     }
-}
-
-/// Lanes p·H.. of the block `wide` (its starts and twin) into `part`, whose cells then run
-/// those H trials.
-pub fn part_of<R: Real, const W: usize, const H: usize>(wide: &Scratch<R, W>, part: &mut Scratch<R, H>, p: usize) {
-    let narrow = |v: &V<R, W>| -> V<R, H> { v.map(|c| Lanes(lanes_of(c.0, p))) };
-    part.pos0.clear();
-    part.pos0.extend(wide.pos0.iter().map(narrow));
-    part.ideal.clear();
-    part.ideal.extend(wide.ideal.iter().map(narrow));
-    part.shared_words.clear();
-    part.shared_words.extend(wide.shared_words.iter().map(|w| lanes_of(*w, p)));
 }
 
 simd_fn! {
@@ -493,13 +475,18 @@ simd_fn! {
         let inbox = &mut *st.inbox;
         inbox.first = s == 0;
         for i in 0..n {
-            if draws {
-                let per = st.words.len();
-                match st.shared_words.get((s * n + i) * per..(s * n + i + 1) * per) {
-                    Some(w) => st.words.copy_from_slice(w),
-                    None => receiver_words(plan.key, trials, s, i, st.words),
+            // The block's words where it drew them (read in place: copying them was 2 % of the
+            // step), else the receiver's own.
+            let per = st.words.len();
+            let words: &[[u32; W]] = match st.shared_words.get((s * n + i) * per..(s * n + i + 1) * per) {
+                Some(w) if draws => w,
+                _ => {
+                    if draws {
+                        receiver_words(plan.key, trials, s, i, st.words);
+                    }
+                    st.words
                 }
-            }
+            };
             for j in (0..n).filter(|&j| j != i) {
                 let (truth, mut seen) = received(st.pos, i, j, frame);
                 if noise > 0.0 {
@@ -519,7 +506,7 @@ simd_fn! {
                     st.fresh[l] = !present;
                 }
                 let live = present & !fresh;
-                let bits = st.words[j].map(bits24);
+                let bits = words[j].map(bits24);
                 let lost = if draws { channel_step(chain, &thresholds, &mut st.chain[l], bits, live) } else { none };
                 if chain.remembers() {
                     // A link that (re)starts starts its chain again.

@@ -7,6 +7,7 @@
 
 mod block;
 pub mod num;
+mod split;
 
 use crate::engine::{check_stop, TRIALS_DONE};
 use crate::error::InputError;
@@ -18,6 +19,7 @@ use crate::model::scheme::with_memory;
 use block::{lossy_block, plain, Scratch};
 use num::Lanes;
 use rayon::prelude::*;
+use split::Split;
 use std::ops::Range;
 use std::sync::atomic::Ordering;
 
@@ -27,33 +29,34 @@ use std::sync::atomic::Ordering;
 /// 32 lanes spilled registers and were slower, BENCHMARKS.md).
 pub const LANES_F32: usize = 16;
 pub const LANES_F64: usize = 8;
-/// Trials a filter's cell runs at once: a block is split into parts this wide for it. A
-/// filter's memory (up to 9 floats a link) at 16 lanes spilled: ekf ran 3.5× slower than at 8.
+/// Lanes a filter's memory works in: a block keeps its filters' memories in parts this wide
+/// (`split::Split`). A filter's memory (up to 9 floats a link) at 16 lanes spilled: ekf ran
+/// 3.5× slower than at 8.
 pub const FILTER_LANES: usize = 8;
 
 /// Runs trials `range` of the plan, results in trial order (`reference::run_chunk`'s).
 pub fn run_chunk(plan: &Plan, precision: Precision, range: Range<u64>) -> anyhow::Result<Vec<TrialResult>> {
     match precision {
-        Precision::F32 => go::<f32, LANES_F32, FILTER_LANES>(plan, range),
-        Precision::F64 => go::<f64, LANES_F64, FILTER_LANES>(plan, range),
+        Precision::F32 => go::<f32, LANES_F32, FILTER_LANES, { LANES_F32 / FILTER_LANES }>(plan, range),
+        Precision::F64 => go::<f64, LANES_F64, FILTER_LANES, { LANES_F64 / FILTER_LANES }>(plan, range),
     }
 }
 
-/// A worker's buffers for blocks of W trials, and for the parts of H trials a filter's cell
-/// runs in.
-type Buffers<R, const W: usize, const H: usize> = (Scratch<R, W>, Scratch<R, H>);
-
-fn go<R: Real, const W: usize, const H: usize>(plan: &Plan, range: Range<u64>) -> anyhow::Result<Vec<TrialResult>> {
-    const { assert!(W.is_multiple_of(H)) };
+/// Blocks of W trials whose filters' memories work in P parts of H lanes.
+fn go<R: Real, const W: usize, const H: usize, const P: usize>(
+    plan: &Plan,
+    range: Range<u64>,
+) -> anyhow::Result<Vec<TrialResult>> {
+    const { assert!(W == H * P) };
     let consts = plan.consts::<R>();
     let blocks: Vec<u64> = range.clone().step_by(W).collect();
     let done: Vec<Vec<TrialResult>> = blocks
         .into_par_iter()
-        .map_init(Buffers::<R, W, H>::default, |scratch, first| {
+        .map_init(Scratch::<R, W>::default, |scratch, first| {
             check_stop()?;
             let valid = (range.end - first).min(W as u64) as usize;
             let trials = std::array::from_fn(|l| (first + l.min(valid - 1) as u64) as u32);
-            let out = run_block(plan, &consts, first, trials, valid, scratch)?;
+            let out = run_block::<R, W, H, P>(plan, &consts, first, trials, valid, scratch)?;
             TRIALS_DONE.fetch_add(valid as u64, Ordering::Relaxed);
             Ok(out)
         })
@@ -63,13 +66,13 @@ fn go<R: Real, const W: usize, const H: usize>(plan: &Plan, range: Range<u64>) -
 
 /// Every cell of the block of trials `first..` (`trials`, padded), in plan order; the first
 /// `valid` lanes' results.
-fn run_block<R: Real, const W: usize, const H: usize>(
+fn run_block<R: Real, const W: usize, const H: usize, const P: usize>(
     plan: &Plan,
     consts: &[Consts<R>],
     first: u64,
     trials: [u32; W],
     valid: usize,
-    (scratch, part): &mut Buffers<R, W, H>,
+    scratch: &mut Scratch<R, W>,
 ) -> Result<Vec<TrialResult>, InputError> {
     let mut cells: Vec<Vec<CellRun>> = (0..valid).map(|_| Vec::with_capacity(plan.cells.len())).collect();
     let mut twin_of = None;
@@ -80,18 +83,7 @@ fn run_block<R: Real, const W: usize, const H: usize>(
             block::share_words(plan, cell.point, trials, scratch);
             twin_of = Some(cell.point);
         }
-        let runs: Vec<CellRun> = if cell.scheme.is_filter() && H < W {
-            (0..W / H)
-                .flat_map(|p| {
-                    let lanes = std::array::from_fn(|l| trials[p * H + l]);
-                    block::part_of(scratch, part, p);
-                    cell_runs::<R, H>(plan, k, cell, lanes, part)
-                })
-                .collect()
-        } else {
-            cell_runs::<R, W>(plan, k, cell, trials, scratch).into()
-        };
-        for (c, run) in cells.iter_mut().zip(runs) {
+        for (c, run) in cells.iter_mut().zip(cell_runs::<R, W, H, P>(plan, k, cell, trials, scratch)) {
             c.push(run);
         }
     }
@@ -99,7 +91,7 @@ fn run_block<R: Real, const W: usize, const H: usize>(
 }
 
 /// One cell's lossy runs of a block whose twin `scratch` holds.
-fn cell_runs<R: Real, const W: usize>(
+fn cell_runs<R: Real, const W: usize, const H: usize, const P: usize>(
     plan: &Plan,
     k: &Consts<R>,
     cell: &Cell,
@@ -107,8 +99,8 @@ fn cell_runs<R: Real, const W: usize>(
     scratch: &mut Scratch<R, W>,
 ) -> [CellRun; W] {
     if plain(plan.point(cell)) {
-        with_memory!(cell.scheme, Lanes<R, W>, lossy_block::<R, W, true>(plan, k, cell, trials, scratch))
+        with_memory!(cell.scheme, Lanes<R, W>, filters Split[H, P] Lanes<R, H>, lossy_block::<R, W, true>(plan, k, cell, trials, scratch))
     } else {
-        with_memory!(cell.scheme, Lanes<R, W>, lossy_block::<R, W, false>(plan, k, cell, trials, scratch))
+        with_memory!(cell.scheme, Lanes<R, W>, filters Split[H, P] Lanes<R, H>, lossy_block::<R, W, false>(plan, k, cell, trials, scratch))
     }
 }

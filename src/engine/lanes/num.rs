@@ -9,6 +9,12 @@ use crate::model::real::Real;
 use num_traits::Float;
 use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 
+/// Lanes p·H.. of `v`: part p of a block of W lanes.
+#[inline(always)]
+pub fn lanes_of<T: Copy, const W: usize, const H: usize>(v: [T; W], p: usize) -> [T; H] {
+    std::array::from_fn(|l| v[p * H + l])
+}
+
 /// One float per lane.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Lanes<R, const W: usize>(pub [R; W]);
