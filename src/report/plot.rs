@@ -921,7 +921,7 @@ impl Figure {
             self.draw(&root, look).expect("drawing into a string does not fail");
             root.present().expect("an SVG string");
         }
-        out
+        filled_with_opacity(out)
     }
 
     fn draw(&self, root: &Area, look: Look) -> Fallible {
@@ -953,6 +953,14 @@ impl Figure {
         }
         Ok(())
     }
+}
+
+/// plotters writes a translucent shape's alpha as `opacity`, which makes each band a group of
+/// its own that resvg renders into a layer and svg2pdf into a transparency group (layers were
+/// a sixth of a report's time). Its polygons are fills only, never stroked, so the alpha of
+/// the fill (`fill-opacity`) draws the same.
+fn filled_with_opacity(svg: String) -> String {
+    svg.replace("<polygon opacity=", "<polygon fill-opacity=")
 }
 
 /// The swarm at one step: ideal and lossy robots and the lossy robots' neighbor edges.
@@ -1024,4 +1032,30 @@ pub fn snapshots_svg(title: &str, shots: &[Snapshot]) -> String {
         draw().expect("drawing into a string does not fail");
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::filled_with_opacity;
+    use resvg::{tiny_skia, usvg};
+
+    /// A band's polygon drawn with the fill's alpha gives the pixels the group's alpha gives,
+    /// to within the rounding of compositing a layer.
+    #[test]
+    fn a_band_draws_the_same_with_the_alpha_of_its_fill() {
+        let svg = r##"<svg xmlns="http://www.w3.org/2000/svg" width="80" height="60"><rect x="0" y="0" width="80" height="60" fill="#FFFFFF"/><polygon opacity="0.12" fill="#E69F00" points="5,50 20,10 40,30 60,5 75,55 40,40"/><polygon opacity="0.12" fill="#56B4E9" points="0,30 80,20 80,45 0,58"/></svg>"##;
+        let rewritten = filled_with_opacity(svg.to_string());
+        assert!(!rewritten.contains(" opacity="), "{rewritten}");
+        let draw = |s: &str| {
+            let t = usvg::Tree::from_str(s, &usvg::Options::default()).unwrap();
+            let mut p = tiny_skia::Pixmap::new(80, 60).unwrap();
+            resvg::render(&t, tiny_skia::Transform::identity(), &mut p.as_mut());
+            p.data().to_vec()
+        };
+        let (group, fill) = (draw(svg), draw(&rewritten));
+        let tinted = group.chunks(4).filter(|p| p[..3] != [255, 255, 255]).count();
+        assert!(tinted > 1500, "the bands draw ({tinted} pixels)");
+        let most = group.iter().zip(&fill).map(|(a, b)| a.abs_diff(*b)).max().unwrap();
+        assert!(most <= 4, "a channel differs by {most}");
+    }
 }
