@@ -8,6 +8,7 @@ pub mod cost;
 pub mod curves;
 pub mod figures;
 pub mod page;
+pub mod pdf;
 pub mod plot;
 pub mod render;
 pub mod stats;

@@ -3,6 +3,7 @@
 //! Sans as the sans-serif family), so that no system font is needed and the three files show
 //! the same figure.
 
+use crate::report::pdf;
 use crate::report::plot::Look;
 use anyhow::{anyhow, Result};
 use resvg::{tiny_skia, usvg};
@@ -65,9 +66,11 @@ pub fn pdf(svg: &str) -> Result<Vec<u8>> {
 }
 
 fn pdf_of(t: &usvg::Tree) -> Result<Vec<u8>> {
-    svg2pdf::to_pdf(&outlined(t)?, svg2pdf::ConversionOptions::default(), svg2pdf::PageOptions::default())
-        .map(sorted_resources)
-        .map_err(|e| anyhow!("cannot convert a figure to PDF: {e}"))
+    // Uncompressed, so that `pdf::deflated` compresses the streams at its faster level.
+    let options = svg2pdf::ConversionOptions { compress: false, ..svg2pdf::ConversionOptions::default() };
+    let plain = svg2pdf::to_pdf(&outlined(t)?, options, svg2pdf::PageOptions::default())
+        .map_err(|e| anyhow!("cannot convert a figure to PDF: {e}"))?;
+    pdf::deflated(&pdf::sorted_resources(plain))
 }
 
 /// The figure with every text as the outlines of its glyphs.
@@ -78,37 +81,6 @@ fn outlined(t: &usvg::Tree) -> Result<usvg::Tree> {
     let text = t.to_string(&written);
     usvg::Tree::from_str(&text, &usvg::Options::default())
         .map_err(|e| anyhow!("a figure's outlined SVG does not parse: {e}"))
-}
-
-/// svg2pdf 0.13 writes the entries of each resource dictionary (`/xo2 12 0 R` …) in the order
-/// of a `HashMap`, which changes from run to run. Sorting each run of such lines, outside
-/// streams, makes the same figure the same bytes; it moves no byte across an object
-/// boundary, so the cross-reference offsets stay right.
-fn sorted_resources(pdf: Vec<u8>) -> Vec<u8> {
-    let is_entry = |l: &[u8]| {
-        let t = l.trim_ascii_start();
-        t.len() < l.len()
-            && t.starts_with(b"/")
-            && t.ends_with(b" 0 R")
-            && t.iter().all(|&b| b.is_ascii_graphic() || b == b' ')
-    };
-    let mut lines: Vec<&[u8]> = pdf.split(|&b| b == b'\n').collect();
-    let (mut i, mut in_stream) = (0, false);
-    while i < lines.len() {
-        let l = lines[i];
-        if in_stream {
-            in_stream = l != b"endstream";
-        } else if l.ends_with(b"stream") {
-            in_stream = true;
-        } else if is_entry(l) {
-            let end = (i..lines.len()).find(|&j| !is_entry(lines[j])).unwrap_or(lines.len());
-            lines[i..end].sort_unstable();
-            i = end;
-            continue;
-        }
-        i += 1;
-    }
-    lines.join(&b'\n')
 }
 
 #[cfg(test)]
@@ -127,7 +99,7 @@ mod tests {
             assert!(pdf(&svg).unwrap() == first, "the same SVG gave another PDF");
         }
         let raw = svg2pdf::to_pdf(&tree(&svg).unwrap(), Default::default(), Default::default()).unwrap();
-        assert_eq!(raw.len(), first.len(), "sorting moves no byte in or out");
+        assert_eq!(raw.len(), pdf::sorted_resources(raw.clone()).len(), "sorting moves no byte in or out");
     }
 
     /// The PDF's outlines are the text: drawn, they give the pixels the text gives.
