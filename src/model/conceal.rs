@@ -413,11 +413,20 @@ pub(crate) fn filter_step<R: Real, T: Num<R>, F: Filter<R, T>>(
 }
 
 /// `f`, restarted from `x` in the lanes where a float of its state is not finite. Every float
-/// is finite nearly always, so the selects (one per float) are skipped then: the same result.
+/// is finite nearly always, so the check per float and the selects are skipped then: the sum
+/// of the floats is finite only where each of them is (an infinity or a NaN makes it
+/// infinite or NaN), one check per lane instead of one per float. A sum that overflowed on
+/// finite floats only takes the exact way: the same result.
 #[inline(always)]
 fn restart_where_not_finite<R: Real, T: Num<R>, F: Filter<R, T>>(f: F, x: T, k: &Consts<R>) -> F {
-    let finite = f.finite();
-    if T::any(!finite) {
+    let mut w = [T::zero(); MAX_FILTER_WORDS];
+    f.to_words(&mut w[..F::WORDS]);
+    let mut sum = w[0];
+    for &v in &w[1..F::WORDS] {
+        sum = sum + v;
+    }
+    if T::any(!sum.is_finite()) {
+        let finite = f.finite();
         F::choose(finite, f, F::first(x, k))
     } else {
         f
