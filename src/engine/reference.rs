@@ -110,8 +110,7 @@ pub fn ideal_twin_into<R: Real, T: Num<R>>(
         for i in 0..n {
             for j in 0..n {
                 let truth = vsub(cur[j], cur[i]);
-                rel.set::<R>(j, truth);
-                rel.present[j] = in_range(truth, k.range);
+                rel.set::<R>(j, truth, in_range(truth, k.range));
             }
             next[i] = vadd(cur[i], robot_update(rel, i, k).0);
         }
@@ -236,8 +235,8 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
                 }
                 let l = i * n + j;
                 let present = in_range(truth, k.range);
-                self.rel.present[j] = present;
                 if !present {
+                    self.rel.absent::<R>(j);
                     self.fresh[l] = true;
                     continue;
                 }
@@ -270,7 +269,7 @@ impl<R: Real, M: LinkMemory<R>> LossyState<R, M> {
                     Frame::Relative => belief,
                     Frame::Global => vsub(belief, me),
                 };
-                self.rel.set::<R>(j, r);
+                self.rel.set::<R>(j, r, true);
                 finite &= r[0].is_finite() && r[1].is_finite();
                 if lost {
                     robot_err = robot_err + vnorm(vsub(r, truth));

@@ -89,12 +89,13 @@ pub fn vselect<R: Real, T: Num<R>>(m: T::Mask, a: V2<T>, b: V2<T>) -> V2<T> {
 pub struct Beliefs<T, M> {
     pub x: Vec<T>,
     pub y: Vec<T>,
-    /// |r_j| by the plain root, taken when the belief is set: both scans read it, so each
-    /// belief's root is taken once (a third of a robot-step's square roots were the second
-    /// scan's).
+    /// The scans' score of r_j: |r_j| by the plain root, taken when the belief is set (both
+    /// scans read it, so each belief's root is taken once: a third of a robot-step's square
+    /// roots were the second scan's), and the largest float for a robot out of range (a strict
+    /// `<` scan never picks it), so that the scans need no select per robot.
     root: Vec<T>,
     /// Robots in C_i this step (all of them without a communication range).
-    pub present: Vec<M>,
+    present: Vec<M>,
 }
 
 impl<T: Copy, M: Copy> Beliefs<T, M> {
@@ -128,14 +129,26 @@ impl<T: Copy, M: Copy> Beliefs<T, M> {
         self.x.is_empty()
     }
 
+    /// Robot j believed at r, in range where `present` holds.
     #[inline(always)]
-    pub fn set<R: Real>(&mut self, j: usize, r: V2<T>)
+    pub fn set<R: Real>(&mut self, j: usize, r: V2<T>, present: M)
     where
         T: Num<R, Mask = M>,
     {
         self.x[j] = r[0];
         self.y[j] = r[1];
-        self.root[j] = root(r);
+        self.root[j] = T::select(present, root(r), T::splat(R::max_value()));
+        self.present[j] = present;
+    }
+
+    /// Robot j out of range: its belief kept, never chosen.
+    #[inline(always)]
+    pub fn absent<R: Real>(&mut self, j: usize)
+    where
+        T: Num<R, Mask = M>,
+    {
+        self.root[j] = T::splat(R::max_value());
+        self.present[j] = T::mask(false);
     }
 
     #[inline(always)]
@@ -149,8 +162,11 @@ impl<T: Copy, M: Copy> Beliefs<T, M> {
     where
         T: Num<R, Mask = M>,
     {
-        let d = if SCALED { vnorm(self.get(j)) } else { self.root[j] };
-        T::select(self.present[j], d, T::splat(R::max_value()))
+        if SCALED {
+            T::select(self.present[j], vnorm(self.get(j)), T::splat(R::max_value()))
+        } else {
+            self.root[j]
+        }
     }
 }
 

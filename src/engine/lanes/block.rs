@@ -512,7 +512,7 @@ simd_fn! {
                     // A link that (re)starts starts its chain again.
                     st.chain[l] = LinkWords::select(present & fresh, [0; W], st.chain[l]);
                 }
-                if s > 0 {
+                if s > 0 && !PLAIN {
                     live.add_to(&mut drawn);
                 }
                 match horizon {
@@ -540,24 +540,27 @@ simd_fn! {
                 }
             }
         }
+        if PLAIN && s > 0 {
+            // Every link is present and none is new after step 0: every one drew.
+            drawn = [(n * (n - 1)) as u32; W];
+        }
         conceal(inbox);
         for i in 0..n {
             let me = st.pos[i];
             let mut robot_err = zero;
             for j in (0..n).filter(|&j| j != i) {
                 let l = i * n + j;
-                let (truth, _) = received(st.pos, i, j, frame);
+                // Without noise, what a relative-frame robot saw is the truth.
+                let truth = if PLAIN && frame == Frame::Relative { inbox.seen[l] } else { received(st.pos, i, j, frame).0 };
                 let (present, lost) = (if PLAIN { Mask::splat(true) } else { inbox.present[l] }, inbox.lost[l]);
                 let r = match frame {
                     Frame::Relative => inbox.belief[l],
                     Frame::Global => vsub(inbox.belief[l], me),
                 };
                 if PLAIN {
-                    // Every robot is present (`State::reset` made them so).
-                    st.rel.set::<R>(j, r);
+                    st.rel.set::<R>(j, r, Mask::splat(true));
                 } else {
-                    st.rel.present[j] = present;
-                    st.rel.set::<R>(j, vselect(present, r, st.rel.get(j)));
+                    st.rel.set::<R>(j, vselect(present, r, st.rel.get(j)), present);
                 }
                 finite = finite & (!present | (r[0].is_finite() & r[1].is_finite()));
                 // The plain root here; `robot_err` turns +inf where one overflowed.
