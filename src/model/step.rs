@@ -141,6 +141,19 @@ impl<T: Copy, M: Copy> Beliefs<T, M> {
         self.present[j] = present;
     }
 
+    /// Robot j believed at r, as `set` with `present` holding, where it holds already (every
+    /// robot of a run without a range is present from `reset` on): the mask is not stored
+    /// again.
+    #[inline(always)]
+    pub fn set_in_range<R: Real>(&mut self, j: usize, r: V2<T>)
+    where
+        T: Num<R, Mask = M>,
+    {
+        self.x[j] = r[0];
+        self.y[j] = r[1];
+        self.root[j] = root(r);
+    }
+
     /// Robot j out of range: its belief kept, never chosen.
     #[inline(always)]
     pub fn absent<R: Real>(&mut self, j: usize)

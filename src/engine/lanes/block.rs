@@ -558,7 +558,7 @@ simd_fn! {
                     Frame::Global => vsub(inbox.belief[l], me),
                 };
                 if PLAIN {
-                    st.rel.set::<R>(j, r, Mask::splat(true));
+                    st.rel.set_in_range::<R>(j, r);
                 } else {
                     st.rel.set::<R>(j, vselect(present, r, st.rel.get(j)), present);
                 }
