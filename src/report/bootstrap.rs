@@ -184,29 +184,94 @@ simd_fn! {
     }
 }
 
+// Plain loops: a closure or an iterator adaptor is not always inlined into a multiversioned
+// function.
+
+/// Whether every lane of `x` is at most `bound`.
+#[inline(always)]
+fn all_at_most(x: &Lanes, bound: f64) -> bool {
+    let mut all = true;
+    for &v in x {
+        all &= v <= bound;
+    }
+    all
+}
+
+/// Whether every lane of `x` is at least `bound`.
+#[inline(always)]
+fn all_at_least(x: &Lanes, bound: f64) -> bool {
+    let mut all = true;
+    for &v in x {
+        all &= v >= bound;
+    }
+    all
+}
+
+/// `below + c`, per lane.
+#[inline(always)]
+fn ends(below: &Lanes, c: &Lanes) -> Lanes {
+    let mut end = [0.0; BATCH];
+    for l in 0..BATCH {
+        end[l] = below[l] + c[l];
+    }
+    end
+}
+
+/// Value `v`'s copies `c` after `below` copies of smaller values: the share of them in
+/// [low, high) added to `acc`, `below` moved past them.
+#[inline(always)]
+fn take_between<const GUARD: bool>(acc: &mut Lanes, below: &mut Lanes, c: &Lanes, v: f64, low: f64, high: f64) {
+    let mut k = [0.0; BATCH];
+    for l in 0..BATCH {
+        let end = below[l] + c[l];
+        let span = if end < high { end } else { high } - if below[l] > low { below[l] } else { low };
+        k[l] = if span > 0.0 { span } else { 0.0 };
+        below[l] = end;
+    }
+    accumulate::<GUARD>(acc, &k, v);
+}
+
 simd_fn! {
     /// Each resample's interquartile mean: the mean of its values after cutting ⌊n/4⌋ from
     /// each end, `sorted` being the column's values in order and `trial` the trial of each.
-    /// In sorted order, a value's copies that fall between the cuts are summed; the pass stops
-    /// once every resample has passed the upper cut.
+    /// In sorted order, a value's copies that fall between the cuts are summed (`take_between`).
+    /// Where no lane is near a cut the share is known: none below the lower cut, all of them
+    /// between the cuts (counts are whole numbers, so (below + c) − below is c exactly); those
+    /// stretches skip the clamps. The pass stops once every resample has passed the upper cut.
     fn middle_mean<const GUARD: bool>(sorted: &[f64], trial: &[u32], counts: &[Lanes]) -> Lanes {
         let n = sorted.len();
         let (low, high) = ((n / 4) as f64, (n - n / 4) as f64);
         let (mut below, mut acc) = ([0.0; BATCH], [0.0; BATCH]);
-        for (j, (&v, &t)) in sorted.iter().zip(trial).enumerate() {
-            let c = &counts[t as usize];
-            // The copies of this value in [low, high): its copies span [below, below + c).
-            let mut k = [0.0; BATCH];
-            for l in 0..BATCH {
-                let end = below[l] + c[l];
-                let span = if end < high { end } else { high } - if below[l] > low { below[l] } else { low };
-                k[l] = if span > 0.0 { span } else { 0.0 };
-                below[l] = end;
-            }
-            accumulate::<GUARD>(&mut acc, &k, v);
-            if j % 64 == 63 && below.iter().all(|&b| b >= high) {
+        let mut j = 0;
+        // Below the lower cut: only the count below moves.
+        while j < n {
+            let end = ends(&below, &counts[trial[j] as usize]);
+            if !all_at_most(&end, low) {
                 break;
             }
+            below = end;
+            j += 1;
+        }
+        // Some lanes cross the lower cut.
+        while j < n && !all_at_least(&below, low) {
+            take_between::<GUARD>(&mut acc, &mut below, &counts[trial[j] as usize], sorted[j], low, high);
+            j += 1;
+        }
+        // Between the cuts in every lane: every copy counts.
+        while j < n {
+            let c = &counts[trial[j] as usize];
+            let end = ends(&below, c);
+            if !all_at_most(&end, high) {
+                break;
+            }
+            accumulate::<GUARD>(&mut acc, c, sorted[j]);
+            below = end;
+            j += 1;
+        }
+        // Some lanes cross the upper cut.
+        while j < n && !all_at_least(&below, high) {
+            take_between::<GUARD>(&mut acc, &mut below, &counts[trial[j] as usize], sorted[j], low, high);
+            j += 1;
         }
         acc.map(|a| a / (high - low))
     }
