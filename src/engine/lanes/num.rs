@@ -12,7 +12,10 @@ use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 /// Lanes p·H.. of `v`: part p of a block of W lanes.
 #[inline(always)]
 pub fn lanes_of<T: Copy, const W: usize, const H: usize>(v: [T; W], p: usize) -> [T; H] {
-    std::array::from_fn(|l| v[p * H + l])
+    // A copy, not `array::from_fn`, whose closure is not always inlined (`split`).
+    let mut out = [v[0]; H];
+    out.copy_from_slice(&v[p * H..(p + 1) * H]);
+    out
 }
 
 /// One float per lane.

@@ -2,6 +2,9 @@
 //! lanes a filter's state (up to 9 floats a link) spilled registers and ekf ran 3.5× slower
 //! than at 8, while the step around the concealment costs less per trial at 16 lanes than at
 //! 8. So the block steps at W lanes and only its filters' memories work in parts.
+//!
+//! Plain loops throughout: `std::array::from_fn`'s closures were not inlined into the
+//! multiversioned concealment, and a call per link made a filter's ranged run 2× slower.
 
 use super::num::{lanes_of, Lanes, Mask};
 use crate::model::conceal::Memory;
@@ -18,7 +21,11 @@ impl<F: Copy, const H: usize, const P: usize> Split<F, H, P> {
     #[inline(always)]
     fn join<R: Real, const W: usize>(parts: [Lanes<R, H>; P]) -> Lanes<R, W> {
         const { assert!(W == H * P) };
-        Lanes(std::array::from_fn(|l| parts[l / H].0[l % H]))
+        let mut out = [R::zero(); W];
+        for (p, part) in parts.iter().enumerate() {
+            out[p * H..(p + 1) * H].copy_from_slice(&part.0);
+        }
+        Lanes(out)
     }
 }
 
@@ -49,12 +56,16 @@ where
     #[inline(always)]
     fn start(x: Lanes<R, W>, k: &Consts<R>) -> Self {
         const { assert!(W == H * P) };
-        Split(std::array::from_fn(|p| F::start(value_of(x, p), k)))
+        let mut parts = [F::start(value_of(x, 0), k); P];
+        for (p, m) in parts.iter_mut().enumerate().skip(1) {
+            *m = F::start(value_of(x, p), k);
+        }
+        Split(parts)
     }
 
     #[inline(always)]
     fn step(&mut self, seen: Lanes<R, W>, arrived: Mask<W>, k: &Consts<R>) -> Lanes<R, W> {
-        let mut parts = [Lanes::<R, H>(std::array::from_fn(|_| R::zero())); P];
+        let mut parts = [Lanes::<R, H>([R::zero(); H]); P];
         for (p, (m, b)) in self.0.iter_mut().zip(&mut parts).enumerate() {
             *b = m.step(value_of(seen, p), mask_of(arrived, p), k);
         }
@@ -63,7 +74,7 @@ where
 
     #[inline(always)]
     fn hold(&mut self) -> Lanes<R, W> {
-        let mut parts = [Lanes::<R, H>(std::array::from_fn(|_| R::zero())); P];
+        let mut parts = [Lanes::<R, H>([R::zero(); H]); P];
         for (m, b) in self.0.iter_mut().zip(&mut parts) {
             *b = m.hold();
         }
@@ -72,11 +83,15 @@ where
 
     #[inline(always)]
     fn select(m: Mask<W>, a: Self, b: Self) -> Self {
-        Split(std::array::from_fn(|p| F::select(mask_of(m, p), a.0[p], b.0[p])))
+        let mut out = a;
+        for (p, o) in out.0.iter_mut().enumerate() {
+            *o = F::select(mask_of(m, p), a.0[p], b.0[p]);
+        }
+        out
     }
 
     fn to_words(&self, out: &mut [Lanes<R, W>]) {
-        let mut part = vec![Lanes::<R, H>(std::array::from_fn(|_| R::zero())); out.len()];
+        let mut part = vec![Lanes::<R, H>([R::zero(); H]); out.len()];
         for (p, m) in self.0.iter().enumerate() {
             m.to_words(&mut part);
             for (o, w) in out.iter_mut().zip(&part) {
