@@ -377,14 +377,6 @@ pub trait Filter<R: Real, T: Num<R>>: Copy + Send + Sync {
     /// State then covariance, as `Memory::to_words`.
     fn to_words(&self, out: &mut [T]);
 
-    /// Where every float of the state is finite.
-    #[inline(always)]
-    fn finite(&self) -> T::Mask {
-        let mut w = [T::zero(); MAX_FILTER_WORDS];
-        self.to_words(&mut w[..Self::WORDS]);
-        w[..Self::WORDS].iter().fold(T::mask(true), |m, v| m & v.is_finite())
-    }
-
     /// `a` where `m` holds, else `b`.
     #[inline(always)]
     fn choose(m: T::Mask, a: Self, b: Self) -> Self {
@@ -421,12 +413,16 @@ pub(crate) fn filter_step<R: Real, T: Num<R>, F: Filter<R, T>>(
 fn restart_where_not_finite<R: Real, T: Num<R>, F: Filter<R, T>>(f: F, x: T, k: &Consts<R>) -> F {
     let mut w = [T::zero(); MAX_FILTER_WORDS];
     f.to_words(&mut w[..F::WORDS]);
-    let mut sum = w[0];
-    for &v in &w[1..F::WORDS] {
+    let words = &w[..F::WORDS];
+    let mut sum = words[0];
+    for &v in &words[1..] {
         sum = sum + v;
     }
     if T::any(!sum.is_finite()) {
-        let finite = f.finite();
+        let mut finite = T::mask(true);
+        for v in words {
+            finite = finite & v.is_finite();
+        }
         F::choose(finite, f, F::first(x, k))
     } else {
         f

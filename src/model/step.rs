@@ -135,9 +135,8 @@ impl<T: Copy, M: Copy> Beliefs<T, M> {
     where
         T: Num<R, Mask = M>,
     {
-        self.x[j] = r[0];
-        self.y[j] = r[1];
-        self.root[j] = T::select(present, root(r), T::splat(R::max_value()));
+        self.set_in_range::<R>(j, r);
+        self.root[j] = T::select(present, self.root[j], T::splat(R::max_value()));
         self.present[j] = present;
     }
 

@@ -231,6 +231,25 @@ fn take_between<const GUARD: bool>(acc: &mut Lanes, below: &mut Lanes, c: &Lanes
     accumulate::<GUARD>(acc, &k, v);
 }
 
+/// Values j.. of a column (`sorted`, the trial of each, the batch's counts) through
+/// `take_between` while some lane has fewer than `cut` copies below: where the lanes cross a
+/// cut. Returns the first value left.
+#[inline(always)]
+fn cross<const GUARD: bool>(
+    acc: &mut Lanes,
+    below: &mut Lanes,
+    (sorted, trial, counts): (&[f64], &[u32], &[Lanes]),
+    mut j: usize,
+    cut: f64,
+    (low, high): (f64, f64),
+) -> usize {
+    while j < sorted.len() && !all_at_least(below, cut) {
+        take_between::<GUARD>(acc, below, &counts[trial[j] as usize], sorted[j], low, high);
+        j += 1;
+    }
+    j
+}
+
 simd_fn! {
     /// Each resample's interquartile mean: the mean of its values after cutting ⌊n/4⌋ from
     /// each end, `sorted` being the column's values in order and `trial` the trial of each.
@@ -252,11 +271,7 @@ simd_fn! {
             below = end;
             j += 1;
         }
-        // Some lanes cross the lower cut.
-        while j < n && !all_at_least(&below, low) {
-            take_between::<GUARD>(&mut acc, &mut below, &counts[trial[j] as usize], sorted[j], low, high);
-            j += 1;
-        }
+        j = cross::<GUARD>(&mut acc, &mut below, (sorted, trial, counts), j, low, (low, high));
         // Between the cuts in every lane: every copy counts.
         while j < n {
             let c = &counts[trial[j] as usize];
@@ -268,11 +283,7 @@ simd_fn! {
             below = end;
             j += 1;
         }
-        // Some lanes cross the upper cut.
-        while j < n && !all_at_least(&below, high) {
-            take_between::<GUARD>(&mut acc, &mut below, &counts[trial[j] as usize], sorted[j], low, high);
-            j += 1;
-        }
+        cross::<GUARD>(&mut acc, &mut below, (sorted, trial, counts), j, high, (low, high));
         acc.map(|a| a / (high - low))
     }
 }

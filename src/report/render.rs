@@ -66,11 +66,12 @@ pub fn pdf(svg: &str) -> Result<Vec<u8>> {
 }
 
 fn pdf_of(t: &usvg::Tree) -> Result<Vec<u8>> {
-    // Uncompressed, so that `pdf::deflated` compresses the streams at its faster level.
+    // Uncompressed, so that `pdf::deflated` compresses the streams at its faster level; the
+    // resource entries are sorted after, over the smaller file (sorting moves no byte).
     let options = svg2pdf::ConversionOptions { compress: false, ..svg2pdf::ConversionOptions::default() };
     let plain = svg2pdf::to_pdf(&outlined(t)?, options, svg2pdf::PageOptions::default())
         .map_err(|e| anyhow!("cannot convert a figure to PDF: {e}"))?;
-    pdf::deflated(&pdf::sorted_resources(plain))
+    Ok(pdf::sorted_resources(pdf::deflated(&plain)?))
 }
 
 /// The figure with every text as the outlines of its glyphs.
