@@ -103,6 +103,26 @@ fn every_job_equals_the_plain_bootstrap_of_its_column() {
 }
 
 #[test]
+fn many_means_of_one_index_set_each_equal_the_plain_bootstrap() {
+    // Means are resampled several columns per pass (and the rest one by one): 14 columns make
+    // two full passes and two single ones.
+    let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+    let (key, stream) = (key_of(7), Stream { kind: 2, id: 9 });
+    for n in [5, 101, 400] {
+        let cols: Vec<Vec<f64>> =
+            (0..14).map(|k| (0..n).map(|_| normal(&mut rng) * (k + 1) as f64 + k as f64).collect()).collect();
+        let jobs: Vec<Job> = cols.iter().map(|x| Job { x, statistic: Statistic::Mean }).collect();
+        for resamples in [33, 200] {
+            for (job, got) in jobs.iter().zip(intervals(&jobs, resamples, key, stream)) {
+                let (lo, hi) = got.unwrap();
+                let (plo, phi) = plain(job.x, Statistic::Mean, resamples as u32, key, stream);
+                assert!(close(lo, plo) && close(hi, phi), "n {n}, {resamples} resamples: {lo} {hi} vs {plo} {phi}");
+            }
+        }
+    }
+}
+
+#[test]
 fn intervals_cover_a_known_centre_about_95_percent_of_the_time() {
     // 400 samples of 200 draws: a normal (mean = IQM = 1) and an exponential (mean 1). The
     // percentile bootstrap runs a little below nominal at this size: 400 samples put a
