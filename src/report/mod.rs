@@ -14,6 +14,7 @@ pub mod render;
 pub mod stats;
 pub mod summary;
 pub mod tables;
+pub mod walsh;
 
 use crate::spec::Experiment;
 use anyhow::Result;

@@ -7,6 +7,7 @@
 //! holds a NaN, or when the result is not a finite number, so a table never receives one.
 
 pub use crate::report::bootstrap::{bootstrap, bootstrap_ci, intervals, Job, Statistic, Stream, BOOTSTRAP_STREAM};
+use crate::report::walsh::walsh_order_statistic;
 
 /// `x` when it is a finite number.
 fn finite(x: f64) -> Option<f64> {
@@ -116,49 +117,6 @@ pub fn signed_rank(d: &[f64]) -> Option<SignedRank> {
 /// Two-sided p of the Wilcoxon signed-rank test on paired differences `d` (`signed_rank`).
 pub fn wilcoxon_p(d: &[f64]) -> Option<f64> {
     signed_rank(d).map(|t| t.p)
-}
-
-/// A float's place in the total order of f64 as an integer, and back: bisection over these
-/// visits every float between two bounds.
-fn order_key(x: f64) -> i64 {
-    let b = x.to_bits() as i64;
-    b ^ (((b >> 63) as u64) >> 1) as i64
-}
-
-fn from_order_key(k: i64) -> f64 {
-    f64::from_bits((k ^ (((k >> 63) as u64) >> 1) as i64) as u64)
-}
-
-/// The k-th smallest (1-based) Walsh average (v_i + v_j)/2, i ≤ j, of sorted values `v`,
-/// found without listing the n(n + 1)/2 averages: a bisection over the floats between v_0 and
-/// v_{n−1}, each step counting the averages ≤ t with two pointers (the computed average is
-/// monotone in each argument, so the count is exact in floating point).
-fn walsh_order_statistic(v: &[f64], k: u64) -> f64 {
-    let at_most = |t: f64| -> u64 {
-        let (mut count, mut j) = (0u64, v.len());
-        for i in 0..v.len() {
-            while j > i && (v[i] + v[j - 1]) / 2.0 > t {
-                j -= 1;
-            }
-            if j <= i {
-                break;
-            }
-            count += (j - i) as u64;
-        }
-        count
-    };
-    // The smallest float t with at_most(t) ≥ k is the k-th average itself.
-    let (mut lo, mut hi) = (order_key(v[0]), order_key(v[v.len() - 1]));
-    while lo < hi {
-        // The midpoint in i128: hi − lo spans up to 2⁶⁴.
-        let mid = ((lo as i128 + hi as i128).div_euclid(2)) as i64;
-        if at_most(from_order_key(mid)) >= k {
-            hi = mid;
-        } else {
-            lo = mid + 1;
-        }
-    }
-    from_order_key(lo) + 0.0
 }
 
 /// The Hodges–Lehmann estimate of the centre of paired differences `d` (the median of their
