@@ -62,6 +62,23 @@ impl Candidates {
         out
     }
 
+    /// Keeps the candidates on the k-th's side of [a, b] (a ≤ b, both candidates): below a,
+    /// above b, or between; the k-th itself where it lies in [a, b] and a = b.
+    fn narrow(&mut self, v: &[f64], k: u64, a: f64, b: f64) -> Option<f64> {
+        let (below_a, under_a) = self.ends(v, a, true);
+        let (upto_b, through_b) = self.ends(v, b, false);
+        if k <= under_a {
+            self.hi = below_a;
+        } else if k > through_b {
+            (self.lo, self.below) = (upto_b, through_b);
+        } else if a == b {
+            return Some(a);
+        } else {
+            (self.lo, self.hi, self.below) = (below_a, upto_b, under_a);
+        }
+        None
+    }
+
     /// The averages listed, and the k-th smallest of all (k − below among them).
     fn select(&self, v: &[f64], k: u64) -> f64 {
         let mut listed: Vec<f64> =
@@ -84,30 +101,15 @@ pub fn walsh_order_statistic(v: &[f64], k: u64) -> f64 {
         let sample = c.sample(v, left);
         let at = ((k - c.below - 1) as u128 * SAMPLE as u128 / left as u128) as usize;
         let (a, b) = (sample[at.saturating_sub(SPREAD)], sample[(at + SPREAD).min(SAMPLE - 1)]);
-        let (below_a, under_a) = c.ends(v, a, true);
-        let (upto_b, through_b) = c.ends(v, b, false);
-        if k <= under_a {
-            c.hi = below_a;
-        } else if k > through_b {
-            (c.lo, c.below) = (upto_b, through_b);
-        } else if a == b {
-            // Every candidate left in [a, b] is a, and the k-th is among them.
-            return a + 0.0;
-        } else {
-            (c.lo, c.hi, c.below) = (below_a, upto_b, under_a);
+        if let Some(x) = c.narrow(v, k, a, b) {
+            return x + 0.0;
         }
         if c.left() == left {
             // a and b were the least and the largest candidates: split at the sample's median,
             // which leaves it out of the candidates or is the answer.
             let p = sample[SAMPLE / 2];
-            let (below_p, under_p) = c.ends(v, p, true);
-            let (upto_p, through_p) = c.ends(v, p, false);
-            if k <= under_p {
-                c.hi = below_p;
-            } else if k > through_p {
-                (c.lo, c.below) = (upto_p, through_p);
-            } else {
-                return p + 0.0;
+            if let Some(x) = c.narrow(v, k, p, p) {
+                return x + 0.0;
             }
         }
     }
