@@ -15,7 +15,7 @@ fn average(v: &[f64], i: usize, j: usize) -> f64 {
     (v[i] + v[j]) / 2.0
 }
 
-/// The candidates: row i's averages of j in lo[i]..hi[i], all larger than `below` others.
+/// The candidates: row i's averages of j in `lo[i]..hi[i]`, all larger than `below` others.
 struct Candidates {
     lo: Vec<usize>,
     hi: Vec<usize>,
