@@ -316,13 +316,13 @@ fn take_between<const GUARD: bool, const W: usize>(
     v: f64,
     (low, high): (i32, i32),
 ) {
+    let end = ends(below, c);
     let mut k = [0; W];
     for l in 0..W {
-        let end = below[l] + c[l];
-        let span = if end < high { end } else { high } - if below[l] > low { below[l] } else { low };
+        let span = if end[l] < high { end[l] } else { high } - if below[l] > low { below[l] } else { low };
         k[l] = if span > 0 { span } else { 0 };
-        below[l] = end;
     }
+    *below = end;
     accumulate::<GUARD, W>(acc, &floats(&k), v);
 }
 
@@ -381,8 +381,8 @@ fn middle_sum<const GUARD: bool, const W: usize>(column: Part, (low, high): (i32
     acc
 }
 
-/// Lanes of the IQM's pass at a time: its count below, its sum and a row's counts in 16 lanes
-/// of f64 fill AVX2's registers once each; at the whole batch they spilled.
+/// Lanes of the IQM's pass at a time: its count below and a row's counts (i32) and its sum
+/// (f64) in 16 lanes fit AVX2's registers; 8 and 32 lanes measured slower.
 const PART: usize = 16;
 
 simd_fn! {

@@ -93,8 +93,8 @@ impl Candidates {
 pub fn walsh_order_statistic(v: &[f64], k: u64) -> f64 {
     let n = v.len();
     let mut c = Candidates { lo: (0..n).collect(), hi: vec![n; n], below: 0 };
+    let mut left = c.left();
     loop {
-        let left = c.left();
         if left <= (2 * n + SAMPLE) as u64 {
             return c.select(v, k) + 0.0;
         }
@@ -104,14 +104,17 @@ pub fn walsh_order_statistic(v: &[f64], k: u64) -> f64 {
         if let Some(x) = c.narrow(v, k, a, b) {
             return x + 0.0;
         }
-        if c.left() == left {
+        let mut now = c.left();
+        if now == left {
             // a and b were the least and the largest candidates: split at the sample's median,
             // which leaves it out of the candidates or is the answer.
             let p = sample[SAMPLE / 2];
             if let Some(x) = c.narrow(v, k, p, p) {
                 return x + 0.0;
             }
+            now = c.left();
         }
+        left = now;
     }
 }
 
