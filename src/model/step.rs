@@ -229,24 +229,29 @@ fn argmin_except<R: Real, T: Num<R>, const SCALED: bool>(
 ) -> Scan<T, T::Index, T::Mask> {
     let max = T::splat(R::max_value());
     let mut s = Scan { at: T::index(me), r: [T::zero(); 2], best: max, second: max, found: T::mask(false) };
-    for j in 0..b.len() {
+    // Slices of one length, so that indexing them in the loop needs no checks.
+    let n = b.len();
+    let (x, y, root) = (&b.x[..n], &b.y[..n], &b.root[..n]);
+    for j in 0..n {
         if j == me {
             continue;
         }
+        let rj = [x[j], y[j]];
+        let score = if SCALED { b.distance::<R, true>(j) } else { root[j] };
         let (v, other) = match n1 {
-            None => (b.distance::<R, SCALED>(j), T::mask(true)),
-            Some(n1) => {
-                (b.distance::<R, SCALED>(j) + norm::<R, T, SCALED>(vsub(b.get(j), n1.r)), !T::index_is(n1.at, j))
-            }
+            None => (score, T::mask(true)),
+            Some(n1) => (score + norm::<R, T, SCALED>(vsub(rj, n1.r)), !T::index_is(n1.at, j)),
         };
         let take = other & v.lt(s.best);
         let runner_up = other & !take & v.lt(s.second);
         s.second = T::select(take, s.best, T::select(runner_up, v, s.second));
         s.best = T::select(take, v, s.best);
         s.at = T::select_index(take, T::index(j), s.at);
-        s.r = vselect(take, b.get(j), s.r);
-        s.found = s.found | take;
+        s.r = vselect(take, rj, s.r);
     }
+    // A robot was taken exactly where the best score fell below the largest float it started
+    // from (each take lowers it, strictly); a mask carried through the loop cost registers.
+    s.found = s.best.lt(max);
     s
 }
 

@@ -532,6 +532,7 @@ simd_fn! {
                         inbox.past_horizon[l] = past;
                     }
                 }
+                lost.add_to(&mut lost_count);
                 inbox.seen[l] = seen;
                 inbox.lost[l] = lost;
                 if !PLAIN {
@@ -545,35 +546,47 @@ simd_fn! {
             drawn = [(n * (n - 1)) as u32; W];
         }
         conceal(inbox);
+        let inf = Lanes::splat(R::infinity());
         for i in 0..n {
             let me = st.pos[i];
             let mut robot_err = zero;
+            // The beliefs' scores summed: finite only where every present belief is (a
+            // non-finite belief's root is not; an absent one scores the largest float), so
+            // the beliefs are checked one by one only where the sum is not finite.
+            let mut scores = zero;
+            let row = i * n..(i + 1) * n;
+            let (seen, lost, belief) = (&inbox.seen[row.clone()], &inbox.lost[row.clone()], &inbox.belief[row.clone()]);
+            let present = &inbox.present[row];
             for j in (0..n).filter(|&j| j != i) {
-                let l = i * n + j;
                 // Without noise, what a relative-frame robot saw is the truth.
-                let truth = if PLAIN && frame == Frame::Relative { inbox.seen[l] } else { received(st.pos, i, j, frame).0 };
-                let (present, lost) = (if PLAIN { Mask::splat(true) } else { inbox.present[l] }, inbox.lost[l]);
+                let truth = if PLAIN && frame == Frame::Relative { seen[j] } else { received(st.pos, i, j, frame).0 };
                 let r = match frame {
-                    Frame::Relative => inbox.belief[l],
-                    Frame::Global => vsub(inbox.belief[l], me),
+                    Frame::Relative => belief[j],
+                    Frame::Global => vsub(belief[j], me),
                 };
                 if PLAIN {
                     st.rel.set_in_range::<R>(j, r);
                 } else {
-                    st.rel.set::<R>(j, vselect(present, r, st.rel.get(j)), present);
+                    st.rel.set::<R>(j, vselect(present[j], r, st.rel.get(j)), present[j]);
                 }
-                finite = finite & (!present | (r[0].is_finite() & r[1].is_finite()));
+                scores = scores + st.rel.distance::<R, false>(j);
                 // The plain root here; `robot_err` turns +inf where one overflowed.
-                robot_err = robot_err + Lanes::select(lost, root(vsub(r, truth)), zero);
-                lost.add_to(&mut lost_count);
+                robot_err = robot_err + Lanes::select(lost[j], root(vsub(r, truth)), zero);
             }
-            if Mask::any(robot_err.eq(Lanes::splat(R::infinity()))) {
+            if Mask::any(!scores.lt(inf)) {
+                for j in (0..n).filter(|&j| j != i) {
+                    let r = st.rel.get(j);
+                    let present = if PLAIN { Mask::splat(true) } else { present[j] };
+                    finite = finite & (!present | (r[0].is_finite() & r[1].is_finite()));
+                }
+            }
+            if Mask::any(robot_err.eq(inf)) {
                 // Rare: a belief so far off that its error's squares overflowed. The same sum
                 // again with `vnorm`, in the same order, as the reference engine computes it.
                 robot_err = zero;
                 for j in (0..n).filter(|&j| j != i) {
                     let truth = received(st.pos, i, j, frame).0;
-                    robot_err = robot_err + Lanes::select(inbox.lost[i * n + j], vnorm(vsub(st.rel.get(j), truth)), zero);
+                    robot_err = robot_err + Lanes::select(lost[j], vnorm(vsub(st.rel.get(j), truth)), zero);
                 }
             }
             err = err + robot_err;

@@ -50,12 +50,14 @@ fn zip<T: Copy, U: Copy + Default, const W: usize>(a: [T; W], b: [T; W], f: impl
 }
 
 /// `a` where the mask lane is set, else `b`: a select per lane, which the vectoriser turns
-/// into one blend (a mask of the floats' width, not `bool`s, is what makes it do so).
+/// into one blend (a mask of the floats' width, not `bool`s, is what makes it do so). The
+/// lane's sign bit decides, which is what `blendv` reads: a mask is all ones or all zeros, and
+/// testing `!= 0` instead cost a compare before each blend of a mask read from memory.
 #[inline(always)]
 fn blend<T: Copy, const W: usize>(m: [i32; W], a: [T; W], b: [T; W]) -> [T; W] {
     let mut out = b;
     for (o, (&m, a)) in out.iter_mut().zip(m.iter().zip(a)) {
-        *o = if m != 0 { a } else { *o };
+        *o = if m < 0 { a } else { *o };
     }
     out
 }
@@ -162,8 +164,9 @@ impl<const W: usize> Mask<W> {
     /// Counts the lanes where the mask holds, one count per lane.
     #[inline(always)]
     pub fn add_to(self, counts: &mut [u32; W]) {
+        // A set lane is −1: subtracting it counts one.
         for (c, m) in counts.iter_mut().zip(self.0) {
-            *c += (m & 1) as u32;
+            *c = c.wrapping_sub(m as u32);
         }
     }
 }
