@@ -39,7 +39,7 @@ pub struct Row {
 
 /// A channel model's chain: its rows (row s for state s; a chain of one row is memoryless:
 /// every state moves by row 0) and the states that lose the packet.
-#[derive(Debug)]
+#[derive(Clone, Copy, Debug)]
 pub struct Chain {
     pub rows: &'static [Row],
     pub losing: &'static [u32],

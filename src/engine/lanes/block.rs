@@ -464,7 +464,7 @@ simd_fn! {
         let draws = s > 0 && cell.threshold > 0;
         // A plain step has none of these: it is compiled without them.
         let range = if PLAIN { None } else { k.range };
-        let (chain, thresholds) = (point.channel.model.chain(), plan.thresholds(cell));
+        let (chain, thresholds) = (*point.channel.model.chain(), plan.thresholds(cell));
         let noise = if PLAIN { 0.0 } else { point.channel.noise };
         let horizon = if PLAIN { None } else { point.swarm.conceal_horizon };
         let zero = Lanes::zero();
@@ -474,6 +474,10 @@ simd_fn! {
         let mut finite = Mask::splat(true);
         let inbox = &mut *st.inbox;
         inbox.first = s == 0;
+        // Rows of locals, not the buffers' fields: a store through one of those could, as far
+        // as the compiler knows, change another's pointer, which it then reloaded and checked
+        // at every link.
+        let pos: &[V<R, W>] = st.pos;
         for i in 0..n {
             // The block's words where it drew them (read in place: copying them was 2 % of the
             // step), else the receiver's own.
@@ -487,8 +491,15 @@ simd_fn! {
                     st.words
                 }
             };
+            let words = &words[..n];
+            let row = i * n..(i + 1) * n;
+            let (link_fresh, link_chain, lost_run) =
+                (&mut st.fresh[row.clone()], &mut st.chain[row.clone()], &mut st.lost_run[row.clone()]);
+            let (seen_in, lost_in, fresh_in) =
+                (&mut inbox.seen[row.clone()], &mut inbox.lost[row.clone()], &mut inbox.fresh[row.clone()]);
+            let (present_in, past_in) = (&mut inbox.present[row.clone()], &mut inbox.past_horizon[row]);
             for j in (0..n).filter(|&j| j != i) {
-                let (truth, mut seen) = received(st.pos, i, j, frame);
+                let (truth, mut seen) = received(pos, i, j, frame);
                 if noise > 0.0 {
                     for (lane, &t) in trials.iter().enumerate() {
                         let (nx, ny) = rng::noise_pair::<R>(plan.key, t, s as u32, i as u32, j as u32);
@@ -496,21 +507,20 @@ simd_fn! {
                         seen[1].0[lane] = seen[1].0[lane] + R::c(noise) * ny;
                     }
                 }
-                let l = i * n + j;
                 let present = in_range(truth, range);
                 // A new link (step 0, or back in range) starts on an arriving packet; one out
                 // of range is new when it returns.
                 let start = Mask::splat(s == 0);
-                let fresh = if range.is_some() { start | st.fresh[l] } else { start };
+                let fresh = if range.is_some() { start | link_fresh[j] } else { start };
                 if range.is_some() {
-                    st.fresh[l] = !present;
+                    link_fresh[j] = !present;
                 }
                 let live = present & !fresh;
                 let bits = words[j].map(bits24);
-                let lost = if draws { channel_step(chain, &thresholds, &mut st.chain[l], bits, live) } else { none };
+                let lost = if draws { channel_step(&chain, &thresholds, &mut link_chain[j], bits, live) } else { none };
                 if chain.remembers() {
                     // A link that (re)starts starts its chain again.
-                    st.chain[l] = LinkWords::select(present & fresh, [0; W], st.chain[l]);
+                    link_chain[j] = LinkWords::select(present & fresh, [0; W], link_chain[j]);
                 }
                 if s > 0 && !PLAIN {
                     live.add_to(&mut drawn);
@@ -518,9 +528,8 @@ simd_fn! {
                 match horizon {
                     None => {}
                     Some(h) => {
-                        let mut run = st.lost_run[l];
                         let mut past = none;
-                        for (lane, r) in run.iter_mut().enumerate() {
+                        for (lane, r) in lost_run[j].iter_mut().enumerate() {
                             if lost.at(lane) {
                                 *r += 1;
                             } else if present.at(lane) {
@@ -528,16 +537,15 @@ simd_fn! {
                             }
                             past.set(lane, lost.at(lane) && *r > h);
                         }
-                        st.lost_run[l] = run;
-                        inbox.past_horizon[l] = past;
+                        past_in[j] = past;
                     }
                 }
                 lost.add_to(&mut lost_count);
-                inbox.seen[l] = seen;
-                inbox.lost[l] = lost;
+                seen_in[j] = seen;
+                lost_in[j] = lost;
                 if !PLAIN {
-                    inbox.fresh[l] = fresh;
-                    inbox.present[l] = present;
+                    fresh_in[j] = fresh;
+                    present_in[j] = present;
                 }
             }
         }
