@@ -30,7 +30,8 @@ type V<R, const W: usize> = V2<Lanes<R, W>>;
 /// Lanes the ideal twin runs at: a block's twin is computed in parts this wide. At 16 lanes
 /// (two AVX2 vectors per value) its neighbor scans spilled registers and the twin ran 1.3×
 /// slower per trial than at 8, while the lossy step is faster at 16 (the same split of the
-/// lossy step's scans measured slower: BENCHMARKS.md).
+/// lossy step's scans measured slower: BENCHMARKS.md). Since the twin's belief loop stopped
+/// being vectorised across robots, 16 lanes take 9 % fewer instructions but ran no faster.
 pub const TWIN_LANES: usize = 8;
 type Narrow<R> = Lanes<R, TWIN_LANES>;
 
