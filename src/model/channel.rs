@@ -181,7 +181,7 @@ impl TryFrom<ChannelFields> for Channel {
 pub trait LinkWords: Copy {
     type Mask: Copy + BitAnd<Output = Self::Mask> + BitOr<Output = Self::Mask> + Not<Output = Self::Mask>;
     fn splat(x: u32) -> Self;
-    /// Where self < t.
+    /// Where self < t; both are below 2³¹ (24-bit draws, thresholds of at most 2²⁴).
     fn below(self, t: u32) -> Self::Mask;
     /// Where self == x.
     fn is(self, x: u32) -> Self::Mask;

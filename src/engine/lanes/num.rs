@@ -155,10 +155,13 @@ impl<const W: usize> Mask<W> {
         self.0.iter().fold(0, |a, &m| a | m) != 0
     }
 
-    /// Lanes where `a < b`, for the channel's integer thresholds.
+    /// Lanes where `a < b`, for the channel's 24-bit draws and thresholds (at most 2²⁴): both
+    /// below 2³¹, so the signed compare, which AVX2 has, is the unsigned one (which it does
+    /// not: that took a max and an equality per vector).
     #[inline(always)]
     pub fn below(a: [u32; W], b: u32) -> Self {
-        Mask(map(a, |x| -i32::from(x < b)))
+        debug_assert!(b < 1 << 31);
+        Mask(map(a, |x| -i32::from((x as i32) < b as i32)))
     }
 
     /// Counts the lanes where the mask holds, one count per lane.
