@@ -66,10 +66,12 @@ impl Candidates {
     /// above b, or between; the k-th itself where it lies in [a, b] and a = b.
     fn narrow(&mut self, v: &[f64], k: u64, a: f64, b: f64) -> Option<f64> {
         let (below_a, under_a) = self.ends(v, a, true);
-        let (upto_b, through_b) = self.ends(v, b, false);
         if k <= under_a {
             self.hi = below_a;
-        } else if k > through_b {
+            return None;
+        }
+        let (upto_b, through_b) = self.ends(v, b, false);
+        if k > through_b {
             (self.lo, self.below) = (upto_b, through_b);
         } else if a == b {
             return Some(a);
