@@ -127,3 +127,26 @@ fn a_too_dense_swarm_is_refused_with_a_clear_error() {
     let msg = err.to_string();
     assert!(msg.contains("too dense") && msg.contains("init_side") && msg.contains("min_separation"), "{msg}");
 }
+
+#[test]
+fn lane_loss_words_equal_the_per_trial_words() {
+    // The SIMD engine draws a block of trials at once (their words in lanes, the products
+    // paired into 64-bit lanes); every word must be the per-trial Philox of MODEL.md §4.
+    let mut state = 0x9E37_79B9_7F4A_7C15u64;
+    let mut next = || {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (state >> 32) as u32
+    };
+    for _ in 0..200 {
+        let key = [next(), next()];
+        let trials: [u32; 16] = std::array::from_fn(|_| next());
+        let (step, receiver, group) = (next(), next(), next());
+        let lanes = rng::loss_words_lanes(key, trials, step, receiver, group);
+        for (l, &t) in trials.iter().enumerate() {
+            let one = rng::loss_words(key, t, step, receiver, group);
+            assert_eq!(one, [lanes[0][l], lanes[1][l], lanes[2][l], lanes[3][l]], "lane {l}");
+        }
+        let odd = rng::loss_words_lanes(key, [trials[0], trials[1], trials[2]], step, receiver, group);
+        assert_eq!(odd[3][2], rng::loss_words(key, trials[2], step, receiver, group)[3]);
+    }
+}
