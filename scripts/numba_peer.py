@@ -218,9 +218,9 @@ def conceal(h, link, j, late, rel, robot_err):
         sx, sy, lost = link[0, j, b], link[1, j, b], link[2, j, b] != ZERO
         x0, x1, x2, x3 = h[0, 0, b], h[0, 1, b], h[0, 2, b], h[0, 3, b]
         y0, y1, y2, y3 = h[1, 0, b], h[1, 1, b], h[1, 2, b], h[1, 3, b]
-        ex, ey = eef(x0, x1, x2, x3), eef(y0, y1, y2, y3)
-        bx = (ex if late else x3) if lost else sx
-        by = (ey if late else y3) if lost else sy
+        est_x, est_y = eef(x0, x1, x2, x3), eef(y0, y1, y2, y3)
+        bx = (est_x if late else x3) if lost else sx
+        by = (est_y if late else y3) if lost else sy
         h[0, 0, b], h[0, 1, b], h[0, 2, b], h[0, 3, b] = x1, x2, x3, bx
         h[1, 0, b], h[1, 1, b], h[1, 2, b], h[1, 3, b] = y1, y2, y3, by
         rel[0, j, b], rel[1, j, b], rel[2, j, b] = bx, by, np.sqrt(bx * bx + by * by)
