@@ -149,3 +149,14 @@ fn intervals_cover_a_known_centre_about_95_percent_of_the_time() {
         assert!((0.92..=0.975).contains(&rate), "{what}: coverage {rate}");
     }
 }
+
+#[test]
+fn intervals_are_refused_past_the_trials_the_counts_hold() {
+    use swarmplc::report::ReportOptions;
+    let with = ReportOptions { bootstrap: 2000, ..ReportOptions::default() };
+    assert!(with.check_trials(2_147_483_647).is_ok());
+    let err = with.check_trials(2_147_483_648).unwrap_err().to_string();
+    assert!(err.contains("--bootstrap 2000") && err.contains("2147483648"), "{err}");
+    let without = ReportOptions { bootstrap: 0, ..ReportOptions::default() };
+    assert!(without.check_trials(1 << 32).is_ok());
+}

@@ -162,6 +162,9 @@ fn an_existing_output_folder_is_refused_unless_forced_and_replaced_whole() {
 fn bad_experiment_files_are_refused() {
     refused("trials = [", &[], &["e.toml", "line 1"]);
     refused("trails = 5\n", &[], &["unknown key", "trails"]);
+    // The bootstrap counts each trial's draws in 32 bits: refused before anything runs.
+    refused("trials = 2147483648\n", &[], &["--bootstrap 2000", "trials ≤ 2147483647", "--bootstrap 0"]);
+    refused("trials = 4294967296\n", &["--bootstrap", "50"], &["--bootstrap 50", "trials = 4294967296"]);
     refused("[swarm]\nrobotz = 5\n", &[], &["unknown key", "robotz"]);
     refused("[channel]\nalpha = [0.2, 1.5]\n", &[], &["channel.alpha[1]", "0 ≤ α ≤ 1"]);
     refused("[channel]\nalpha = [-0.1]\n", &[], &["channel.alpha[0]", "0 ≤ α ≤ 1"]);

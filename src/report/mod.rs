@@ -16,6 +16,7 @@ pub mod summary;
 pub mod tables;
 pub mod walsh;
 
+use crate::error::InputError;
 use crate::spec::Experiment;
 use anyhow::Result;
 use plot::Look;
@@ -55,6 +56,19 @@ impl Default for ReportOptions {
 }
 
 impl ReportOptions {
+    /// Refuses intervals over more trials than the bootstrap counts, before anything is run
+    /// or written (the counts would not fit).
+    pub fn check_trials(&self, trials: u64) -> Result<(), InputError> {
+        let most = summary::MAX_BOOTSTRAP_TRIALS;
+        if self.bootstrap > 0 && trials > most {
+            return Err(InputError::new(format!(
+                "--bootstrap {} needs trials ≤ {most}, got trials = {trials}: use --bootstrap 0 (no intervals) or fewer trials",
+                self.bootstrap
+            )));
+        }
+        Ok(())
+    }
+
     /// The defaults, with the figures the experiment file's `[report]` asks for.
     pub fn of(exp: &Experiment) -> ReportOptions {
         ReportOptions { look: exp.report.figures.unwrap_or_default(), ..ReportOptions::default() }
@@ -104,6 +118,7 @@ pub fn build(
     opts: ReportOptions,
     say: &dyn Fn(&str),
 ) -> Result<Vec<OutFile>> {
+    opts.check_trials(trials.end - trials.start)?;
     say(&format!("statistics of {} cells, {} bootstrap resamples", layout.cells.len(), opts.bootstrap));
     // The curves are read while the statistics are computed: neither needs the other.
     let (stats, curves) = rayon::join(

@@ -48,6 +48,9 @@ pub struct Stats {
 /// The most bootstrap resamples an interval may take (`--bootstrap`).
 pub const MAX_BOOTSTRAP: usize = 100_000;
 
+/// The most trials a bootstrap resamples: it counts each trial's draws in 32-bit lanes.
+pub const MAX_BOOTSTRAP_TRIALS: u64 = i32::MAX as u64;
+
 /// What the intervals are, for the page and the captions.
 pub fn interval_words(resamples: usize) -> String {
     match resamples {
