@@ -297,14 +297,10 @@ def block(first, trials, k0, k1, out):
                 if j == i:
                     continue
                 packets(pos, i, j, words, s, link, lost_total)
+                # Step 0 needs no case of its own: nothing is lost, and the zeroed history
+                # shifted takes the first sample as a start would.
                 h = hist[i, j]
-                if s == 0:
-                    for b in range(B):
-                        sx, sy = link[0, j, b], link[1, j, b]
-                        h[0, 0, b], h[0, 1, b], h[0, 2, b], h[0, 3, b] = ZERO, ZERO, ZERO, sx
-                        h[1, 0, b], h[1, 1, b], h[1, 2, b], h[1, 3, b] = ZERO, ZERO, ZERO, sy
-                        rel[0, j, b], rel[1, j, b], rel[2, j, b] = sx, sy, np.sqrt(sx * sx + sy * sy)
-                elif late:  # a constant in each copy, so that it leaves the lane loop
+                if late:  # a constant in each copy, so that it leaves the lane loop
                     conceal(h, link, j, True, rel, robot_err)
                 else:
                     conceal(h, link, j, False, rel, robot_err)

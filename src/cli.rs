@@ -217,7 +217,6 @@ fn run(a: RunArgs) -> Result<()> {
         cpu_engine: a.engine,
         ..a.gpu.options()?
     };
-    opts.report.check_trials(exp.trials)?;
     let report =
         run_experiment(RunRequest { exp: &exp, target: &target, force: a.force, resume: a.resume, shard, opts })?;
     if report.reused && !a.quiet {

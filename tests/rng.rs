@@ -1,5 +1,7 @@
 //! Philox4x32-10 against Random123's known answers, and the counter layout of MODEL.md §4.
 
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
 use swarmplc::model::params::{Consts, SwarmParams};
 use swarmplc::model::rng::{self, is_lost, key_of, loss_threshold, philox4x32_10};
 use swarmplc::model::start::initial_positions;
@@ -132,15 +134,11 @@ fn a_too_dense_swarm_is_refused_with_a_clear_error() {
 fn lane_loss_words_equal_the_per_trial_words() {
     // The SIMD engine draws a block of trials at once (their words in lanes, the products
     // paired into 64-bit lanes); every word must be the per-trial Philox of MODEL.md §4.
-    let mut state = 0x9E37_79B9_7F4A_7C15u64;
-    let mut next = || {
-        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (state >> 32) as u32
-    };
+    let mut rng = StdRng::seed_from_u64(22);
     for _ in 0..200 {
-        let key = [next(), next()];
-        let trials: [u32; 16] = std::array::from_fn(|_| next());
-        let (step, receiver, group) = (next(), next(), next());
+        let key = [rng.gen(), rng.gen()];
+        let trials: [u32; 16] = rng.gen();
+        let (step, receiver, group) = (rng.gen(), rng.gen(), rng.gen());
         let lanes = rng::loss_words_lanes(key, trials, step, receiver, group);
         for (l, &t) in trials.iter().enumerate() {
             let one = rng::loss_words(key, t, step, receiver, group);

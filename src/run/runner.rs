@@ -323,6 +323,9 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
         }
         return Ok(RunReport { out: target.clone(), wall_s: 0.0, total_s: 0.0, robot_steps: 0, reused: true });
     }
+    let plan = shard_plan(exp, shard);
+    // Before anything is simulated or written: the report at the end would refuse it.
+    opts.report.check_trials(plan.trials.end - plan.trials.start)?;
     let mut out = Staged::begin(target, force, resume)?;
     let engine = Engine::open(&EngineRequest {
         backend: exp.backend,
@@ -331,7 +334,6 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
         cpu: opts.cpu_engine,
         quiet: opts.quiet,
     })?;
-    let plan = shard_plan(exp, shard);
     let layout = Layout::new(exp, &plan);
     let Start { next_trial, mut trials, mut curves, resumed } = start(&out, &plan, &layout, &experiment, shard)?;
     if resumed {
