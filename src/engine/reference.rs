@@ -110,11 +110,15 @@ pub fn ideal_twin_into<R: Real, T: Num<R>>(
         for i in 0..n {
             // Entry i is never read (`Beliefs`). Without a range every robot stays present
             // from `reset` on, so only the beliefs are set.
-            for j in (0..n).filter(|&j| j != i) {
-                let truth = vsub(cur[j], cur[i]);
-                match k.range {
-                    None => rel.set_in_range::<R>(j, truth),
-                    Some(_) => rel.set::<R>(j, truth, in_range(truth, k.range)),
+            match k.range {
+                None => {
+                    rel.set_others_in_range::<R>(i, |j| vsub(cur[j], cur[i]));
+                }
+                Some(_) => {
+                    for j in (0..n).filter(|&j| j != i) {
+                        let truth = vsub(cur[j], cur[i]);
+                        rel.set::<R>(j, truth, in_range(truth, k.range));
+                    }
                 }
             }
             next[i] = vadd(cur[i], robot_update(rel, i, k).0);

@@ -11,6 +11,7 @@
 use crate::model::num::Num;
 use crate::model::params::{Consts, Frame};
 use crate::model::real::Real;
+use std::hint::black_box;
 
 pub type V2<T> = [T; 2];
 
@@ -151,6 +152,27 @@ impl<T: Copy, M: Copy> Beliefs<T, M> {
         self.x[j] = r[0];
         self.y[j] = r[1];
         self.root[j] = root(r);
+    }
+
+    /// Every robot but `me` believed at `r(j)`, in robot order, each in range where it is
+    /// already (as `set_in_range`); returns their scores summed in that order. The columns are
+    /// sliced once: through `set_in_range` each belief cost a bounds check and a reload of the
+    /// buffers' pointers per column, since a store might have changed them.
+    #[inline(always)]
+    pub fn set_others_in_range<R: Real>(&mut self, me: usize, mut r: impl FnMut(usize) -> V2<T>) -> T
+    where
+        T: Num<R, Mask = M>,
+    {
+        let n = self.x.len();
+        let (x, y, roots) = (&mut self.x[..n], &mut self.y[..n], &mut self.root[..n]);
+        let mut sum = T::zero();
+        for j in (0..n).filter(|&j| j != me) {
+            let rj = r(j);
+            let d = root(rj);
+            (x[j], y[j], roots[j]) = (rj[0], rj[1], d);
+            sum = sum + d;
+        }
+        sum
     }
 
     /// Robot j out of range: its belief kept, never chosen.
@@ -343,7 +365,10 @@ fn move_delta_with<R: Real, T: Num<R>, const SCALED: bool>(r1: V2<T>, r2: V2<T>,
     let er_len = vdot(e, u);
     let er = [er_len * u[0], er_len * u[1]];
     let et = vsub(e, er);
-    let (gr, gt) = (T::splat(k.gain_radial), T::splat(k.gain_tangential));
+    // Opaque to the vectoriser: two gains broadcast from the constants made it pair them
+    // lane by lane ({gr, gt} against {er, et}), which interleaved even and odd lanes through
+    // the whole move (shuffles and 4-lane halves: 10 % of the twin's instructions).
+    let (gr, gt) = (black_box(T::splat(k.gain_radial)), black_box(T::splat(k.gain_tangential)));
     let moves = !tn.eq(T::zero());
     (vselect(moves, [gr * er[0] + gt * et[0], gr * er[1] + gt * et[1]], [T::zero(); 2]), moves)
 }
@@ -364,8 +389,10 @@ pub fn robot_update<R: Real, T: Num<R>>(
     // feeds the diagnostic `margin` and no table, can differ from the scaled scans'.)
     let plain = select_neighbors::<R, T, false>(b, i);
     let below = T::c(PLAIN_BELOW);
-    let exact = plain.best[0].lt(below) & plain.best[1].lt(below);
-    let (sel, (delta, _)) = if T::any(!exact) {
+    // Each scan's lanes reduced apart: one mask of both made the vectoriser interleave the two
+    // scans' scores, which put the scans in 4-lane halves with packs (16 % of the twin's
+    // instructions).
+    let (sel, (delta, _)) = if T::any(!plain.best[0].lt(below)) || T::any(!plain.best[1].lt(below)) {
         let sel = select_neighbors::<R, T, true>(b, i);
         (sel, move_delta_with::<R, T, true>(sel.r1, sel.r2, k))
     } else {

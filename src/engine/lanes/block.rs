@@ -566,21 +566,26 @@ simd_fn! {
             let row = i * n..(i + 1) * n;
             let (seen, lost, belief) = (&inbox.seen[row.clone()], &inbox.lost[row.clone()], &inbox.belief[row.clone()]);
             let present = &inbox.present[row];
-            for j in (0..n).filter(|&j| j != i) {
+            // Robot j's belief relative to robot i, its estimation error added to `robot_err`.
+            let mut belief_of = |j: usize| {
                 // Without noise, what a relative-frame robot saw is the truth.
-                let truth = if PLAIN && frame == Frame::Relative { seen[j] } else { received(st.pos, i, j, frame).0 };
+                let truth = if PLAIN && frame == Frame::Relative { seen[j] } else { received(pos, i, j, frame).0 };
                 let r = match frame {
                     Frame::Relative => belief[j],
                     Frame::Global => vsub(belief[j], me),
                 };
-                if PLAIN {
-                    st.rel.set_in_range::<R>(j, r);
-                } else {
-                    st.rel.set::<R>(j, vselect(present[j], r, st.rel.get(j)), present[j]);
-                }
-                scores = scores + st.rel.distance::<R, false>(j);
                 // The plain root here; `robot_err` turns +inf where one overflowed.
                 robot_err = robot_err + Lanes::select(lost[j], root(vsub(r, truth)), zero);
+                r
+            };
+            if PLAIN {
+                scores = st.rel.set_others_in_range::<R>(i, belief_of);
+            } else {
+                for j in (0..n).filter(|&j| j != i) {
+                    let r = belief_of(j);
+                    st.rel.set::<R>(j, vselect(present[j], r, st.rel.get(j)), present[j]);
+                    scores = scores + st.rel.distance::<R, false>(j);
+                }
             }
             if Mask::any(!scores.lt(inf)) {
                 for j in (0..n).filter(|&j| j != i) {
