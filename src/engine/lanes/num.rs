@@ -139,8 +139,10 @@ impl<const W: usize> Mask<W> {
         Mask([-i32::from(b); W])
     }
 
+    /// Lane l's condition. By reference, as `Lanes::lane`: a copy of the whole block was made
+    /// for each lane read.
     #[inline(always)]
-    pub fn at(self, l: usize) -> bool {
+    pub fn at(&self, l: usize) -> bool {
         self.0[l] != 0
     }
 
@@ -175,8 +177,10 @@ impl<const W: usize> Mask<W> {
 }
 
 impl<R: Real, const W: usize> Lanes<R, W> {
+    /// Lane l's float. By reference: taken by value, the caller's loop over the lanes (outside
+    /// the multiversioned step) copied the whole block to the stack for each lane it read.
     #[inline(always)]
-    pub fn lane(self, l: usize) -> R {
+    pub fn lane(&self, l: usize) -> R {
         self.0[l]
     }
 }
