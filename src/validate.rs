@@ -282,7 +282,7 @@ pub fn early_steps(g: &[TrialResult], c: &[TrialResult]) -> Check {
 pub fn curves(plan: &Plan, g: &[TrialResult], c: &[TrialResult]) -> Check {
     let agg = |r: &[TrialResult]| {
         let mut cv = Curves::new(plan);
-        r.iter().for_each(|t| cv.add(t));
+        cv.add(r);
         cv
     };
     let (cg, cc) = (agg(g), agg(c));

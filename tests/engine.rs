@@ -105,7 +105,7 @@ fn run_bytes(engine: &Engine, exp: &Experiment, opts: RunOptions) -> Vec<u8> {
             .flat_map(|t| layout.cells.iter().zip(&t.cells).map(|(c, r)| TrialRow::new(t.trial, c, r, 0.05)))
             .collect();
         write_rows(&mut bytes, &rows)?;
-        ts.iter().for_each(|t| curves.add(t));
+        curves.add(ts);
         Ok(())
     })
     .unwrap();

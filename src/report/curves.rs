@@ -5,6 +5,7 @@
 use crate::model::outcome::TrialResult;
 use crate::model::plan::Plan;
 use crate::report::tables::{write_header, write_rows, CellKey, CurveRow};
+use rayon::prelude::*;
 
 /// Welford's running mean and sum of squared deviations, in f64. Serialised as
 /// [n, mean, m2]; JSON keeps f64 exactly (shortest round-trip text).
@@ -101,16 +102,20 @@ impl Curves {
         }
     }
 
-    pub fn add(&mut self, trial: &TrialResult) {
-        for (curve, run) in self.cells.iter_mut().zip(&trial.cells) {
-            for s in 0..run.l.len() {
-                curve.l[s].push(run.l[s]);
-                curve.form_err[s].push(run.form_err[s]);
-                if let Some(e) = run.est_err(s) {
-                    curve.est_err[s].push(e);
+    /// Adds `trials` in their order, the cells in parallel (each cell's aggregates see the
+    /// same sequence of values as one by one).
+    pub fn add(&mut self, trials: &[TrialResult]) {
+        self.cells.par_iter_mut().enumerate().for_each(|(k, curve)| {
+            for run in trials.iter().map(|t| &t.cells[k]) {
+                for s in 0..run.l.len() {
+                    curve.l[s].push(run.l[s]);
+                    curve.form_err[s].push(run.form_err[s]);
+                    if let Some(e) = run.est_err(s) {
+                        curve.est_err[s].push(e);
+                    }
                 }
             }
-        }
+        });
     }
 
     /// The rows of cell `k` (labelled by `key`), steps 0..=S.

@@ -3,6 +3,7 @@
 //! a finished folder's report.
 
 pub mod checkpoint;
+pub mod flow;
 pub mod integrity;
 pub mod interrupt;
 pub mod json;

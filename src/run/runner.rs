@@ -1,7 +1,8 @@
 //! Runs an experiment chunk by chunk: the engine fills trials, the aggregates fold them in
-//! trial order, `trials.csv` streams to disk, so memory is bounded by the chunk. After every
-//! chunk a checkpoint records where the run stands (and what `trials.csv` holds, with its
-//! hash), so an interrupted run resumes to the same bytes, and a tampered one is refused.
+//! trial order, `trials.csv` streams to disk, so memory is bounded by the chunks in flight
+//! (`flow`: three at most on the CPU, two on the GPU). After every chunk a checkpoint records
+//! where the run stands (and what `trials.csv` holds, with its hash), so an interrupted run
+//! resumes to the same bytes, and a tampered one is refused.
 
 use crate::engine::gpu::GpuTiming;
 use crate::engine::{check_stop, CpuEngine, Engine, EngineRequest, Stopped, DEFAULT_GPU_MEMORY_MIB};
@@ -14,6 +15,7 @@ use crate::report::curves::Curves;
 use crate::report::tables::{write_header, write_rows, CurveRow, Layout, Record, TrialRow};
 use crate::report::{ReportChoices, ReportOptions};
 use crate::run::checkpoint::{same_experiment, Accumulators, Checkpoint, ACCUMULATORS, CHECKPOINT};
+use crate::run::flow::flow;
 use crate::run::integrity::{digest, hex, verify, FileRecord};
 use crate::run::json::{read_sealed, write_json, write_sealed};
 use crate::run::lock::FolderLock;
@@ -24,6 +26,7 @@ use crate::run::rebuild::{read_manifest, rebuild};
 use crate::run::shard::{chunks_from, describe, shard_plan, Shard};
 use crate::spec::Experiment;
 use anyhow::{Context, Result};
+use rayon::prelude::*;
 use sha2::{Digest, Sha256};
 use std::borrow::Cow;
 use std::fs::{File, OpenOptions};
@@ -72,34 +75,29 @@ pub fn with_threads<T: Send>(threads: Option<usize>, body: impl FnOnce() -> T + 
 
 /// Runs the plan's trials from `from` on `engine`, handing each chunk to `sink` in trial order.
 /// A chunk's sink (its rows, curves and checkpoint) runs while the engine computes the next
-/// chunk, so the workers do not wait on it; an error of either stops the run, the sink's first.
+/// chunks, so the workers do not wait on it; the first error in chunk order stops the run.
 pub fn run_chunks(
     engine: &Engine,
     plan: &Plan,
     from: u64,
     precision: Precision,
     opts: &RunOptions,
-    mut sink: impl FnMut(&[TrialResult]) -> Result<()> + Send,
+    sink: impl FnMut(&[TrialResult]) -> Result<()> + Send,
 ) -> Result<EngineInfo> {
     with_threads(opts.threads, || -> Result<EngineInfo> {
         let chunk = engine.chunk_size(plan, opts.chunk, opts.gpu_memory)?;
-        let mut timing = GpuTiming::default();
-        let mut per_chunk = Vec::new();
-        let mut finished: Option<Vec<TrialResult>> = None;
-        for range in chunks_from(plan, from, chunk) {
-            let (computed, sunk) = rayon::join(
-                || engine.run_chunk(plan, precision, range),
-                || finished.take().map_or(Ok(()), |trials| sink(&trials)),
-            );
-            sunk?;
-            let (trials, t) = computed?;
-            per_chunk.push(t.kernel_s.unwrap_or(t.compute_s));
-            timing += t;
-            finished = Some(trials);
-        }
-        if let Some(trials) = finished {
-            sink(&trials)?;
-        }
+        let ranges: Vec<_> = chunks_from(plan, from, chunk).collect();
+        // The GPU's chunk fills the device memory it may use: one at a time there.
+        let ahead = match engine {
+            Engine::Cpu(_) => 2,
+            Engine::Gpu(_) => 1,
+        };
+        let timings = flow(engine, plan, precision, &ranges, ahead, sink)?;
+        let per_chunk: Vec<f64> = timings.iter().map(|t| t.kernel_s.unwrap_or(t.compute_s)).collect();
+        let timing = timings.into_iter().fold(GpuTiming::default(), |mut sum, t| {
+            sum += t;
+            sum
+        });
         let gpu = match engine {
             Engine::Gpu(g) => Some(g),
             Engine::Cpu(_) => None,
@@ -366,17 +364,17 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
     let begun = Instant::now();
     let result = watch(opts.quiet, total, next_trial - plan.trials.start, || {
         run_chunks(&engine, &plan, next_trial, exp.precision, &opts, |chunk| {
-            let rows: Vec<TrialRow> = chunk
-                .iter()
-                .flat_map(|t| {
-                    (0..t.cells.len())
-                        .map(|c| TrialRow::new(t.trial, &layout.cells[c], &t.cells[c], CONVERGED_PER_SPACING))
-                })
-                .collect();
-            let mut bytes = Vec::new();
-            write_rows(&mut bytes, &rows)?;
-            trials.append(&bytes, rows.len() as u64)?;
-            chunk.iter().for_each(|t| curves.add(t));
+            // Each trial's rows formatted in parallel, written in trial order.
+            let each = chunk.par_iter().map(|t| -> Result<Vec<u8>> {
+                let rows =
+                    layout.cells.iter().zip(&t.cells).map(|(c, r)| TrialRow::new(t.trial, c, r, CONVERGED_PER_SPACING));
+                let mut bytes = Vec::new();
+                write_rows(&mut bytes, &rows.collect::<Vec<_>>())?;
+                Ok(bytes)
+            });
+            let bytes = each.collect::<Result<Vec<_>>>()?.concat();
+            trials.append(&bytes, chunk.iter().map(|t| t.cells.len() as u64).sum())?;
+            curves.add(chunk);
             done = chunk.last().map_or(done, |t| t.trial + 1);
             // A checkpoint holds every curve aggregate (115 MB for 500 α): written after every
             // chunk unless that would spend more than a tenth of the run writing them.
