@@ -229,8 +229,10 @@ fn group_stats(
             rank: 1 + iqms.iter().filter(|&&m| m < iqms[k]).count(),
         });
     }
-    for (&(a, b), d) in pair_of.iter().zip(&d) {
-        let s = paired(d);
+    // Each pair's tests in parallel: the Walsh averages of its differences are the group's
+    // longest serial work.
+    let tests: Vec<_> = d.par_iter().map(|d| paired(d)).collect();
+    for (&(a, b), s) in pair_of.iter().zip(tests) {
         let ci = ci.next().flatten();
         pairs.push(PairRow {
             group: group.clone(),

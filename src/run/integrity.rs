@@ -4,6 +4,7 @@
 
 use crate::error::InputError;
 use anyhow::{Context, Result};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::io::Read;
@@ -62,7 +63,7 @@ impl FileRecord {
             .collect();
         names.sort();
         names
-            .iter()
+            .par_iter()
             .map(|n| match known.iter().find(|k| &k.name == n) {
                 Some(k) => Ok(k.clone()),
                 None => FileRecord::of(dir, n),

@@ -436,13 +436,19 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
             say(s)
         }
     };
-    let files = with_threads(opts.threads, || {
-        crate::report::build(out.stage(), exp, &layout, plan.trials.clone(), opts.report, &tell)
-    })??;
-    stop(&out)?;
-    write_files(out.stage(), &files)?;
     let acc = Accumulators { experiment, shard, first_trial: plan.trials.start, end_trial: plan.trials.end, curves };
-    write_json(&out.path(ACCUMULATORS), &acc, false)?;
+    let records = with_threads(opts.threads, || -> Result<Vec<FileRecord>> {
+        // The accumulators are written while the report is made: neither reads the other.
+        let (files, written) = rayon::join(
+            || crate::report::build(out.stage(), exp, &layout, plan.trials.clone(), opts.report, &tell),
+            || write_json(&out.path(ACCUMULATORS), &acc, false),
+        );
+        let files = files?;
+        written?;
+        stop(&out)?;
+        write_files(out.stage(), &files)?;
+        FileRecord::all(out.stage(), &[MANIFEST, CHECKPOINT], &[trials_record])
+    })??;
     let robot_steps = Plan { trials: next_trial..plan.trials.end, ..plan.clone() }.robot_steps();
     let origin = Origin::Run {
         precision: exp.precision.name().into(),
@@ -453,7 +459,6 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
         robot_steps,
         robot_steps_per_s: if wall_s > 0.0 { robot_steps as f64 / wall_s } else { 0.0 },
     };
-    let records = FileRecord::all(out.stage(), &[MANIFEST, CHECKPOINT], &[trials_record])?;
     let manifest =
         Manifest::new(started, exp, shard, [plan.trials.start, plan.trials.end], origin, opts.report, records);
     write_json(&out.path(MANIFEST), &manifest, true)?;
