@@ -114,6 +114,25 @@ fn run_bytes(engine: &Engine, exp: &Experiment, opts: RunOptions) -> Vec<u8> {
 }
 
 #[test]
+fn chunks_reach_the_sink_in_order_and_its_error_stops_the_run() {
+    // Chunks of 3 trials on 2 threads, two computing at once: later chunks often finish first.
+    let exp = experiment("trials = 40\nschemes = [\"eef\", \"ekf\"]\n[swarm]\nsteps = 30\n[channel]\nalpha = [0.3]\n");
+    let plan = exp.plan();
+    let opts = RunOptions { chunk: Some(3), threads: Some(2), ..RunOptions::default() };
+    for cpu in [CpuEngine::Simd, CpuEngine::Reference] {
+        let mut sunk: Vec<Vec<u64>> = Vec::new();
+        let result = run_chunks(&Engine::Cpu(cpu), &plan, 0, exp.precision, &opts, |ts| {
+            sunk.push(ts.iter().map(|t| t.trial).collect());
+            anyhow::ensure!(sunk.len() < 5, "the sink refused chunk {}", sunk.len());
+            Ok(())
+        });
+        assert_eq!(result.err().map(|e| e.to_string()).as_deref(), Some("the sink refused chunk 5"));
+        let want: Vec<Vec<u64>> = (0..5).map(|c| (3 * c..3 * c + 3).collect()).collect();
+        assert_eq!(sunk, want, "{cpu:?}: chunks 0..5 in trial order, none after the error");
+    }
+}
+
+#[test]
 fn simd_and_reference_engines_write_the_same_bytes() {
     // Every scheme, both frames and precisions, every channel and swarm feature, divergence
     // (by the limit and by overflow), trial counts that leave a partial block, a sweep whose

@@ -225,6 +225,17 @@ impl Engine {
         }
     }
 
+    /// Chunks of `chunk` trials to compute at once (`run::flow`): two on the CPU, so that the
+    /// cores that finish a chunk's last blocks start the next one's, where the three chunks
+    /// then held (two computing, one written) take no more series than two chunks of
+    /// `CHUNK_SERIES_BYTES`; else one, as on the GPU, whose chunk fills the memory it may use.
+    pub fn chunks_ahead(&self, plan: &Plan, chunk: u64) -> usize {
+        match self {
+            Engine::Cpu(_) if 3 * chunk * series_bytes(plan) <= 2 * CHUNK_SERIES_BYTES => 2,
+            _ => 1,
+        }
+    }
+
     /// Runs trials `range` (no more than `chunk_size`), lengths in d_u.
     pub fn run_chunk(
         &self,

@@ -1,8 +1,8 @@
 //! Chunks in flight: the engine computes up to `ahead` chunks at once while the finished ones
 //! go to the sink in trial order, one at a time, so `ahead` + 1 chunks of results are held at
-//! most. With two computing, the cores that finish a chunk's last blocks start the next
-//! chunk's instead of waiting for the slowest one: a barrier at every chunk left a core idle
-//! for ~5 % of the default experiment.
+//! most (`Engine::chunks_ahead` chooses). With two computing, the cores that finish a chunk's
+//! last blocks start the next chunk's instead of waiting for the slowest one: a barrier at
+//! every chunk left a core idle for ~5 % of the default experiment.
 
 use crate::engine::gpu::GpuTiming;
 use crate::engine::Engine;

@@ -1,8 +1,8 @@
 //! Runs an experiment chunk by chunk: the engine fills trials, the aggregates fold them in
 //! trial order, `trials.csv` streams to disk, so memory is bounded by the chunks in flight
-//! (`flow`: three at most on the CPU, two on the GPU). After every chunk a checkpoint records
-//! where the run stands (and what `trials.csv` holds, with its hash), so an interrupted run
-//! resumes to the same bytes, and a tampered one is refused.
+//! (`Engine::chunks_ahead`: no more series than two full chunks hold). After every chunk a
+//! checkpoint records where the run stands (and what `trials.csv` holds, with its hash), so an
+//! interrupted run resumes to the same bytes, and a tampered one is refused.
 
 use crate::engine::gpu::GpuTiming;
 use crate::engine::{check_stop, CpuEngine, Engine, EngineRequest, Stopped, DEFAULT_GPU_MEMORY_MIB};
@@ -87,12 +87,7 @@ pub fn run_chunks(
     with_threads(opts.threads, || -> Result<EngineInfo> {
         let chunk = engine.chunk_size(plan, opts.chunk, opts.gpu_memory)?;
         let ranges: Vec<_> = chunks_from(plan, from, chunk).collect();
-        // The GPU's chunk fills the device memory it may use: one at a time there.
-        let ahead = match engine {
-            Engine::Cpu(_) => 2,
-            Engine::Gpu(_) => 1,
-        };
-        let timings = flow(engine, plan, precision, &ranges, ahead, sink)?;
+        let timings = flow(engine, plan, precision, &ranges, engine.chunks_ahead(plan, chunk), sink)?;
         let per_chunk: Vec<f64> = timings.iter().map(|t| t.kernel_s.unwrap_or(t.compute_s)).collect();
         let timing = timings.into_iter().fold(GpuTiming::default(), |mut sum, t| {
             sum += t;
