@@ -2,7 +2,8 @@
 //! go to the sink in trial order, one at a time, so `ahead` + 1 chunks of results are held at
 //! most (`Engine::chunks_ahead` chooses). With two computing, the cores that finish a chunk's
 //! last blocks start the next chunk's instead of waiting for the slowest one: a barrier at
-//! every chunk left a core idle for ~5 % of the default experiment.
+//! every chunk left a core idle for 25–50 ms at each of the default experiment's chunk ends,
+//! and cost `bench`, whose sink does nothing, 1.18× (BENCHMARKS.md, speed II's eighth round).
 
 use crate::engine::gpu::GpuTiming;
 use crate::engine::Engine;

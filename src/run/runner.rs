@@ -89,10 +89,8 @@ pub fn run_chunks(
         let ranges: Vec<_> = chunks_from(plan, from, chunk).collect();
         let timings = flow(engine, plan, precision, &ranges, engine.chunks_ahead(plan, chunk), sink)?;
         let per_chunk: Vec<f64> = timings.iter().map(|t| t.kernel_s.unwrap_or(t.compute_s)).collect();
-        let timing = timings.into_iter().fold(GpuTiming::default(), |mut sum, t| {
-            sum += t;
-            sum
-        });
+        let mut timing = GpuTiming::default();
+        timings.iter().for_each(|&t| timing += t);
         let gpu = match engine {
             Engine::Gpu(g) => Some(g),
             Engine::Cpu(_) => None,
@@ -361,10 +359,11 @@ pub fn run_experiment(req: RunRequest) -> Result<RunReport> {
         run_chunks(&engine, &plan, next_trial, exp.precision, &opts, |chunk| {
             // Each trial's rows formatted in parallel, written in trial order.
             let each = chunk.par_iter().map(|t| -> Result<Vec<u8>> {
-                let rows =
-                    layout.cells.iter().zip(&t.cells).map(|(c, r)| TrialRow::new(t.trial, c, r, CONVERGED_PER_SPACING));
+                let rows: Vec<TrialRow> = (0..t.cells.len())
+                    .map(|c| TrialRow::new(t.trial, &layout.cells[c], &t.cells[c], CONVERGED_PER_SPACING))
+                    .collect();
                 let mut bytes = Vec::new();
-                write_rows(&mut bytes, &rows.collect::<Vec<_>>())?;
+                write_rows(&mut bytes, &rows)?;
                 Ok(bytes)
             });
             let bytes = each.collect::<Result<Vec<_>>>()?.concat();
