@@ -57,12 +57,18 @@ pub fn eee<R: Real, T: Num<R>>(x1: T, x2: T, eps: T) -> T {
 /// domain: not when |b2| < ε (the samples are linear), |b1| < ε (after a linear estimate b1
 /// is 0 exactly and its computed value is rounding noise whose sign would pick the branch;
 /// MODEL.md §3, erratum of 2026-12-16) or q ∉ (0, 1) (no B > 0 fits).
+///
+/// The test of |b2| is implied by the others, so it is not computed (3 of a coordinate's 33
+/// vector operations in the SIMD engine): a correctly rounded quotient in (0, 1) has an exact
+/// one there (rounding is monotone and 0 and 1 are floats), so |b2| > |b1| ≥ ε; b2 = ±0, ±∞
+/// or NaN gives q = ±∞, ±0 or NaN, outside. (`shaders/conceal.wgsl` keeps the test: WGSL's
+/// division may be off by 2.5 ulp.)
 #[inline(always)]
 pub fn eef_correction<R: Real, T: Num<R>>(x0: T, x1: T, x2: T, x3: T, eps: T) -> (T::Mask, T) {
     let b2 = x0 - x1 - x1 + x2;
     let b1 = x1 - x2 - x2 + x3;
     let q = b1 / b2;
-    (!b2.abs().lt(eps) & !b1.abs().lt(eps) & T::zero().lt(q) & q.lt(T::c(1.0)), b1 * q)
+    (!b1.abs().lt(eps) & T::zero().lt(q) & q.lt(T::c(1.0)), b1 * q)
 }
 
 /// Exponential plus first-degree polynomial: 2·x3 − x2 + b1·q; linear out of its domain.
@@ -100,6 +106,13 @@ pub trait Memory<R: Real, T: Num<R>>: Copy + Send + Sync {
     /// One step: `seen` where the packet arrived, a loss elsewhere. Returns the belief: what
     /// arrived, or the scheme's estimate.
     fn step(&mut self, seen: T, arrived: T::Mask, k: &Consts<R>) -> T;
+    /// `step` where the caller knows the memory is full: it started `HISTORY` steps ago or
+    /// earlier and took a sample every step since (a history then skips the test of its
+    /// length, which stays `HISTORY`).
+    #[inline(always)]
+    fn step_full(&mut self, seen: T, arrived: T::Mask, k: &Consts<R>) -> T {
+        self.step(seen, arrived, k)
+    }
     /// A lost packet past the conceal horizon: the last value again, extrapolating no further.
     fn hold(&mut self) -> T;
     /// `a` where `m` holds, else `b`.
@@ -122,11 +135,14 @@ pub trait LinkMemory<R: Real>: Memory<R, R> {
 
 impl<R: Real, M: Memory<R, R>> LinkMemory<R> for M {}
 
+/// Samples a history holds.
+pub const HISTORY: usize = 4;
+
 /// The last four values of a link, received or estimated, for the history schemes; `S` is the
 /// scheme's code.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct History<T, const S: u8> {
-    pub h: [T; 4],
+    pub h: [T; HISTORY],
     /// How many of `h` are samples, 1 to 4 (a float, so that a block of trials holds one each).
     pub len: T,
 }
@@ -138,7 +154,7 @@ impl<T: Copy, const S: u8> History<T, S> {
         T: Num<R>,
     {
         self.h = [self.h[1], self.h[2], self.h[3], x];
-        self.len = (self.len + T::c(1.0)).min(T::c(4.0));
+        self.len = (self.len + T::c(1.0)).min(T::c(HISTORY as f64));
     }
 }
 
@@ -160,6 +176,14 @@ impl<R: Real, T: Num<R> + Send + Sync, const S: u8> Memory<R, T> for History<T, 
         let estimate = T::select(enough, predict_history(scheme, &self.h, T::splat(k.eps)), self.h[3]);
         let x = T::select(arrived, seen, estimate);
         self.push(x);
+        x
+    }
+
+    /// Every scheme needs at most `HISTORY` samples, so a full history always predicts.
+    #[inline(always)]
+    fn step_full(&mut self, seen: T, arrived: T::Mask, k: &Consts<R>) -> T {
+        let x = T::select(arrived, seen, predict_history(Scheme::from_code(S), &self.h, T::splat(k.eps)));
+        self.h = [self.h[1], self.h[2], self.h[3], x];
         x
     }
 

@@ -9,7 +9,7 @@
 use super::num::{lanes_of, Lanes, Mask};
 use crate::engine::reference::ideal_twin_into;
 use crate::model::channel::{channel_step, LinkWords};
-use crate::model::conceal::Memory;
+use crate::model::conceal::{Memory, HISTORY};
 use crate::model::diverge::{judge, Transition};
 use crate::model::num::Num;
 use crate::model::outcome::CellRun;
@@ -220,7 +220,7 @@ pub fn lossy_block<R: Real, const W: usize, const PLAIN: bool, M: Memory<R, Lane
     let (links, batch) = memories::<R, W, M>(&mut s.links[cell.scheme.code() as usize], n * n * 2, k);
     let horizon = plan.point(cell).swarm.conceal_horizon.is_some();
     let mut conceal = |inbox: &mut Inbox<R, W>| {
-        if !inbox.first && cell.scheme.program().is_some() {
+        if inbox.step > 0 && cell.scheme.program().is_some() {
             predict_block::<R, W, M>(links, batch, cell.scheme, inbox, k);
         }
         conceal_inbox::<R, W, PLAIN, M>(links, inbox, horizon, k)
@@ -296,8 +296,8 @@ struct Counts<R, const W: usize> {
 /// belief).
 pub struct Inbox<R, const W: usize> {
     n: usize,
-    /// Step 0: every link starts.
-    first: bool,
+    /// The step s (→ s + 1) whose packets these are: at 0 every link starts.
+    step: usize,
     seen: Vec<V<R, W>>,
     lost: Vec<Mask<W>>,
     fresh: Vec<Mask<W>>,
@@ -312,7 +312,7 @@ impl<R: Real, const W: usize> Inbox<R, W> {
     fn new() -> Self {
         Inbox {
             n: 0,
-            first: true,
+            step: 0,
             seen: Vec::new(),
             lost: Vec::new(),
             fresh: Vec::new(),
@@ -360,7 +360,8 @@ simd_fn! {
     /// The link memories (link l, coordinate c at 2l + c) take the step's packets of `inbox`
     /// and give the beliefs, as `LossyState::step` does per link; the diagonal is skipped. A
     /// plain step has every link present and none past a horizon, and its links are all new
-    /// or all not (`inbox.first`): it stores only what was seen and lost.
+    /// or all not (step 0 or later): it stores only what was seen and lost, and from step
+    /// `HISTORY` on every link memory is full.
     fn conceal_inbox<R: Real, const W: usize, const PLAIN: bool, M: Memory<R, Lanes<R, W>>>(
         links: &mut [M],
         inbox: &mut Inbox<R, W>,
@@ -380,12 +381,14 @@ simd_fn! {
                     // Every link is present; at step 0 every one starts, later none does.
                     for c in 0..2 {
                         let m = &mut links[l * 2 + c];
-                        if inbox.first {
-                            *m = M::start(seen[c], k);
-                            inbox.belief[l][c] = seen[c];
-                        } else {
-                            inbox.belief[l][c] = m.step(seen[c], !lost, k);
-                        }
+                        inbox.belief[l][c] = match inbox.step {
+                            0 => {
+                                *m = M::start(seen[c], k);
+                                seen[c]
+                            }
+                            s if s < HISTORY => m.step(seen[c], !lost, k),
+                            _ => m.step_full(seen[c], !lost, k),
+                        };
                     }
                     continue;
                 }
@@ -474,7 +477,7 @@ simd_fn! {
         let (mut lost_count, mut drawn) = ([0u32; W], [0u32; W]);
         let mut finite = Mask::splat(true);
         let inbox = &mut *st.inbox;
-        inbox.first = s == 0;
+        inbox.step = s;
         // Rows of locals, not the buffers' fields: a store through one of those could, as far
         // as the compiler knows, change another's pointer, which it then reloaded and checked
         // at every link.
