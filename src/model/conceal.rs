@@ -148,12 +148,27 @@ pub struct History<T, const S: u8> {
 }
 
 impl<T: Copy, const S: u8> History<T, S> {
+    /// The scheme's prediction from every slot of `h`, samples or not.
+    #[inline(always)]
+    fn predict<R: Real>(&self, k: &Consts<R>) -> T
+    where
+        T: Num<R>,
+    {
+        predict_history(Scheme::from_code(S), &self.h, T::splat(k.eps))
+    }
+
+    /// x into the newest slot, the oldest out; the length as it was.
+    #[inline(always)]
+    fn shift(&mut self, x: T) {
+        self.h = [self.h[1], self.h[2], self.h[3], x];
+    }
+
     #[inline(always)]
     fn push<R: Real>(&mut self, x: T)
     where
         T: Num<R>,
     {
-        self.h = [self.h[1], self.h[2], self.h[3], x];
+        self.shift(x);
         self.len = (self.len + T::c(1.0)).min(T::c(HISTORY as f64));
     }
 }
@@ -170,10 +185,9 @@ impl<R: Real, T: Num<R> + Send + Sync, const S: u8> Memory<R, T> for History<T, 
 
     #[inline(always)]
     fn step(&mut self, seen: T, arrived: T::Mask, k: &Consts<R>) -> T {
-        let scheme = Scheme::from_code(S);
         // A scheme that needs more samples than the memory holds returns the last value.
-        let enough = T::c(Scheme::Builtin(scheme).needs() as f64).le(self.len);
-        let estimate = T::select(enough, predict_history(scheme, &self.h, T::splat(k.eps)), self.h[3]);
+        let enough = T::c(Scheme::Builtin(Scheme::from_code(S)).needs() as f64).le(self.len);
+        let estimate = T::select(enough, self.predict(k), self.h[3]);
         let x = T::select(arrived, seen, estimate);
         self.push(x);
         x
@@ -182,8 +196,8 @@ impl<R: Real, T: Num<R> + Send + Sync, const S: u8> Memory<R, T> for History<T, 
     /// Every scheme needs at most `HISTORY` samples, so a full history always predicts.
     #[inline(always)]
     fn step_full(&mut self, seen: T, arrived: T::Mask, k: &Consts<R>) -> T {
-        let x = T::select(arrived, seen, predict_history(Scheme::from_code(S), &self.h, T::splat(k.eps)));
-        self.h = [self.h[1], self.h[2], self.h[3], x];
+        let x = T::select(arrived, seen, self.predict(k));
+        self.shift(x);
         x
     }
 
