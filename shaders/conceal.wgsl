@@ -41,7 +41,9 @@ fn eee(x1: f32, x2: f32, eps: f32) -> f32 {
     return finite_or_hold(x2 + x2 - ee(x1, x2, eps), x2);
 }
 
-// (in domain, b1·q); Rust returns Option.
+// (in domain, b1·q), as conceal.rs's (mask, b1·q). The |b2| test stays here: conceal.rs
+// leaves it out since a correctly rounded b1/b2 in (0, 1) implies it, and WGSL's division
+// may be off by 2.5 ulp.
 fn eef_correction(x0: f32, x1: f32, x2: f32, x3: f32, eps: f32) -> vec2<f32> {
     let b2 = x0 - x1 - x1 + x2;
     if (abs(b2) < eps) {

@@ -174,7 +174,7 @@ impl<T: Copy, const S: u8> History<T, S> {
 }
 
 impl<R: Real, T: Num<R> + Send + Sync, const S: u8> Memory<R, T> for History<T, S> {
-    const WORDS: usize = 4;
+    const WORDS: usize = HISTORY;
     type Batch = ();
 
     #[inline(always)]
@@ -232,7 +232,7 @@ pub struct Programmed<T> {
 }
 
 impl<R: Real, T: Num<R> + Send + Sync> Memory<R, T> for Programmed<T> {
-    const WORDS: usize = 4;
+    const WORDS: usize = HISTORY;
     type Batch = Registers<T, T::Mask>;
 
     /// The program on the wanted links' histories, a chunk at a time. As for the built-ins, a
