@@ -306,6 +306,16 @@ fn ends<const W: usize>(below: &[i32; W], c: &[i32; W]) -> [i32; W] {
     end
 }
 
+/// `end − c`, per lane.
+#[inline(always)]
+fn starts<const W: usize>(end: &[i32; W], c: &[i32; W]) -> [i32; W] {
+    let mut below = [0; W];
+    for l in 0..W {
+        below[l] = end[l] - c[l];
+    }
+    below
+}
+
 /// Value `v`'s copies `c` after `below` copies of smaller values: the share of them in
 /// [low, high) added to `acc`, `below` moved past them.
 #[inline(always)]
@@ -330,54 +340,86 @@ fn take_between<const GUARD: bool, const W: usize>(
 /// the batch's counts and which part of their lanes.
 type Part<'a> = (&'a [f64], &'a [u32], &'a [Counts], usize);
 
+/// The copies of value j of the column in the part's lanes.
+#[inline(always)]
+fn copies<const W: usize>((_, trial, counts, part): Part<'_>, j: usize) -> &[i32; W] {
+    part_of(&counts[trial[j] as usize], part)
+}
+
 /// Values j.. of a column through `take_between` while some lane has fewer than `cut` copies
 /// below: where the lanes cross a cut. Returns the first value left.
 #[inline(always)]
 fn cross<const GUARD: bool, const W: usize>(
     acc: &mut [f64; W],
     below: &mut [i32; W],
-    (sorted, trial, counts, part): Part,
+    column: Part,
     mut j: usize,
     cut: i32,
     cuts: (i32, i32),
 ) -> usize {
-    while j < sorted.len() && !all_at_least(below, cut) {
-        take_between::<GUARD, W>(acc, below, part_of(&counts[trial[j] as usize], part), sorted[j], cuts);
+    while j < column.0.len() && !all_at_least(below, cut) {
+        take_between::<GUARD, W>(acc, below, copies(column, j), column.0[j], cuts);
         j += 1;
     }
     j
 }
 
+/// Copies counted value by value, from the smallest value up (UP) or from the largest down,
+/// `passed` values in, while every lane's count stays at most `cut`. Returns the count and
+/// the values passed. Counts are not negative, so four values are tested at once (the count
+/// after the fourth is each lane's largest), then one at a time.
+#[inline(always)]
+fn count<const UP: bool, const W: usize>(
+    mut count: [i32; W],
+    column: Part,
+    mut passed: usize,
+    cut: i32,
+) -> ([i32; W], usize) {
+    let n = column.0.len();
+    for step in [4, 1] {
+        while passed + step <= n {
+            let mut next = count;
+            for i in passed..passed + step {
+                next = ends(&next, copies(column, if UP { i } else { n - 1 - i }));
+            }
+            if !all_at_most(&next, cut) {
+                break;
+            }
+            (count, passed) = (next, passed + step);
+        }
+    }
+    (count, passed)
+}
+
+/// `acc` plus every copy of values `from..to` of a column, in order.
+#[inline(always)]
+fn sum_all<const GUARD: bool, const W: usize>(mut acc: [f64; W], column: Part, (from, to): (usize, usize)) -> [f64; W] {
+    for j in from..to {
+        accumulate::<GUARD, W>(&mut acc, &floats(copies(column, j)), column.0[j]);
+    }
+    acc
+}
+
 /// Each resample's sum of its values between the cuts (`middle_mean`), for the W lanes of one
-/// part of the batch.
+/// part of the batch. Where every lane is between the cuts every copy counts: that stretch is
+/// found by counting alone (the values above the upper cut counted from the top, n − high of
+/// them per lane at most, the fewest), then summed with no test per value.
 #[inline(always)]
 fn middle_sum<const GUARD: bool, const W: usize>(column: Part, (low, high): (i32, i32)) -> [f64; W] {
-    let (sorted, trial, counts, part) = column;
-    let n = sorted.len();
-    let (mut below, mut acc) = ([0; W], [0.0; W]);
-    let mut j = 0;
-    // Below the lower cut: only the count below moves.
-    while j < n {
-        let end = ends(&below, part_of(&counts[trial[j] as usize], part));
-        if !all_at_most(&end, low) {
-            break;
-        }
-        below = end;
-        j += 1;
+    let n = column.0.len();
+    let (mut below, j) = count::<true, W>([0; W], column, 0, low);
+    let mut acc = [0.0; W];
+    let from = cross::<GUARD, W>(&mut acc, &mut below, column, j, low, (low, high));
+    // Every resample draws n copies: the count above a value gives the count below it.
+    let (above, top) = count::<false, W>([0; W], column, 0, n as i32 - high);
+    let (mut to, mut past) = (n - top, starts(&[n as i32; W], &above));
+    // Back down to the last value below which every lane is at most at the upper cut.
+    while to > from && !all_at_most(&past, high) {
+        to -= 1;
+        past = starts(&past, copies(column, to));
     }
-    j = cross::<GUARD, W>(&mut acc, &mut below, column, j, low, (low, high));
-    // Between the cuts in every lane: every copy counts.
-    while j < n {
-        let c = part_of(&counts[trial[j] as usize], part);
-        let end = ends(&below, c);
-        if !all_at_most(&end, high) {
-            break;
-        }
-        accumulate::<GUARD, W>(&mut acc, &floats(c), sorted[j]);
-        below = end;
-        j += 1;
-    }
-    cross::<GUARD, W>(&mut acc, &mut below, column, j, high, (low, high));
+    let mut acc = sum_all::<GUARD, W>(acc, column, (from, to));
+    cross::<GUARD, W>(&mut acc, &mut past, column, to, high, (low, high));
     acc
 }
 
@@ -420,6 +462,45 @@ mod tests {
             }
         }
         sum / x.len() as f64
+    }
+
+    /// Each resample's IQM with no stretch skipped: every value through `take_between`.
+    fn every_value_between(sorted: &[f64], trial: &[u32], counts: &[Counts]) -> Lanes {
+        let n = sorted.len() as i32;
+        let cuts = (n / 4, n - n / 4);
+        let (mut acc, mut below) = ([0.0; BATCH], [0; BATCH]);
+        for (&v, &t) in sorted.iter().zip(trial) {
+            take_between::<true, BATCH>(&mut acc, &mut below, &counts[t as usize], v, cuts);
+        }
+        acc.map(|s| s / (cuts.1 - cuts.0) as f64)
+    }
+
+    #[test]
+    fn the_iqm_pass_equals_every_value_through_the_cuts_bit_for_bit() {
+        for n in [1, 2, 3, 4, 5, 6, 7, 8, 9, 13, 37, 64, 101, 1000] {
+            // Ties, negative values and (where n allows) ±inf at the ends.
+            let x: Vec<f64> = (0..n)
+                .map(|t| match t {
+                    0 if n > 8 => f64::NEG_INFINITY,
+                    1 if n > 8 => f64::INFINITY,
+                    _ => ((t * 7919) % 23) as f64 / 3.0 - 2.5,
+                })
+                .collect();
+            let Prepared::Iqm { sorted, trial, infinite } = Prepared::of(&Job { x: &x, statistic: Statistic::Iqm })
+            else {
+                panic!("an IQM job of finite length is prepared");
+            };
+            let mut counts = vec![[0; BATCH]; n];
+            for first in [0, BATCH as u32, 7 * BATCH as u32] {
+                draw(&mut counts, first, [9, 4], Stream { kind: 2, id: n as u32 });
+                let want = every_value_between(&sorted, &trial, &counts);
+                let got = match infinite {
+                    true => middle_mean::<true>(&sorted, &trial, &counts),
+                    false => middle_mean::<false>(&sorted, &trial, &counts),
+                };
+                assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits), "n {n}, batch from {first}");
+            }
+        }
     }
 
     #[test]
