@@ -365,30 +365,26 @@ fn cross<const GUARD: bool, const W: usize>(
 }
 
 /// Copies counted value by value, from the smallest value up (UP) or from the largest down,
-/// `passed` values in, while every lane's count stays at most `cut`. Returns the count and
-/// the values passed. Counts are not negative, so four values are tested at once (the count
-/// after the fourth is each lane's largest), then one at a time.
+/// while every lane's count stays at most `cut`. Returns the count and the values passed.
+/// Counts are not negative, so four values are tested at once (the count after the fourth is
+/// each lane's largest), then one at a time.
 #[inline(always)]
-fn count<const UP: bool, const W: usize>(
-    mut count: [i32; W],
-    column: Part,
-    mut passed: usize,
-    cut: i32,
-) -> ([i32; W], usize) {
+fn count<const UP: bool, const W: usize>(column: Part, cut: i32) -> ([i32; W], usize) {
     let n = column.0.len();
+    let (mut total, mut passed) = ([0; W], 0);
     for step in [4, 1] {
         while passed + step <= n {
-            let mut next = count;
+            let mut next = total;
             for i in passed..passed + step {
                 next = ends(&next, copies(column, if UP { i } else { n - 1 - i }));
             }
             if !all_at_most(&next, cut) {
                 break;
             }
-            (count, passed) = (next, passed + step);
+            (total, passed) = (next, passed + step);
         }
     }
-    (count, passed)
+    (total, passed)
 }
 
 /// `acc` plus every copy of values `from..to` of a column, in order.
@@ -407,18 +403,18 @@ fn sum_all<const GUARD: bool, const W: usize>(mut acc: [f64; W], column: Part, (
 #[inline(always)]
 fn middle_sum<const GUARD: bool, const W: usize>(column: Part, (low, high): (i32, i32)) -> [f64; W] {
     let n = column.0.len();
-    let (mut below, j) = count::<true, W>([0; W], column, 0, low);
-    let mut acc = [0.0; W];
-    let from = cross::<GUARD, W>(&mut acc, &mut below, column, j, low, (low, high));
+    let (mut below, j) = count::<true, W>(column, low);
+    let mut low_side = [0.0; W];
+    let from = cross::<GUARD, W>(&mut low_side, &mut below, column, j, low, (low, high));
     // Every resample draws n copies: the count above a value gives the count below it.
-    let (above, top) = count::<false, W>([0; W], column, 0, n as i32 - high);
+    let (above, top) = count::<false, W>(column, n as i32 - high);
     let (mut to, mut past) = (n - top, starts(&[n as i32; W], &above));
     // Back down to the last value below which every lane is at most at the upper cut.
     while to > from && !all_at_most(&past, high) {
         to -= 1;
         past = starts(&past, copies(column, to));
     }
-    let mut acc = sum_all::<GUARD, W>(acc, column, (from, to));
+    let mut acc = sum_all::<GUARD, W>(low_side, column, (from, to));
     cross::<GUARD, W>(&mut acc, &mut past, column, to, high, (low, high));
     acc
 }
