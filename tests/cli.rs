@@ -42,7 +42,14 @@ fn small_files() -> Vec<String> {
     ]
     .map(String::from)
     .to_vec();
-    for fig in ["fig_est_err_vs_alpha", "fig_improvement", "fig_l_alpha", "fig_l_mean_vs_alpha", "fig_profile"] {
+    for fig in [
+        "fig_est_err_vs_alpha",
+        "fig_improvement",
+        "fig_l_alpha",
+        "fig_l_mean_vs_alpha",
+        "fig_profile",
+        "fig_convergence",
+    ] {
         v.extend(["pdf", "png", "svg"].map(|ext| format!("{fig}.{ext}")));
     }
     v.sort();

@@ -60,7 +60,7 @@ fn paper_figures_fit_an_ieee_column_with_text_of_seven_points() {
         let width_px = u32::from_be_bytes(png[16..20].try_into().unwrap()) as f64;
         assert!((width_px - w * 300.0 / 72.0).abs() <= 1.0, "{stem}.png is {width_px} px for {w} pt");
     }
-    assert_eq!(figures, 5);
+    assert_eq!(figures, 6);
     // The look is recorded, so `report` rebuilds the same figures unless told otherwise.
     let manifest = fs::read_to_string(r.join("manifest.json")).unwrap();
     assert!(manifest.contains("\"look\": \"paper\""), "{manifest}");

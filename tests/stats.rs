@@ -1,5 +1,6 @@
-//! Statistics against scipy and statsmodels (fixtures made by tests/fixtures/make_stats_fixtures.py),
-//! and the report tables against values recomputed from trials.csv.
+//! Statistics against scipy, statsmodels and lifelines (fixtures made by
+//! tests/fixtures/make_stats_fixtures.py), and the report tables against values recomputed from
+//! trials.csv.
 
 mod common;
 use common::{pairs_of, summary_of, swarmplc, trials_of};
@@ -7,6 +8,7 @@ use common::{pairs_of, summary_of, swarmplc, trials_of};
 use std::fs;
 use swarmplc::model::scheme::Scheme;
 use swarmplc::report::claims::{claims, Verdict};
+use swarmplc::report::inference::{hl_interval, km_median, mcnemar, paired_t, restricted, wilson};
 use swarmplc::report::stats::{
     bootstrap_ci, hodges_lehmann, holm, iqm, mean, median, sd, signed_rank, wilcoxon_p, Stream,
 };
@@ -49,9 +51,9 @@ fn signed_ranks_and_hodges_lehmann_match_scipy_and_brute_force() {
         let t = signed_rank(&x).unwrap();
         let w_plus = c["w_plus"].as_f64().unwrap();
         assert!(close(t.w_plus, w_plus, 1e-12), "W+ of {x:?}: {} vs {w_plus}", t.w_plus);
-        // W+ + W- is the rank sum n'(n' + 1)/2 of the nonzero differences.
-        let nz = x.iter().filter(|v| **v != 0.0).count() as f64;
-        assert_eq!(t.w_plus + t.w_minus, nz * (nz + 1.0) / 2.0);
+        // Pratt: every |d| is ranked, so W+ + W- is n(n + 1)/2 less the zeros' ranks z(z + 1)/2.
+        let (n, z) = (x.len() as f64, x.iter().filter(|v| **v == 0.0).count() as f64);
+        assert_eq!(t.w_plus + t.w_minus, n * (n + 1.0) / 2.0 - z * (z + 1.0) / 2.0);
         assert!(close(t.rank_biserial(), (t.w_plus - t.w_minus) / (t.w_plus + t.w_minus), 1e-15));
         let (hl, ci) = hodges_lehmann(&x).unwrap();
         let want = c["hl"].as_f64().unwrap();
@@ -64,6 +66,58 @@ fn signed_ranks_and_hodges_lehmann_match_scipy_and_brute_force() {
             (None, None) => {}
             (got, want) => panic!("HL interval of {x:?}: {got:?} vs {want:?}"),
         }
+        // At other levels (a Holm level is one), the signed-rank interval by brute force and
+        // the t interval by scipy.
+        for at in c["hl_ci_at"].as_array().unwrap() {
+            let level = at["level"].as_f64().unwrap();
+            let want = at["ci"].as_array().map(|w| (w[0].as_f64().unwrap(), w[1].as_f64().unwrap()));
+            assert_eq!(hl_interval(&x, level).unwrap().1, want, "HL interval of {x:?} at {level}");
+        }
+        let t = paired_t(&x, 0.05).unwrap();
+        assert!(close(t.p.unwrap(), c["t_p"].as_f64().unwrap(), 1e-9), "t p of {x:?}");
+        for at in c["t_ci_at"].as_array().unwrap() {
+            let level = at["level"].as_f64().unwrap();
+            let (lo, hi) = paired_t(&x, level).unwrap().interval.unwrap();
+            let w = floats(&at["ci"]);
+            assert!(
+                close(lo, w[0], 1e-9) && close(hi, w[1], 1e-9),
+                "t interval of {x:?} at {level}: {lo} {hi} vs {w:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn mcnemar_wilson_tost_and_kaplan_meier_match_statsmodels_and_lifelines() {
+    let f = fixtures();
+    for c in f["mcnemar"].as_array().unwrap() {
+        let (b, k) = (c["b"].as_u64().unwrap(), c["c"].as_u64().unwrap());
+        let (got, want) = (mcnemar(b, k).unwrap(), c["p"].as_f64().unwrap());
+        assert!(close(got, want, 1e-9), "McNemar {b} {k}: {got} vs {want}");
+    }
+    for c in f["wilson"].as_array().unwrap() {
+        let (k, n) = (c["k"].as_u64().unwrap(), c["n"].as_u64().unwrap());
+        let (lo, hi) = wilson(k, n).unwrap();
+        let w = floats(&c["ci"]);
+        assert!((lo - w[0]).abs() < 1e-12 && (hi - w[1]).abs() < 1e-12, "Wilson {k}/{n}: {lo} {hi} vs {w:?}");
+    }
+    // statsmodels' TOST p: both one-sided t tests against ±margin. The t interval at twice its
+    // p lies within the margin and touches it: the two are one procedure.
+    for c in f["tost"].as_array().unwrap() {
+        let (x, margin, p) = (floats(&c["x"]), c["margin"].as_f64().unwrap(), c["p"].as_f64().unwrap());
+        for (level, inside) in [(2.0 * p * 1.001, true), (2.0 * p * 0.999, false)] {
+            if level < 1.0 {
+                let (lo, hi) = paired_t(&x, level).unwrap().interval.unwrap();
+                assert_eq!(lo > -margin && hi < margin, inside, "TOST p {p}, margin {margin}: [{lo}, {hi}] at {level}");
+            }
+        }
+    }
+    for c in f["km"].as_array().unwrap() {
+        let times: Vec<Option<f64>> = c["times"].as_array().unwrap().iter().map(|t| t.as_f64()).collect();
+        let horizon = c["horizon"].as_f64().unwrap();
+        assert_eq!(km_median(&times, horizon), c["median"].as_f64(), "{times:?}");
+        let rmst = mean(&restricted(&times, horizon)).unwrap();
+        assert!(close(rmst, c["rmst"].as_f64().unwrap(), 1e-12), "{times:?}: {rmst}");
     }
 }
 
@@ -226,20 +280,21 @@ fn the_report_page_is_self_contained_and_states_the_paper_claims() {
     // Offline: no address at all; every figure is one of the folder's files, with its copies.
     assert!(!page.contains("http"));
     let figures: Vec<&str> = page.split("<img src=\"").skip(1).map(|s| &s[..s.find('"').unwrap()]).collect();
-    assert_eq!(figures.len(), 5, "{figures:?}");
+    assert_eq!(figures.len(), 6, "{figures:?}");
     for f in &figures {
         let stem = f.strip_suffix(".svg").unwrap();
         assert!(fs::read_to_string(out.join(f)).unwrap().starts_with("<svg"), "{f}");
         assert!(out.join(format!("{stem}.png")).is_file() && out.join(format!("{stem}.pdf")).is_file(), "{stem}");
     }
     assert!(page.contains("the paper's Fig. 2") || page.contains("paper's Fig. 2 at α = 0.2"));
-    // Per α: six l_mean claims and six convergence claims, then α and cost.
+    // Per α: six l_mean claims and six convergence claims, then α (every scheme, and eef less
+    // affected than ee, eee, ekf) and cost.
     let rows = claim_rows(&page);
-    assert_eq!(rows.len(), 2 * (6 + 6) + 2);
-    let verdicts = ["supported", "contradicted", "no significant difference", "descriptive"];
+    assert_eq!(rows.len(), 2 * (6 + 6) + 1 + 3 + 1);
+    let verdicts = ["supported", "contradicted", "negligible", "equivalent", "undecided", "descriptive"];
     assert!(rows.iter().all(|r| verdicts.contains(&r[3].as_str())), "{rows:?}");
-    // The l_mean verdicts from pairs.csv: the six raw Wilcoxon p of the family, Holm-adjusted
-    // here, against 0.05, in the direction of the test's own rank-biserial r (never the mean).
+    // The l_mean verdicts from pairs.csv: the six raw p of the family, Holm-adjusted here,
+    // against 0.05, in the direction of the test's own rank-biserial r (never the mean).
     let pairs = pairs_of(&out);
     for alpha in [0.2, 0.5] {
         let mut family = Vec::new();
@@ -255,36 +310,93 @@ fn the_report_page_is_self_contained_and_states_the_paper_claims() {
         }
         let adjusted = holm(&family.iter().map(|f| f.3).collect::<Vec<_>>());
         for ((better, worse, diff, _), h) in family.into_iter().zip(adjusted) {
-            let want = match (h < 0.05, diff < 0.0) {
-                (false, _) => "no significant difference",
-                (true, true) => "supported",
-                (true, false) => "contradicted",
-            };
             let claim = format!("{better} keeps the swarm closer to its lossless twin than {worse} (α = {alpha})");
             let row = rows.iter().find(|r| r[0] == claim).unwrap_or_else(|| panic!("no row {claim}"));
-            assert_eq!(row[3], want, "{row:?}: Holm p {h}");
-            assert!(row[2].contains("(family of 6)"), "{row:?}");
+            let want: &[&str] = match (h < 0.05, diff < 0.0) {
+                (false, _) => &["equivalent", "undecided"],
+                (true, true) => &["supported", "negligible"],
+                (true, false) => &["contradicted", "negligible"],
+            };
+            assert!(want.contains(&row[3].as_str()), "{row:?}: Holm p {h}");
+            assert!(row[2].contains("of 6)"), "{row:?}");
         }
     }
     assert!(rows.iter().any(|r| r[0].starts_with("larger α hurts every scheme")));
+    assert!(rows.iter().any(|r| r[0].starts_with("eef is less affected by α than ee (α = 0.2 against 0.5)")));
     assert!(rows.iter().any(|r| r[0].starts_with("eeef forms the lattice faster than ekf (α = 0.5)")));
-    claims_follow_their_own_tests(&out, 80);
+    assert_eq!(claims_follow_their_own_tests(&out), 2 * (6 + 12) + 8);
 }
 
-/// Every row of claims.csv against the signed-rank test recomputed from trials.csv (the test
-/// itself is held to scipy above): its p, its direction and its verdict; a convergence step
-/// that never came counts as 2S + 1.
-fn claims_follow_their_own_tests(out: &std::path::Path, steps: usize) {
+/// Every pairs.csv row: its Hodges–Lehmann interval at its confidence leaves 0 out exactly
+/// when its Holm p is below 0.05, and its verdict follows from that and the margin.
+fn pairs_follow_their_own_tests(out: &std::path::Path) -> usize {
+    let pairs = pairs_of(out);
+    for r in &pairs {
+        let significant = r.p_holm.is_some_and(|h| h < 0.05);
+        let ci = r.hl_ci_low.zip(r.hl_ci_high);
+        if let Some((lo, hi)) = ci {
+            assert_eq!(significant, lo > 0.0 || hi < 0.0, "{r:?}");
+        }
+        let equivalent = ci.is_some_and(|(lo, hi)| lo > -r.margin && hi < r.margin);
+        let closer = r.rank_biserial.is_some_and(|b| b < 0.0);
+        let want = match (significant, equivalent, closer) {
+            (true, true, _) => "negligible",
+            (true, false, true) => "closer",
+            (true, false, false) => "farther",
+            (false, true, _) => "equivalent",
+            (false, false, _) => "undecided",
+        };
+        assert_eq!(r.verdict, want, "{r:?}");
+    }
+    pairs.len()
+}
+
+#[test]
+fn every_shipped_verdict_reads_off_its_own_interval() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments");
+    let mut results = Vec::new();
+    for name in ["default", "alpha_sweep", "bursty", "regimes", "custom_schemes"] {
+        let file = root.join(format!("{name}.toml"));
+        let out = d.join(name);
+        let o = swarmplc(
+            d,
+            &["run", file.to_str().unwrap(), "--quiet", "--backend", "cpu", "--out", out.to_str().unwrap()],
+        );
+        assert!(o.status.success(), "{name}: {}", String::from_utf8_lossy(&o.stderr));
+        assert!(claims_follow_their_own_tests(&out) > 0, "{name}");
+        assert!(pairs_follow_their_own_tests(&out) > 0, "{name}");
+        results.push(out);
+    }
+    // The same cell of the same trials has the same intervals in every experiment holding it.
+    let (default, sweep) = (summary_of(&results[0]), summary_of(&results[1]));
+    let mut shared = 0;
+    for r in &default {
+        if let Some(s) = sweep.iter().find(|s| s.cell == r.cell) {
+            assert_eq!(r, s, "{}", r.cell);
+            shared += 1;
+        }
+    }
+    assert_eq!(shared, default.len(), "every cell of the default run is in the α sweep");
+}
+
+/// Every row of claims.csv against its procedure recomputed from trials.csv (the procedures
+/// themselves are held to scipy, statsmodels and lifelines above): its p, its estimate, its
+/// interval at its confidence, its verdict from significance and the margin, and the
+/// consistency of the two (significant exactly when the interval leaves 0 out). Returns how
+/// many rows it checked.
+fn claims_follow_their_own_tests(out: &std::path::Path) -> usize {
     let trials = trials_of(out);
+    let exp = swarmplc::run::rebuild::read_manifest(out).unwrap().experiment;
     let text = fs::read_to_string(out.join("claims.csv")).unwrap();
     let mut rows = csv::Reader::from_reader(text.as_bytes());
     let head = rows.headers().unwrap().clone();
-    let columns = "claim,point,alpha,metric,a,b,estimate,ci_low,ci_high,p_better,p,holm_p,verdict";
-    assert_eq!(head.iter().collect::<Vec<_>>().join(","), columns);
     let mut checked = 0;
     for r in rows.records() {
         let r = r.unwrap();
         let f = |c: &str| r[head.iter().position(|h| h == c).unwrap()].to_string();
+        let num = |c: &str| f(c).parse::<f64>().ok();
         if f("metric") == "cost" {
             assert_eq!(f("verdict"), "descriptive");
             continue;
@@ -296,43 +408,95 @@ fn claims_follow_their_own_tests(out: &std::path::Path, steps: usize) {
                 None => (s.parse().unwrap(), f("alpha").parse().unwrap()),
             }
         };
+        let point = &exp.points[f("point").parse::<usize>().unwrap()];
+        let (steps, dt) = (point.swarm.steps, point.swarm.dt);
+        let horizon = (steps + 1) as f64 * dt;
+        let here =
+            |t: &&swarmplc::report::tables::TrialRow| t.cell.sweep.iter().map(|(_, v)| v).eq(point.values.iter());
         let value = |t: &swarmplc::report::tables::TrialRow| match f("metric").as_str() {
             "l_mean" => t.summary.l_mean,
-            _ => t.summary.converge_step.map_or((2 * steps + 1) as f64, |s| s as f64),
+            "converge_time" => t.summary.converge_step.map_or(horizon, |s| s as f64 * dt),
+            "converged" => f64::from(u8::from(t.summary.converge_step.is_some())),
+            m => panic!("metric {m}"),
         };
         let of = |(s, a): (Scheme, f64)| -> Vec<f64> {
-            trials.iter().filter(|t| t.cell.scheme == s && t.cell.alpha == a).map(value).collect()
+            trials.iter().filter(here).filter(|t| t.cell.scheme == s && t.cell.alpha == a).map(value).collect()
         };
-        let (a, b) = (of(side(f("a"))), of(side(f("b"))));
-        let d: Vec<f64> = a.iter().zip(&b).map(|(x, y)| x - y).collect();
-        let t = signed_rank(&d).unwrap();
-        assert!(close(f("p").parse().unwrap(), t.p, 1e-9), "{r:?}");
-        let holm_p: f64 = f("holm_p").parse().unwrap();
-        let want = match (holm_p < 0.05, t.w_plus < t.w_minus, t.w_plus > t.w_minus) {
-            (true, true, _) => "supported",
-            (true, _, true) => "contradicted",
-            _ => "no significant difference",
+        let d: Vec<f64> = if f("metric") == "l_mean_did" {
+            let l = |s: Scheme, a: f64| -> Vec<f64> {
+                trials
+                    .iter()
+                    .filter(here)
+                    .filter(|t| t.cell.scheme == s && t.cell.alpha == a)
+                    .map(|t| t.summary.l_mean)
+                    .collect()
+            };
+            let (a, b): (Scheme, Scheme) = (f("a").parse().unwrap(), f("b").parse().unwrap());
+            let (a2, a5, b2, b5) = (l(a, 0.2), l(a, 0.5), l(b, 0.2), l(b, 0.5));
+            (0..a2.len()).map(|i| (a5[i] - a2[i]) - (b5[i] - b2[i])).collect()
+        } else {
+            let (a, b) = (of(side(f("a"))), of(side(f("b"))));
+            a.iter().zip(&b).map(|(x, y)| x - y).collect()
         };
-        assert_eq!(f("verdict"), want, "{r:?}: W+ {} W- {}", t.w_plus, t.w_minus);
-        let (hl, ci) = hodges_lehmann(&d).unwrap();
-        assert_eq!(f("estimate").parse::<f64>().unwrap(), hl, "{r:?}");
-        if let Some((lo, hi)) = ci {
-            assert_eq!((f("ci_low").parse::<f64>().unwrap(), f("ci_high").parse::<f64>().unwrap()), (lo, hi));
+        let level = num("confidence").map_or(0.05, |c| 1.0 - c);
+        let (p, estimate, ci, a_better) = match f("metric").as_str() {
+            "converge_time" => {
+                let t = paired_t(&d, level).unwrap();
+                (t.p, Some(t.mean), t.interval, t.mean < 0.0)
+            }
+            "converged" => {
+                let (b, c) =
+                    (d.iter().filter(|&&x| x > 0.0).count() as u64, d.iter().filter(|&&x| x < 0.0).count() as u64);
+                (mcnemar(b, c), mean(&d), None, b > c)
+            }
+            _ => {
+                let t = signed_rank(&d);
+                let (hl, ci) = hl_interval(&d, level).unwrap();
+                (t.map(|t| t.p), Some(hl), ci, t.is_some_and(|t| t.w_plus < t.w_minus))
+            }
+        };
+        match (p, num("p")) {
+            (Some(p), Some(got)) => assert!(close(got, p, 1e-9) || p < 1e-290, "{r:?}: p {p}"),
+            (None, None) => {}
+            (want, got) => panic!("{r:?}: p {got:?} against {want:?}"),
         }
-        let better =
-            d.iter().filter(|&&x| x < 0.0).count() as f64 + 0.5 * d.iter().filter(|&&x| x == 0.0).count() as f64;
-        assert!(close(f("p_better").parse().unwrap(), better / d.len() as f64, 1e-12), "{r:?}");
+        assert_eq!(num("estimate"), estimate, "{r:?}");
+        assert_eq!(num("ci_low").zip(num("ci_high")), ci, "{r:?}");
+        // Significant exactly when the interval leaves 0 out.
+        let significant = num("holm_p").is_some_and(|h| h < 0.05);
+        if let Some((lo, hi)) = ci {
+            assert_eq!(significant, lo > 0.0 || hi < 0.0, "{r:?}: Holm p and interval disagree");
+        }
+        let equivalent = matches!((ci, num("margin")), (Some((lo, hi)), Some(m)) if lo > -m && hi < m);
+        let want = match (significant, equivalent, a_better) {
+            (true, true, _) => "negligible",
+            (true, false, true) => "supported",
+            (true, false, false) => "contradicted",
+            (false, true, _) => "equivalent",
+            (false, false, _) => "undecided",
+        };
+        let want = match (f("claim").contains("against every other scheme"), want) {
+            (true, "supported") => "closer",
+            (true, "contradicted") => "farther",
+            (_, w) => w,
+        };
+        assert_eq!(f("verdict"), want, "{r:?}");
+        let toward_a: Vec<f64> = if f("metric") == "converged" { d.iter().map(|x| -x).collect() } else { d.clone() };
+        let better = toward_a.iter().filter(|&&x| x < 0.0).count() as f64
+            + 0.5 * toward_a.iter().filter(|&&x| x == 0.0).count() as f64;
+        assert!(close(num("p_better").unwrap(), better / d.len() as f64, 1e-12), "{r:?}");
+        assert!(close(num("mean_diff").unwrap(), mean(&d).unwrap(), 1e-12) || mean(&d) == Some(0.0), "{r:?}");
         checked += 1;
     }
-    assert_eq!(checked, 2 * (6 + 6) + 5, "every comparison of the claims checked");
+    checked
 }
 
 #[test]
 fn a_verdict_takes_its_direction_from_the_ranks_not_the_mean() {
-    // The case, by hand: eef converges one step later than ekf in 30 of 40 trials and
-    // earlier in 6, but 2 ekf trials never converge; eef's l_mean is a little worse in most
-    // trials, but one ekf trial ran far away. Means say eef is better; the signed ranks say
-    // worse, and so must the verdicts.
+    // By hand: eef's l_mean is a little worse in most trials, but one ekf trial ran far away:
+    // the mean says eef is better, the signed ranks say worse, and so must the verdict, with
+    // the disagreement said. Convergence: eef one step later in 30 of 40 trials, earlier in 6,
+    // and 2 ekf trials never converge, which count the horizon (S + 1)·dt.
     let exp = Experiment::parse(
         "name = \"v\"\ntrials = 40\nschemes = [\"eef\", \"ekf\"]\n[channel]\nalpha = [0.2]\n",
         "v",
@@ -353,22 +517,29 @@ fn a_verdict_takes_its_direction_from_the_ranks_not_the_mean() {
         let l = 0.1 + 0.001 * t as f64;
         eef.l_mean.push(l + 0.002);
         ekf.l_mean.push(if t == 5 { 50.0 } else { l });
+        eef.diverged.push(false);
+        ekf.diverged.push(false);
     }
-    let stats = Stats { summary: Vec::new(), pairs: Vec::new(), columns: vec![eef, ekf], resamples: 0 };
-    let claims = claims(&exp, &Layout::of(&exp), &stats, None);
+    let layout = Layout::of(&exp);
+    let groups = vec![swarmplc::report::summary::GroupInfo::of(&exp, &layout, 0)];
+    let stats = Stats { summary: Vec::new(), pairs: Vec::new(), columns: vec![eef, ekf], groups, resamples: 200 };
+    let claims = claims(&exp, &layout, &stats, None);
     let find = |what: &str| claims.iter().find(|c| c.claim.starts_with(what)).unwrap();
     let closer = find("eef keeps the swarm closer to its lossless twin than ekf");
-    assert_eq!(closer.verdict, Verdict::Contradicted, "{}", closer.measured);
-    assert!(closer.rows[0].estimate.unwrap() > 0.0 && closer.measured.contains("mean −"), "{}", closer.measured);
+    // +0.002 d_u is well within the 0.005 margin: significant, and negligible.
+    assert_eq!(closer.verdict, Verdict::Negligible, "{}", closer.measured);
+    let row = &closer.rows[0];
+    assert!(row.estimate.unwrap() > 0.0 && row.mean_diff.unwrap() < 0.0, "{}", closer.measured);
+    assert!(row.centres_disagree, "{}", closer.measured);
+    assert!(closer.measured.contains("the mean and the robust centre point different ways"), "{}", closer.measured);
     let faster = find("eef forms the lattice faster than ekf");
-    assert_eq!(faster.verdict, Verdict::Contradicted, "{}", faster.measured);
-    assert!(faster.measured.contains("never converged: eef 0, ekf 2 of 40"), "{}", faster.measured);
-    // The 38 trials where both converged: +1 in 30, −1 in 6, 0 in 2.
-    assert!(
-        faster.measured.contains("mean over the 38 trials where both converged +0.632 steps"),
-        "{}",
-        faster.measured
-    );
+    // The restricted mean: (30·(+1) + 6·(−1) + 2·0 + Σ over the 2 censored (base − 211)) steps.
+    let censored: f64 = (38..40).map(|t| 20.0 + (t % 7) as f64 - 211.0).sum();
+    let want = (30.0 - 6.0 + censored) * 0.1 / 40.0;
+    assert!(close(faster.rows[0].estimate.unwrap(), want, 1e-12), "{:?}", faster.rows[0]);
+    assert_eq!(faster.rows[1].metric, "converged");
+    // eef converged alone in 2 trials: the exact McNemar p of 2 against 0 is 0.5.
+    assert_eq!(faster.rows[1].p, Some(0.5));
 }
 
 #[test]

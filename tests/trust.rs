@@ -97,7 +97,7 @@ fn a_divergent_sweep_writes_finite_tables_and_counts_its_divergences() {
     assert!(diverged(0.9, "linear") >= 10 && diverged(0.9, "eef") >= 10, "linear and eef run away at α = 0.9");
     for r in common::summary_of(&out) {
         let want = diverged(r.cell.alpha, r.cell.scheme.name()) as f64 / 12.0;
-        assert_eq!(r.diverged_fraction, Some(want), "{}", r.cell);
+        assert_eq!(r.diverged.fraction, Some(want), "{}", r.cell);
     }
 }
 

@@ -1,16 +1,30 @@
-//! The paper's claims set against the measurements. Each claim is a family of paired
-//! comparisons fixed by this table (not by what else the experiment holds): every comparison is
-//! a Wilcoxon signed-rank test on per-trial differences d = A − B, Holm-adjusted within its
-//! family. One estimand per claim: the verdict's direction is the test's own (the sign of
-//! W⁺ − W⁻, reported as the rank-biserial r), the effect is the Hodges–Lehmann estimate of d
-//! with its interval, and the mean of d is shown beside it as description only. A verdict is
-//! "supported" or "contradicted" only where the adjusted p is below 0.05.
+//! The paper's claims set against the measurements, and each user scheme against every other.
+//! Every claim is a family of paired comparisons fixed by this table (not by what else the
+//! experiment holds), Holm-adjusted within its family (or over the experiment, `[report]
+//! family`). Each comparison has one procedure (`report::inference`): a test, its estimate and
+//! the interval that inverts the same test at the comparison's Holm level, so that significant
+//! means the interval leaves zero out. Against a declared margin the same interval gives
+//! equivalence, and five verdicts: supported or contradicted (significant, not within the
+//! margin), negligible (significant, within it), equivalent (not significant, within it),
+//! undecided (neither).
+//!
+//! - l_mean: Pratt's signed-rank test and the Hodges–Lehmann interval, margin in d_u.
+//! - Time to convergence: the restricted mean E[min(T, (S + 1)·dt)] in seconds (a trial that
+//!   never converged counts the horizon), by the paired t test and its interval, margin in s;
+//!   the fraction converged by S beside it, by McNemar's test (no margin).
+//! - "EEF is less affected by α": the difference in differences (A at 0.5 − A at 0.2) − (B at
+//!   0.5 − B at 0.2) per trial, by the signed-rank test.
+//!
+//! The mean difference (a second estimand, with its paired bootstrap interval) and the paired
+//! probability of improvement (with its bootstrap interval) stand beside each estimate.
 
 use crate::model::scheme::Scheme;
 use crate::report::cost::SchemeCost;
-use crate::report::stats::{holm, mean, SignedRank};
-use crate::report::summary::{compare, Column, PairStats, Stats};
+use crate::report::inference::{hl_interval, holm_levels, mcnemar, paired_t, signed_rank, ALPHA};
+use crate::report::stats::{holm, intervals, iqm, mean, Job, Statistic, Stream};
+use crate::report::summary::{better_indicator, differences, Column, GroupInfo, Stats, GROUP_STREAM};
 use crate::report::tables::{ClaimRow, GroupKey, Layout};
+use crate::spec::report::Family;
 use crate::spec::sweep::SweepValue;
 use crate::spec::Experiment;
 use rayon::prelude::*;
@@ -19,18 +33,73 @@ use rayon::prelude::*;
 pub enum Verdict {
     Supported,
     Contradicted,
-    NoDifference,
+    Negligible,
+    Equivalent,
+    Undecided,
     Descriptive,
 }
 
 impl Verdict {
+    /// The verdict on "A is better": `significant` at the comparison's Holm level, in the
+    /// direction `a_better`, and whether `interval` lies within ±`margin`.
+    pub fn judge(significant: bool, a_better: Option<bool>, interval: Option<(f64, f64)>, margin: Option<f64>) -> Self {
+        let equivalent = matches!((interval, margin), (Some((lo, hi)), Some(m)) if lo > -m && hi < m);
+        match (significant, equivalent) {
+            (true, true) => Verdict::Negligible,
+            (true, false) if a_better == Some(true) => Verdict::Supported,
+            (true, false) => Verdict::Contradicted,
+            (false, true) => Verdict::Equivalent,
+            (false, false) => Verdict::Undecided,
+        }
+    }
+
+    /// As a verdict on a claim of the paper.
     pub fn words(self) -> &'static str {
         match self {
             Verdict::Supported => "supported",
             Verdict::Contradicted => "contradicted",
-            Verdict::NoDifference => "no significant difference",
+            Verdict::Negligible => "negligible",
+            Verdict::Equivalent => "equivalent",
+            Verdict::Undecided => "undecided",
             Verdict::Descriptive => "descriptive",
         }
+    }
+
+    /// As a comparison of A with B on l_mean, which claims nothing: A closer or farther.
+    pub fn compared_words(self) -> &'static str {
+        match self {
+            Verdict::Supported => "closer",
+            Verdict::Contradicted => "farther",
+            other => other.words(),
+        }
+    }
+
+    /// The weakest of a claim's rows, for a claim about all of them ("every scheme").
+    fn weakest(verdicts: impl Iterator<Item = Verdict>) -> Verdict {
+        let order =
+            [Verdict::Contradicted, Verdict::Equivalent, Verdict::Undecided, Verdict::Negligible, Verdict::Supported];
+        verdicts.min_by_key(|v| order.iter().position(|o| o == v).unwrap_or(order.len())).unwrap_or(Verdict::Undecided)
+    }
+}
+
+/// The intervals of the robust centre and of the mean of one comparison.
+pub struct Centres {
+    pub robust: Option<(f64, f64)>,
+    pub mean: Option<(f64, f64)>,
+}
+
+impl Centres {
+    /// The two intervals leave zero out on opposite sides, or the lower of the two columns by
+    /// IQM is not the lower by mean (`iqms`, `means`: A's and B's).
+    pub fn disagree(&self, iqms: Option<(f64, f64)>, means: Option<(f64, f64)>) -> bool {
+        let side = |c: Option<(f64, f64)>| match c {
+            Some((lo, _)) if lo > 0.0 => 1,
+            Some((_, hi)) if hi < 0.0 => -1,
+            _ => 0,
+        };
+        let (r, m) = (side(self.robust), side(self.mean));
+        let sign = |p: Option<(f64, f64)>| p.map_or(0.0, |(a, b)| (a - b).signum() * f64::from(u8::from(a != b)));
+        r * m < 0 || sign(iqms) * sign(means) < 0.0
     }
 }
 
@@ -53,10 +122,15 @@ impl Question {
         match self {
             Question::Closer => "Which scheme keeps the swarm closest to its lossless twin?",
             Question::Faster => "Which scheme lets the swarm form its lattice sooner?",
-            Question::Loss => "Does more loss hurt every scheme?",
+            Question::Loss => "Does more loss hurt every scheme, and eef least?",
             Question::Cost => "What does a scheme cost?",
             Question::Yours => "How does a scheme of the experiment's own compare with every other?",
         }
+    }
+
+    /// Whether the question's rows are claims of the paper (the others compare, claiming nothing).
+    pub fn of_the_paper(self) -> bool {
+        self != Question::Yours
     }
 }
 
@@ -101,322 +175,638 @@ fn signed_words(x: Option<f64>, ci: Option<(f64, f64)>, unit: &str) -> String {
     }
 }
 
-/// The verdict on "A is better (lower)" from the test and its adjusted p: the direction is
-/// the test's own, W⁺ < W⁻ meaning the differences A − B lean negative.
-fn verdict(test: Option<SignedRank>, p_holm: Option<f64>) -> Verdict {
-    match (test, p_holm) {
-        (Some(t), Some(p)) if p < 0.05 && t.w_plus < t.w_minus => Verdict::Supported,
-        (Some(t), Some(p)) if p < 0.05 && t.w_plus > t.w_minus => Verdict::Contradicted,
-        _ => Verdict::NoDifference,
-    }
+fn percent(x: Option<f64>) -> String {
+    x.map_or("–".into(), |v| format!("{:.0} %", 100.0 * v))
 }
 
-/// One comparison of a family: what it compares, A's and B's per-trial values.
-struct Test<'a, T> {
-    label: T,
-    a: &'a [f64],
-    b: &'a [f64],
+/// How a comparison is tested.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Method {
+    /// Pratt's signed rank with the Hodges–Lehmann interval.
+    SignedRank,
+    /// The paired t test with its interval (on the restricted time to convergence).
+    PairedT,
+    /// McNemar's test on yes/no outcomes (d = A − B in {−1, 0, 1}); no interval.
+    McNemar,
 }
 
-/// Tests a family of comparisons and adjusts within it: each with its Holm p.
-fn family<T: Send>(tests: Vec<Test<'_, T>>) -> Vec<(T, PairStats, Option<f64>)> {
-    // No bootstrap: a claim's effect is the Hodges–Lehmann estimate, whose interval comes from
-    // the signed-rank statistic (distribution-free). The comparisons run in parallel, in order.
-    let stats: Vec<(T, PairStats)> = tests.into_par_iter().map(|t| (t.label, compare(t.a, t.b))).collect();
-    let defined: Vec<f64> = stats.iter().filter_map(|(_, s)| s.p()).collect();
-    let mut adjusted = holm(&defined).into_iter();
-    stats
-        .into_iter()
-        .map(|(l, s)| {
-            let h = s.p().map(|_| adjusted.next().expect("one adjusted p per p"));
-            (l, s, h)
-        })
-        .collect()
-}
-
-/// Convergence steps of a column as a censored quantity: a trial that never converged counts
-/// as 2S + 1, so that every difference against it is larger than any between converged trials
-/// (|d| ≤ S): in the signed ranks "never" ranks after every converged trial, and two trials
-/// that both never converged tie.
-fn converge_ranked(c: &Column, steps: usize) -> Vec<f64> {
-    c.converge.iter().map(|s| s.unwrap_or((2 * steps + 1) as f64)).collect()
-}
-
-/// The mean difference of convergence steps over the trials where both converged, and how many.
-fn converged_mean_diff(a: &Column, b: &Column) -> (Option<f64>, usize) {
-    let d: Vec<f64> = a.converge.iter().zip(&b.converge).filter_map(|(x, y)| Some((*x)? - (*y)?)).collect();
-    (mean(&d), d.len())
-}
-
-fn never(c: &Column) -> usize {
-    c.converge.iter().filter(|s| s.is_none()).count()
-}
-
-/// The claims.csv row of one comparison.
-struct RowOf<'a> {
-    claim: &'a str,
-    point: usize,
-    group: &'a GroupKey,
-    alpha: Option<f64>,
-    metric: &'a str,
+/// One paired comparison of a claim, before it is judged.
+struct Comparison {
+    /// Its claim (an index into the drafts) and family (into the families).
+    claim: usize,
+    family: usize,
+    method: Method,
+    metric: &'static str,
     a: String,
     b: String,
+    point: usize,
+    group: GroupKey,
+    alpha: Option<f64>,
+    /// A − B per trial, in the metric.
+    d: Vec<f64>,
+    /// Whether lower values of the metric are better (l_mean, time) or higher (converged).
+    lower_better: bool,
+    /// Per trial: A or B diverged and froze.
+    frozen: Vec<bool>,
+    margin: Option<f64>,
+    /// A's and B's IQM and mean, where the two centres of the metric can disagree.
+    centres: Option<((f64, f64), (f64, f64))>,
+    /// The id of its bootstrap's stream: the group's own where both sides are in one group
+    /// (`summary`'s index sets, so that a claim's mean interval is its pair's), one of both
+    /// groups where they differ.
+    stream: u32,
 }
 
-impl RowOf<'_> {
-    fn row(self, s: &PairStats, holm_p: Option<f64>, v: Verdict) -> ClaimRow {
-        ClaimRow {
-            claim: self.claim.into(),
-            point: Some(self.point),
-            sweep: self.group.sweep.clone(),
-            alpha: self.alpha,
-            metric: self.metric.into(),
-            a: self.a,
-            b: self.b,
-            estimate: s.hl,
-            ci_low: s.hl_ci.map(|c| c.0),
-            ci_high: s.hl_ci.map(|c| c.1),
-            p_better: s.p_better(),
-            p: s.p(),
-            holm_p,
-            verdict: v.words().into(),
+/// A comparison judged.
+struct Judged {
+    estimate: Option<f64>,
+    interval: Option<(f64, f64)>,
+    level: f64,
+    p: Option<f64>,
+    holm_p: Option<f64>,
+    verdict: Verdict,
+    without_frozen: Option<Verdict>,
+    mean_ci: Option<(f64, f64)>,
+    p_better: Option<f64>,
+    p_better_ci: Option<(f64, f64)>,
+    centres_disagree: bool,
+}
+
+/// The p of a comparison's test on `d`.
+fn p_of(method: Method, d: &[f64]) -> Option<f64> {
+    match method {
+        Method::SignedRank => signed_rank(d).map(|t| t.p),
+        Method::PairedT => paired_t(d, ALPHA).and_then(|t| t.p),
+        Method::McNemar => {
+            let (b, c) = discordant(d);
+            mcnemar(b, c)
         }
     }
 }
 
-/// The test's words: its adjusted p, the family's size and the rank-biserial r.
-fn statistic_words(s: &PairStats, holm_p: Option<f64>, size: usize) -> String {
-    match (s.test, holm_p) {
-        (Some(t), Some(h)) => format!(
-            "paired Wilcoxon signed-rank, Holm p = {} (family of {size}), rank-biserial r = {}",
-            p_words(h),
-            signed_words(Some(t.rank_biserial()), None, "")
-        ),
-        _ => "no test: every paired difference is zero".into(),
+/// Trials where only A said yes (d = 1), and where only B did (d = −1).
+fn discordant(d: &[f64]) -> (u64, u64) {
+    (d.iter().filter(|&&x| x > 0.0).count() as u64, d.iter().filter(|&&x| x < 0.0).count() as u64)
+}
+
+/// What a procedure finds at a level: the estimate, the interval, whether the test rejects,
+/// and whether A is better.
+type Found = (Option<f64>, Option<(f64, f64)>, bool, Option<bool>);
+
+/// A comparison's procedure on `d` at `level`.
+fn procedure(c: &Comparison, d: &[f64], level: f64) -> Found {
+    let significant = p_of(c.method, d).is_some_and(|p| p < level);
+    let better = |x: f64| if c.lower_better { x < 0.0 } else { x > 0.0 };
+    match c.method {
+        Method::SignedRank => {
+            let hl = hl_interval(d, level);
+            let direction =
+                signed_rank(d).map(|t| if c.lower_better { t.w_plus < t.w_minus } else { t.w_plus > t.w_minus });
+            (hl.map(|h| h.0), hl.and_then(|h| h.1), significant, direction)
+        }
+        Method::PairedT => {
+            let t = paired_t(d, level);
+            (t.as_ref().map(|t| t.mean), t.as_ref().and_then(|t| t.interval), significant, t.map(|t| better(t.mean)))
+        }
+        Method::McNemar => {
+            let (b, c2) = discordant(d);
+            (mean(d), None, significant, Some(better(b as f64 - c2 as f64)))
+        }
     }
 }
 
-fn percent(x: Option<f64>) -> String {
-    x.map_or("–".into(), |v| format!("{:.0} %", 100.0 * v))
+/// Every comparison judged: Holm levels within each family (or over all of them), then each
+/// one's procedure at its level.
+fn judge(comparisons: &[Comparison], family: Family, resamples: usize, key: [u32; 2]) -> Vec<Judged> {
+    let p: Vec<Option<f64>> = comparisons.par_iter().map(|c| p_of(c.method, &c.d)).collect();
+    let families = comparisons.iter().map(|c| c.family).max().map_or(0, |m| m + 1);
+    let (mut levels, mut adjusted) = (vec![ALPHA; comparisons.len()], vec![None; comparisons.len()]);
+    let members: Vec<Vec<usize>> = match family {
+        Family::Alpha => {
+            (0..families).map(|f| (0..comparisons.len()).filter(|&k| comparisons[k].family == f).collect()).collect()
+        }
+        Family::Experiment => vec![(0..comparisons.len()).collect()],
+    };
+    for m in &members {
+        // Comparisons without a p (no difference at all) take no part in the adjustment.
+        let tested: Vec<usize> = m.iter().copied().filter(|&k| p[k].is_some()).collect();
+        let ps: Vec<f64> = tested.iter().map(|&k| p[k].unwrap_or(1.0)).collect();
+        for ((&k, l), h) in tested.iter().zip(holm_levels(&ps, ALPHA)).zip(holm(&ps)) {
+            (levels[k], adjusted[k]) = (l, Some(h));
+        }
+        let stop = tested.iter().map(|&k| levels[k]).fold(f64::INFINITY, f64::min);
+        for &k in m.iter().filter(|&&k| p[k].is_none()) {
+            levels[k] = if stop.is_finite() { stop } else { ALPHA };
+        }
+    }
+    comparisons
+        .par_iter()
+        .enumerate()
+        .map(|(k, c)| {
+            let level = levels[k];
+            let (estimate, interval, significant, a_better) = procedure(c, &c.d, level);
+            let verdict = Verdict::judge(significant, a_better, interval, c.margin);
+            let without_frozen = c.frozen.iter().any(|&f| f).then(|| {
+                let kept: Vec<f64> = c.d.iter().zip(&c.frozen).filter(|(_, &f)| !f).map(|(&x, _)| x).collect();
+                let (_, interval, significant, a_better) = procedure(c, &kept, level);
+                Verdict::judge(significant, a_better, interval, c.margin)
+            });
+            // "A better" trial by trial, in the metric's direction.
+            let toward_a: Vec<f64> = if c.lower_better { c.d.clone() } else { c.d.iter().map(|x| -x).collect() };
+            let w = better_indicator(&toward_a);
+            let jobs = [Job { x: &c.d, statistic: Statistic::Mean }, Job { x: &w, statistic: Statistic::Mean }];
+            let ci = intervals(&jobs, resamples, key, Stream { kind: GROUP_STREAM, id: c.stream });
+            let robust = if c.method == Method::SignedRank { interval } else { None };
+            let centres_disagree = c
+                .centres
+                .is_some_and(|(iqms, means)| Centres { robust, mean: ci[0] }.disagree(Some(iqms), Some(means)));
+            Judged {
+                estimate,
+                interval,
+                level,
+                p: p[k],
+                holm_p: adjusted[k],
+                verdict,
+                without_frozen,
+                mean_ci: ci[0],
+                p_better: mean(&w),
+                p_better_ci: ci[1],
+                centres_disagree,
+            }
+        })
+        .collect()
+}
+
+/// A comparison with what it found.
+type Judgement<'a> = (&'a Comparison, &'a Judged);
+
+/// Words of a claim's measurement from its judged rows.
+type Words = dyn Fn(&[Judgement]) -> String + Send + Sync;
+
+/// What a draft claim will say: its question and words, filled in once its rows are judged.
+struct Draft {
+    question: Question,
+    claim: String,
+    /// Words of the measurement from its judged rows (in the draft's comparison order).
+    measured: Box<Words>,
+    /// The claim's verdict from its rows' verdicts (the first row's where it has one row).
+    verdict: fn(&[(&Comparison, &Judged)]) -> Verdict,
+}
+
+/// The first row's verdict: the claim's own comparison (its other rows describe).
+fn first_verdict(rows: &[(&Comparison, &Judged)]) -> Verdict {
+    rows.first().map_or(Verdict::Undecided, |r| r.1.verdict)
+}
+
+fn weakest_verdict(rows: &[(&Comparison, &Judged)]) -> Verdict {
+    Verdict::weakest(rows.iter().map(|r| r.1.verdict))
+}
+
+fn descriptive(_: &[(&Comparison, &Judged)]) -> Verdict {
+    Verdict::Descriptive
+}
+
+/// Builds the comparisons and drafts of the claims.
+struct Builder<'a> {
+    exp: &'a Experiment,
+    layout: &'a Layout,
+    stats: &'a Stats,
+    comparisons: Vec<Comparison>,
+    drafts: Vec<Draft>,
+    /// Each family's words.
+    families: Vec<String>,
+}
+
+/// One side of a comparison: a cell's column and its group.
+#[derive(Clone, Copy)]
+struct Side<'a> {
+    col: &'a Column,
+    info: &'a GroupInfo,
+}
+
+impl<'a> Builder<'a> {
+    fn side(&self, g: usize, s: Scheme) -> Option<Side<'a>> {
+        let stats: &'a Stats = self.stats;
+        let k = self.exp.schemes.iter().position(|&x| x == s)?;
+        Some(Side { col: &stats.columns[self.layout.cell(g, k)], info: &stats.groups[g] })
+    }
+
+    fn family(&mut self, words: String) -> usize {
+        self.families.push(words);
+        self.families.len() - 1
+    }
+
+    fn draft(&mut self, d: Draft) -> usize {
+        self.drafts.push(d);
+        self.drafts.len() - 1
+    }
+
+    /// A comparison of A and B on `metric` (their values per trial `va`, `vb`).
+    #[allow(clippy::too_many_arguments)]
+    fn compare(
+        &mut self,
+        (claim, family): (usize, usize),
+        method: Method,
+        metric: &'static str,
+        (a, b): (String, String),
+        g: usize,
+        (sa, sb): (Side, Side),
+        (va, vb): (&[f64], &[f64]),
+    ) {
+        let group = self.layout.groups[g].clone();
+        let same_group = sa.info.id == sb.info.id;
+        let frozen = sa.col.diverged.iter().zip(&sb.col.diverged).map(|(x, y)| *x || *y).collect();
+        let (margin, lower_better, centres) = match metric {
+            "l_mean" => (Some(self.exp.report.margin.l_mean()), true, iqm(va).zip(iqm(vb)).zip(mean(va).zip(mean(vb)))),
+            "l_mean_did" => (Some(self.exp.report.margin.l_mean()), true, None),
+            "converge_time" => (Some(self.exp.report.margin.convergence()), true, None),
+            _ => (None, false, None),
+        };
+        self.comparisons.push(Comparison {
+            claim,
+            family,
+            method,
+            metric,
+            a,
+            b,
+            point: self.layout.point_of(g),
+            alpha: same_group.then_some(group.alpha),
+            group,
+            d: differences(va, vb),
+            lower_better,
+            frozen,
+            margin,
+            centres,
+            stream: if same_group { sa.info.id } else { sa.info.id.rotate_left(16) ^ sb.info.id },
+        });
+    }
+}
+
+/// The restricted time to convergence of a side, in seconds.
+fn time(s: Side) -> Vec<f64> {
+    s.col.restricted_time(s.info.dt, s.info.horizon)
+}
+
+/// 1 per trial that converged by the horizon, else 0.
+fn converged(s: Side) -> Vec<f64> {
+    s.col.converge.iter().map(|t| f64::from(u8::from(t.is_some()))).collect()
+}
+
+/// "+0.0012 d_u [+0.0004, +0.0020] (99.2 % interval); mean …", and what else a reader must know.
+fn words_of(c: &Comparison, j: &Judged, unit: &str) -> String {
+    let frozen = match j.without_frozen {
+        Some(v) if v != j.verdict => format!(
+            "; {} trials froze (diverged at L_div), and without them the verdict is {}",
+            c.frozen.iter().filter(|&&f| f).count(),
+            v.words()
+        ),
+        _ => String::new(),
+    };
+    let centres = if j.centres_disagree { "; the mean and the robust centre point different ways" } else { "" };
+    format!(
+        "{} ({:.1} % interval); mean {}{centres}{frozen}",
+        signed_words(j.estimate, j.interval, unit),
+        100.0 * (1.0 - j.level),
+        signed_words(mean(&c.d), j.mean_ci, unit),
+    )
 }
 
 /// Rows of the paper-vs-measured table that the experiment's cells allow; the cost claim from
 /// `cost` where `bench --schemes --accuracy` measured it into the folder.
 pub fn claims(exp: &Experiment, layout: &Layout, stats: &Stats, cost: Option<&[SchemeCost]>) -> Vec<Claim> {
-    let col = |g: usize, s: Scheme| {
-        exp.schemes
-            .iter()
-            .position(|&x| x == s)
-            .map(|k| (&stats.columns[layout.cell(g, k)], layout.steps[layout.cell(g, k)]))
-    };
-    let mut out = Vec::new();
+    let mut b = Builder { exp, layout, stats, comparisons: Vec::new(), drafts: Vec::new(), families: Vec::new() };
+    let pairs: Vec<(Scheme, Scheme)> = [Scheme::Eef, Scheme::Eeef]
+        .iter()
+        .flat_map(|&x| [Scheme::Ee, Scheme::Eee, Scheme::Ekf].map(|y| (x, y)))
+        .collect();
     for (g, group) in layout.groups.iter().enumerate() {
         if group.alpha != 0.2 && group.alpha != 0.5 {
             continue;
         }
         let at = group.words();
-        // "EEF and EEEF estimate better than EE, EEE and EKF" (on l_mean) and "let the swarm form
-        // its lattice faster" (on convergence steps): six paired comparisons each.
-        for faster in [false, true] {
-            let values = |c: &Column, steps: usize| if faster { converge_ranked(c, steps) } else { c.l_mean.clone() };
-            let mut data = Vec::new();
-            for better in [Scheme::Eef, Scheme::Eeef] {
-                for worse in [Scheme::Ee, Scheme::Eee, Scheme::Ekf] {
-                    if let (Some((a, sa)), Some((b, sb))) = (col(g, better), col(g, worse)) {
-                        data.push(((better, worse, a, b, sa), values(a, sa), values(b, sb)));
-                    }
-                }
-            }
-            let size = data.len();
-            let tests = data.iter().map(|(label, a, b)| Test { label: *label, a, b }).collect();
-            for ((a, b, ca, cb, steps), s, h) in family(tests) {
-                let v = verdict(s.test, h);
-                let (claim, metric, measured) = if faster {
-                    let (mean, both) = converged_mean_diff(ca, cb);
-                    (
-                        format!("{a} forms the lattice faster than {b} ({at})"),
-                        "converge_step",
-                        format!(
-                            "never converged: {a} {}, {b} {} of {} trials (each counted as step {}, after every \
-                             converged trial, so the effect below counts them too); convergence step {a} − {b}: \
-                             Hodges–Lehmann {}; {a} earlier in {} of paired trials; mean over the {both} trials where \
-                             both converged {}",
-                            never(ca),
-                            never(cb),
-                            s.n,
-                            2 * steps + 1,
-                            signed_words(s.hl, s.hl_ci, " steps"),
-                            percent(s.p_better()),
-                            signed_words(mean, None, " steps"),
-                        ),
+        let present: Vec<(Scheme, Scheme, Side, Side)> =
+            pairs.iter().filter_map(|&(x, y)| Some((x, y, b.side(g, x)?, b.side(g, y)?))).collect();
+        // "EEF and EEEF estimate better than EE, EEE and EKF", on l_mean.
+        let f = b.family(format!("closer, {at}"));
+        for &(x, y, sx, sy) in &present {
+            let d = b.draft(Draft {
+                question: Question::Closer,
+                claim: format!("{x} keeps the swarm closer to its lossless twin than {y} ({at})"),
+                measured: Box::new(move |r| {
+                    let (c, j) = r[0];
+                    format!(
+                        "l_mean {x} − {y}: Hodges–Lehmann {}; {x} closer in {} of paired trials",
+                        words_of(c, j, " d_u"),
+                        percent(j.p_better)
                     )
-                } else {
-                    (
-                        format!("{a} keeps the swarm closer to its lossless twin than {b} ({at})"),
-                        "l_mean",
-                        format!(
-                            "l_mean {a} − {b}: Hodges–Lehmann {}; {a} closer in {} of paired trials; mean {}",
-                            signed_words(s.hl, s.hl_ci, " d_u"),
-                            percent(s.p_better()),
-                            signed_words(s.mean_diff, None, " d_u"),
-                        ),
-                    )
-                };
-                let row = RowOf {
-                    claim: &claim,
-                    point: layout.point_of(g),
-                    group,
-                    alpha: Some(group.alpha),
-                    metric,
-                    a: a.name().into(),
-                    b: b.name().into(),
-                }
-                .row(&s, h, v);
-                out.push(Claim {
-                    question: if faster { Question::Faster } else { Question::Closer },
-                    statistic: statistic_words(&s, h, size),
-                    claim,
-                    measured,
-                    verdict: v,
-                    rows: vec![row],
-                });
-            }
-        }
-    }
-    // "Larger α hurts every scheme": per point, each scheme at α = 0.2 against itself at 0.5
-    // (A = α 0.2, so a supported comparison is one where l_mean is lower at 0.2).
-    if let (Some(lo), Some(hi)) = (exp.alphas.iter().position(|&a| a == 0.2), exp.alphas.iter().position(|&a| a == 0.5))
-    {
-        for p in 0..exp.points.len() {
-            let (g_lo, g_hi) = (layout.group(p, lo), layout.group(p, hi));
-            // The paper's claim is about the built-in schemes; a user scheme has its own below.
-            let tests = exp
-                .schemes
-                .iter()
-                .filter(|s| s.program().is_none())
-                .filter_map(|&s| {
-                    Some(Test { label: s, a: &col(g_lo, s)?.0.l_mean[..], b: &col(g_hi, s)?.0.l_mean[..] })
-                })
-                .collect();
-            let group = &layout.groups[g_lo];
-            let point = group.point();
-            let claim = format!("larger α hurts every scheme ({point}α = 0.2 against 0.5)");
-            let results = family(tests);
-            let verdicts: Vec<Verdict> = results.iter().map(|(_, s, h)| verdict(s.test, *h)).collect();
-            let worse = verdicts.iter().filter(|&&v| v == Verdict::Supported).count();
-            let better: Vec<&str> = results
-                .iter()
-                .zip(&verdicts)
-                .filter(|(_, &v)| v == Verdict::Contradicted)
-                .map(|(r, _)| r.0.name())
-                .collect();
-            let largest = results.iter().filter_map(|r| r.2).fold(0.0f64, f64::max);
-            let m = results.len();
-            let rows = results
-                .iter()
-                .zip(&verdicts)
-                .map(|((s, st, h), &v)| {
-                    RowOf {
-                        claim: &claim,
-                        point: p,
-                        group,
-                        alpha: None,
-                        metric: "l_mean",
-                        a: format!("{s} at alpha 0.2"),
-                        b: format!("{s} at alpha 0.5"),
-                    }
-                    .row(st, *h, v)
-                })
-                .collect();
-            out.push(Claim {
-                question: Question::Loss,
-                claim,
-                measured: format!(
-                    "l_mean significantly higher at α = 0.5 for {worse} of {m} schemes{}",
-                    if better.is_empty() { String::new() } else { format!("; lower for {}", better.join(", ")) }
-                ),
-                statistic: format!(
-                    "paired Wilcoxon signed-rank per scheme, Holm over the {m} schemes; largest Holm p = {}",
-                    p_words(largest)
-                ),
-                verdict: if !better.is_empty() {
-                    Verdict::Contradicted
-                } else if worse == m {
-                    Verdict::Supported
-                } else {
-                    Verdict::NoDifference
-                },
-                rows,
+                }),
+                verdict: first_verdict,
             });
+            b.compare(
+                (d, f),
+                Method::SignedRank,
+                "l_mean",
+                (x.to_string(), y.to_string()),
+                g,
+                (sx, sy),
+                (&sx.col.l_mean, &sy.col.l_mean),
+            );
+        }
+        // "... and let the swarm form its lattice faster": the restricted mean time, and the
+        // fraction converged by the horizon beside it (its own family).
+        let (ft, fc) = (b.family(format!("faster, {at}")), b.family(format!("converged by S, {at}")));
+        for &(x, y, sx, sy) in &present {
+            let horizon = sx.info.horizon;
+            let d = b.draft(Draft {
+                question: Question::Faster,
+                claim: format!("{x} forms the lattice faster than {y} ({at})"),
+                measured: Box::new(move |r| {
+                    let ((c, j), (cc, jc)) = (r[0], r[1]);
+                    let (nx, ny) = discordant(&cc.d);
+                    format!(
+                        "restricted mean time to convergence {x} − {y} (a trial that never converged counts the \
+                         horizon {} s): {}; converged by the horizon: {x} alone in {nx}, {y} alone in {ny} trials, \
+                         fraction {} (McNemar: {})",
+                        crate::model::real::fmt_num(horizon),
+                        words_of(c, j, " s"),
+                        signed_words(jc.estimate, None, ""),
+                        jc.verdict.words()
+                    )
+                }),
+                verdict: first_verdict,
+            });
+            b.compare(
+                (d, ft),
+                Method::PairedT,
+                "converge_time",
+                (x.to_string(), y.to_string()),
+                g,
+                (sx, sy),
+                (&time(sx), &time(sy)),
+            );
+            b.compare(
+                (d, fc),
+                Method::McNemar,
+                "converged",
+                (x.to_string(), y.to_string()),
+                g,
+                (sx, sy),
+                (&converged(sx), &converged(sy)),
+            );
         }
     }
+    loss_claims(&mut b);
+    let judged = judge(&b.comparisons, exp.report.family(), stats.resamples, crate::model::rng::key_of(exp.seed));
+    let mut out = assemble(&b, &judged, exp.report.family(), Verdict::words);
     out.push(cost_claim(layout, cost));
-    out.extend(yours(exp, layout, &col));
+    out.extend(yours(exp, layout, stats));
     out
 }
 
-/// Each user scheme against every other scheme of the experiment, per point and α, on
-/// l_mean: one family of paired comparisons (A = the user scheme), Holm-adjusted within it.
-fn yours<'a>(
-    exp: &Experiment,
-    layout: &Layout,
-    col: &dyn Fn(usize, Scheme) -> Option<(&'a Column, usize)>,
-) -> Vec<Claim> {
-    let mut out = Vec::new();
-    for &u in exp.schemes.iter().filter(|s| s.program().is_some()) {
-        for (g, group) in layout.groups.iter().enumerate() {
-            let Some((cu, _)) = col(g, u) else { continue };
-            let tests = exp
-                .schemes
-                .iter()
-                .filter(|&&s| s != u)
-                .filter_map(|&s| Some(Test { label: s, a: &cu.l_mean[..], b: &col(g, s)?.0.l_mean[..] }))
-                .collect();
-            let results = family(tests);
-            let m = results.len();
-            let claim = format!("{u} against every other scheme ({})", group.words());
-            let verdicts: Vec<Verdict> = results.iter().map(|(_, s, h)| verdict(s.test, *h)).collect();
-            let named = |want: Verdict| {
-                let v: Vec<&str> =
-                    results.iter().zip(&verdicts).filter(|(_, &v)| v == want).map(|(r, _)| r.0.name()).collect();
-                if v.is_empty() {
-                    "none".to_string()
-                } else {
-                    v.join(", ")
-                }
-            };
-            let rows = results
-                .iter()
-                .zip(&verdicts)
-                .map(|((s, st, h), &v)| {
-                    RowOf {
-                        claim: &claim,
-                        point: layout.point_of(g),
-                        group,
-                        alpha: Some(group.alpha),
-                        metric: "l_mean",
-                        a: u.name().into(),
-                        b: s.name().into(),
+/// "Larger α hurts every scheme" (each built-in scheme at α = 0.2 against itself at 0.5; A =
+/// α 0.2, so supported is lower l_mean at 0.2) and "EEF is less affected by α" than EE, EEE and
+/// EKF (the difference in differences), per point.
+fn loss_claims(b: &mut Builder) {
+    let exp = b.exp;
+    let (Some(lo), Some(hi)) = (exp.alphas.iter().position(|&a| a == 0.2), exp.alphas.iter().position(|&a| a == 0.5))
+    else {
+        return;
+    };
+    for p in 0..exp.points.len() {
+        let (g_lo, g_hi) = (b.layout.group(p, lo), b.layout.group(p, hi));
+        let point = b.layout.groups[g_lo].point();
+        let f = b.family(format!("larger α hurts, {point}α 0.2 against 0.5"));
+        let claim = format!("larger α hurts every scheme ({point}α = 0.2 against 0.5)");
+        // The paper's claim is about the built-in schemes; a user scheme has its own below.
+        let built_in: Vec<Scheme> = exp.schemes.iter().copied().filter(|s| s.program().is_none()).collect();
+        let d = b.draft(Draft {
+            question: Question::Loss,
+            claim,
+            measured: Box::new(move |rows| {
+                let named = |v: Verdict| -> Vec<String> {
+                    rows.iter()
+                        .filter(|r| r.1.verdict == v)
+                        .map(|r| r.0.a.trim_end_matches(" at alpha 0.2").to_string())
+                        .collect()
+                };
+                let worse = named(Verdict::Supported).len() + named(Verdict::Negligible).len();
+                let mut s = format!("l_mean significantly higher at α = 0.5 for {worse} of {} schemes", rows.len());
+                for (v, w) in [
+                    (Verdict::Contradicted, "lower"),
+                    (Verdict::Negligible, "negligibly higher"),
+                    (Verdict::Equivalent, "equivalent"),
+                    (Verdict::Undecided, "undecided"),
+                ] {
+                    let n = named(v);
+                    if !n.is_empty() {
+                        s += &format!("; {w}: {}", n.join(", "));
                     }
-                    .row(st, *h, v)
-                })
-                .collect();
-            out.push(Claim {
-                question: Question::Yours,
-                claim,
-                measured: format!(
-                    "{u} keeps the swarm significantly closer to its lossless twin than {}; farther than {}; no significant difference from {}",
-                    named(Verdict::Supported),
-                    named(Verdict::Contradicted),
-                    named(Verdict::NoDifference)
-                ),
-                statistic: format!("paired Wilcoxon signed-rank on l_mean per pair, Holm over the {m} comparisons"),
-                verdict: Verdict::Descriptive,
-                rows,
+                }
+                s
+            }),
+            verdict: weakest_verdict,
+        });
+        for s in built_in {
+            if let (Some(sa), Some(sb)) = (b.side(g_lo, s), b.side(g_hi, s)) {
+                let names = (format!("{s} at alpha 0.2"), format!("{s} at alpha 0.5"));
+                b.compare(
+                    (d, f),
+                    Method::SignedRank,
+                    "l_mean",
+                    names,
+                    g_lo,
+                    (sa, sb),
+                    (&sa.col.l_mean, &sb.col.l_mean),
+                );
+            }
+        }
+        let f = b.family(format!("eef less affected, {point}α 0.2 against 0.5"));
+        for other in [Scheme::Ee, Scheme::Eee, Scheme::Ekf] {
+            let sides =
+                [(Scheme::Eef, g_lo), (Scheme::Eef, g_hi), (other, g_lo), (other, g_hi)].map(|(s, g)| b.side(g, s));
+            let [Some(e_lo), Some(e_hi), Some(o_lo), Some(o_hi)] = sides else { continue };
+            let d = b.draft(Draft {
+                question: Question::Loss,
+                claim: format!("eef is less affected by α than {other} ({point}α = 0.2 against 0.5)"),
+                measured: Box::new(move |r| {
+                    let (c, j) = r[0];
+                    format!(
+                        "(eef at 0.5 − eef at 0.2) − ({other} at 0.5 − {other} at 0.2) in l_mean: Hodges–Lehmann {}; \
+                         eef less affected in {} of paired trials",
+                        words_of(c, j, " d_u"),
+                        percent(j.p_better)
+                    )
+                }),
+                verdict: first_verdict,
             });
+            let rise = |l: Side, h: Side| differences(&h.col.l_mean, &l.col.l_mean);
+            let (ra, rb) = (rise(e_lo, e_hi), rise(o_lo, o_hi));
+            // Frozen where any of the four froze.
+            let frozen_a = Column { diverged: either(e_lo, e_hi), ..Column::default() };
+            let frozen_b = Column { diverged: either(o_lo, o_hi), ..Column::default() };
+            let (sa, sb) = (Side { col: &frozen_a, info: e_lo.info }, Side { col: &frozen_b, info: e_hi.info });
+            b.compare(
+                (d, f),
+                Method::SignedRank,
+                "l_mean_did",
+                ("eef".into(), other.to_string()),
+                g_lo,
+                (sa, sb),
+                (&ra, &rb),
+            );
         }
     }
-    out
+}
+
+fn either(x: Side, y: Side) -> Vec<bool> {
+    x.col.diverged.iter().zip(&y.col.diverged).map(|(a, b)| *a || *b).collect()
+}
+
+/// The claims from their judged comparisons.
+/// `words` names a row's verdict.
+fn assemble(b: &Builder, judged: &[Judged], family: Family, words: fn(Verdict) -> &'static str) -> Vec<Claim> {
+    let size = |f: usize| match family {
+        Family::Alpha => b.comparisons.iter().filter(|c| c.family == f).count(),
+        Family::Experiment => b.comparisons.len(),
+    };
+    let family_words = |f: usize| match family {
+        Family::Alpha => b.families[f].clone(),
+        Family::Experiment => "experiment".to_string(),
+    };
+    b.drafts
+        .iter()
+        .enumerate()
+        .map(|(k, draft)| {
+            let rows: Vec<(&Comparison, &Judged)> =
+                b.comparisons.iter().zip(judged).filter(|(c, _)| c.claim == k).collect();
+            let verdict = (draft.verdict)(&rows);
+            let statistic = statistic_words(&rows, |f| (family_words(f), size(f)));
+            let claim_rows = rows
+                .iter()
+                .map(|(c, j)| claim_row(&draft.claim, c, j, (family_words(c.family), size(c.family)), words))
+                .collect();
+            Claim {
+                question: draft.question,
+                claim: draft.claim.clone(),
+                measured: (draft.measured)(&rows),
+                statistic,
+                verdict,
+                rows: claim_rows,
+            }
+        })
+        .collect()
+}
+
+/// The test's words: its method, adjusted p and family.
+fn statistic_words(rows: &[(&Comparison, &Judged)], family: impl Fn(usize) -> (String, usize)) -> String {
+    let Some((c, j)) = rows.first() else { return "no comparison".into() };
+    let (words, size) = family(c.family);
+    let method = match c.method {
+        Method::SignedRank => "paired signed-rank (Pratt), Hodges–Lehmann interval",
+        Method::PairedT => "paired t on the restricted times, t interval",
+        Method::McNemar => "McNemar",
+    };
+    let p = j.holm_p.map_or("no test: every paired difference is zero".into(), |h| format!("Holm p = {}", p_words(h)));
+    let margin = c.margin.map_or(String::new(), |m| format!(", margin ±{}", crate::model::real::fmt_num(m)));
+    let more = if rows.len() > 1 {
+        format!(
+            "; {} comparisons, largest Holm p = {}",
+            rows.len(),
+            p_words(rows.iter().filter_map(|r| r.1.holm_p).fold(0.0, f64::max))
+        )
+    } else {
+        String::new()
+    };
+    format!("{method}, {p} (family \"{words}\" of {size}){margin}{more}")
+}
+
+fn claim_row(
+    claim: &str,
+    c: &Comparison,
+    j: &Judged,
+    (family, family_size): (String, usize),
+    words: fn(Verdict) -> &'static str,
+) -> ClaimRow {
+    ClaimRow {
+        claim: claim.into(),
+        point: Some(c.point),
+        sweep: c.group.sweep.clone(),
+        alpha: c.alpha,
+        metric: c.metric.into(),
+        a: c.a.clone(),
+        b: c.b.clone(),
+        estimate: j.estimate,
+        ci_low: j.interval.map(|i| i.0),
+        ci_high: j.interval.map(|i| i.1),
+        confidence: (c.method != Method::McNemar).then_some(1.0 - j.level),
+        margin: c.margin,
+        mean_diff: mean(&c.d),
+        mean_ci_low: j.mean_ci.map(|i| i.0),
+        mean_ci_high: j.mean_ci.map(|i| i.1),
+        p_better: j.p_better,
+        p_better_ci_low: j.p_better_ci.map(|i| i.0),
+        p_better_ci_high: j.p_better_ci.map(|i| i.1),
+        p: j.p,
+        holm_p: j.holm_p,
+        family,
+        family_size,
+        frozen: c.frozen.iter().filter(|&&f| f).count() as u64,
+        verdict_without_frozen: j.without_frozen.map_or(String::new(), |v| words(v).into()),
+        centres_disagree: j.centres_disagree,
+        verdict: words(j.verdict).into(),
+    }
+}
+
+/// Each user scheme against every other scheme of the experiment, per point and α, on
+/// l_mean: one family of paired comparisons (A = the user scheme), judged as the claims are,
+/// in words that claim nothing (closer, farther, negligible, equivalent, undecided).
+fn yours(exp: &Experiment, layout: &Layout, stats: &Stats) -> Vec<Claim> {
+    let mut b = Builder { exp, layout, stats, comparisons: Vec::new(), drafts: Vec::new(), families: Vec::new() };
+    for &u in exp.schemes.iter().filter(|s| s.program().is_some()) {
+        for (g, group) in layout.groups.iter().enumerate() {
+            let Some(su) = b.side(g, u) else { continue };
+            let f = b.family(format!("{u}, {}", group.words()));
+            let d = b.draft(Draft {
+                question: Question::Yours,
+                claim: format!("{u} against every other scheme ({})", group.words()),
+                measured: Box::new(move |rows| {
+                    let named = |v: Verdict| {
+                        let n: Vec<&str> = rows.iter().filter(|r| r.1.verdict == v).map(|r| r.0.b.as_str()).collect();
+                        if n.is_empty() {
+                            "none".to_string()
+                        } else {
+                            n.join(", ")
+                        }
+                    };
+                    format!(
+                        "{u} keeps the swarm closer to its lossless twin than {}; farther than {}; within the margin \
+                         of {} (negligible) and {} (equivalent); undecided against {}",
+                        named(Verdict::Supported),
+                        named(Verdict::Contradicted),
+                        named(Verdict::Negligible),
+                        named(Verdict::Equivalent),
+                        named(Verdict::Undecided)
+                    )
+                }),
+                verdict: descriptive,
+            });
+            for &s in exp.schemes.iter().filter(|&&s| s != u) {
+                if let Some(ss) = b.side(g, s) {
+                    b.compare(
+                        (d, f),
+                        Method::SignedRank,
+                        "l_mean",
+                        (u.to_string(), s.to_string()),
+                        g,
+                        (su, ss),
+                        (&su.col.l_mean, &ss.col.l_mean),
+                    );
+                }
+            }
+        }
+    }
+    let judged = judge(&b.comparisons, exp.report.family(), stats.resamples, crate::model::rng::key_of(exp.seed));
+    assemble(&b, &judged, exp.report.family(), Verdict::compared_words)
 }
 
 /// "EEF costs about what zero-order hold costs": the measured nanoseconds where there are some.
@@ -464,9 +854,21 @@ fn cost_claim(layout: &Layout, cost: Option<&[SchemeCost]>) -> Claim {
             estimate: ratio,
             ci_low: None,
             ci_high: None,
+            confidence: None,
+            margin: None,
+            mean_diff: None,
+            mean_ci_low: None,
+            mean_ci_high: None,
             p_better: None,
+            p_better_ci_low: None,
+            p_better_ci_high: None,
             p: None,
             holm_p: None,
+            family: String::new(),
+            family_size: 0,
+            frozen: 0,
+            verdict_without_frozen: String::new(),
+            centres_disagree: false,
             verdict: Verdict::Descriptive.words().into(),
         }],
     }
@@ -482,5 +884,27 @@ mod tests {
         assert_eq!(p_words(0.0), "< 1e−10");
         assert_eq!(p_words(2.5e-7), "2.5e−7");
         assert_eq!(p_words(0.0123), "0.012");
+    }
+
+    #[test]
+    fn five_verdicts_from_significance_and_the_margin() {
+        let m = Some(0.01);
+        assert_eq!(Verdict::judge(true, Some(true), Some((-0.05, -0.02)), m), Verdict::Supported);
+        assert_eq!(Verdict::judge(true, Some(false), Some((0.02, 0.05)), m), Verdict::Contradicted);
+        assert_eq!(Verdict::judge(true, Some(true), Some((-0.005, -0.001)), m), Verdict::Negligible);
+        assert_eq!(Verdict::judge(false, Some(true), Some((-0.005, 0.004)), m), Verdict::Equivalent);
+        assert_eq!(Verdict::judge(false, Some(true), Some((-0.05, 0.004)), m), Verdict::Undecided);
+        // An interval that reaches the margin is not within it; no margin, no equivalence.
+        assert_eq!(Verdict::judge(false, None, Some((-0.01, 0.0)), m), Verdict::Undecided);
+        assert_eq!(Verdict::judge(false, None, Some((0.0, 0.0)), None), Verdict::Undecided);
+    }
+
+    #[test]
+    fn centres_disagree_on_opposite_sides_or_other_winners() {
+        let c = Centres { robust: Some((0.1, 0.2)), mean: Some((-0.3, -0.1)) };
+        assert!(c.disagree(None, None));
+        let c = Centres { robust: Some((0.1, 0.2)), mean: Some((-0.3, 0.1)) };
+        assert!(!c.disagree(Some((1.0, 2.0)), Some((1.0, 2.0))));
+        assert!(c.disagree(Some((1.0, 2.0)), Some((3.0, 2.0))));
     }
 }

@@ -2,8 +2,9 @@
 //! - l_α against step, one panel per (point, α): the paper's Fig. 2 and 3;
 //! - for α and every numeric swept key with two values or more, l_mean against it with its
 //!   bootstrap intervals and the diverged fraction in a strip beneath, and est_err against it;
-//! - a performance profile (the fraction of trials with l_mean ≤ τ) and the matrix of
-//!   probabilities of improvement between schemes, one panel per (point, α);
+//! - a performance profile (the fraction of trials with l_mean ≤ τ), the fraction converged by
+//!   time t, and the matrix of probabilities of improvement between schemes, one panel per
+//!   (point, α);
 //! - with one swept key, a regime map per pair of schemes: the probability of improvement at
 //!   every (value, α).
 //!
@@ -360,7 +361,7 @@ fn against(
         if let (Some(lo), Some(hi)) = (lo, hi) {
             panels[at].1[k].band.push((x, lo, hi));
         }
-        panels[at].2[k].points.push((x, r.diverged_fraction.unwrap_or(0.0)));
+        panels[at].2[k].points.push((x, r.diverged.fraction.unwrap_or(0.0)));
     }
     let x_label = if vs.axis.is_none() { "α, loss probability".to_string() } else { key_words(&vs.name) };
     // A swept key over a factor of eight or more (dt = 0.025 … 0.3) reads on a log axis.
@@ -461,7 +462,7 @@ fn summaries(exp: &Experiment, stats: &Stats, centre: Centre) -> Vec<Named> {
         let x = if vs.axis.is_none() { "α".to_string() } else { vs.name.clone() };
         let l_words = l.words(&x);
         // The strips only where some trial diverged: a row of flat zeros says less than a word.
-        let diverged = stats.summary.iter().any(|r| r.diverged_fraction.is_some_and(|f| f > 0.0));
+        let diverged = stats.summary.iter().any(|r| r.diverged.fraction.is_some_and(|f| f > 0.0));
         let limit = exp.diverge_limit_words();
         let (note, strips) = if diverged {
             (
@@ -507,13 +508,66 @@ fn summaries(exp: &Experiment, stats: &Stats, centre: Centre) -> Vec<Named> {
     out
 }
 
-/// The Wilson 95 % interval of a proportion k/n.
+/// The Wilson 95 % interval of a proportion k/n (0 to 1 where n = 0).
 fn wilson(k: usize, n: usize) -> (f64, f64) {
-    let (n, p, z) = (n as f64, k as f64 / n.max(1) as f64, 1.96f64);
-    let d = 1.0 + z * z / n;
-    let c = (p + z * z / (2.0 * n)) / d;
-    let h = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / d;
-    ((c - h).max(0.0), (c + h).min(1.0))
+    crate::report::inference::wilson(k as u64, n as u64).unwrap_or((0.0, 1.0))
+}
+
+/// The cumulative fraction of trials converged by time t, against t up to the horizon, with
+/// Wilson bands: the time to convergence as the event it is, censored at the horizon.
+fn convergence(exp: &Experiment, layout: &Layout, stats: &Stats, set: &Set) -> Named {
+    let panels = set
+        .groups
+        .iter()
+        .map(|&(gi, p, ref g)| {
+            let (cols, info) = (&stats.columns[layout.cells_of(gi)], &stats.groups[gi]);
+            let steps = layout.steps[layout.cell(gi, 0)];
+            // At most ~100 times, every step where there are fewer.
+            let stride = steps.div_ceil(100).max(1);
+            let at: Vec<usize> = (0..=steps).step_by(stride).chain(std::iter::once(steps)).collect();
+            let series = exp
+                .schemes
+                .iter()
+                .zip(cols)
+                .map(|(&s, c)| {
+                    let n = c.converge.len();
+                    let by = |k: usize| c.converge.iter().flatten().filter(|&&t| t <= k as f64).count();
+                    Series {
+                        label: s.to_string(),
+                        style: style_of(s),
+                        points: at.iter().map(|&k| (k as f64 * info.dt, by(k) as f64 / n.max(1) as f64)).collect(),
+                        band: at
+                            .iter()
+                            .map(|&k| {
+                                let (l, h) = wilson(by(k), n);
+                                (k as f64 * info.dt, l, h)
+                            })
+                            .collect(),
+                    }
+                })
+                .collect();
+            Panel {
+                y: YScale::Fixed(0.0, 1.0),
+                ..Panel::lines(panel_title(exp, set, p, g.alpha), "t (s)", "fraction converged by t", series)
+            }
+        })
+        .collect();
+    Named::of_set(
+        exp,
+        set,
+        "fig_convergence",
+        "time to convergence",
+        panels,
+        "Bands: Wilson 95 % interval of the fraction.",
+        format!(
+            "Time to convergence: the fraction of the {} trials whose swarm had formed by t (form_err below 0.05 d_u \
+             from then through the last step S), against t, up to S·dt; bands the Wilson 95 % interval of the fraction \
+             (higher and further left is better). A trial counts from the last time it entered the 0.05 d_u band, and one \
+             that forms after S is not seen: the curve, its end value (the fraction converged) and the restricted mean \
+             time of summary.csv are statements at this horizon.",
+            exp.trials
+        ),
+    )
 }
 
 fn profile(exp: &Experiment, layout: &Layout, stats: &Stats, set: &Set) -> Named {
@@ -702,6 +756,7 @@ pub fn figures(exp: &Experiment, layout: &Layout, curves: &[CurveRow], stats: &S
     out.extend(regime_map(exp, layout, stats));
     for set in &sets {
         out.push(profile(exp, layout, stats, set));
+        out.push(convergence(exp, layout, stats, set));
         if exp.schemes.len() >= 2 {
             out.push(improvement(exp, stats, set));
         }

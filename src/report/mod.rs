@@ -7,6 +7,7 @@ pub mod claims;
 pub mod cost;
 pub mod curves;
 pub mod figures;
+pub mod inference;
 pub mod page;
 pub mod pdf;
 pub mod plot;

@@ -9,7 +9,8 @@ use crate::model::real::fmt_num;
 use crate::report::claims::{p_words, Claim, Question, Verdict};
 use crate::report::figures::Named;
 use crate::report::summary::{interval_words, Stats};
-use crate::report::tables::{Describe, SummaryRow};
+use crate::report::tables::{Describe, Proportion, SummaryRow};
+use crate::spec::report::Family;
 use crate::spec::Experiment;
 use maud::{html, Markup, PreEscaped, DOCTYPE};
 
@@ -50,6 +51,14 @@ fn with_interval(v: Option<f64>, lo: Option<f64>, hi: Option<f64>) -> String {
 
 fn percent(x: Option<f64>) -> String {
     x.map(|v| format!("{:.1} %", 100.0 * v)).unwrap_or_else(|| "–".into())
+}
+
+/// "46.8 % [43.7, 49.9]".
+fn proportion(p: &Proportion) -> String {
+    match (p.fraction, p.ci_low, p.ci_high) {
+        (Some(f), Some(lo), Some(hi)) => format!("{:.1} % [{:.1}, {:.1}]", 100.0 * f, 100.0 * lo, 100.0 * hi),
+        (f, _, _) => percent(f),
+    }
 }
 
 /// The experiment in words.
@@ -132,14 +141,18 @@ fn summary_table(exp: &Experiment, stats: &Stats) -> Markup {
             tr {
                 @for a in &exp.sweep { th { (a.column()) } }
                 th { "α" } th { "scheme" } th { "l_mean, mean [95 % CI]" } th { "l_mean, IQM [95 % CI]" } th { "l_mean, median" }
-                th { "est_err, median" } th { "converged" } th { "diverged" } th { "rank (IQM)" }
+                th { "est_err, median" } th { "converged by S [Wilson 95 %]" } th { "time to converge, restricted mean, s" }
+                th { "time to converge, KM median, s" } th { "diverged at L_div [Wilson 95 %]" } th { "rank (IQM)" }
             }
             @for r in &stats.summary {
                 tr {
                     (sweep_cells(&r.cell.sweep))
                     td.n { (fmt_num(r.cell.alpha)) } td.t { (r.cell.scheme.to_string()) }
                     td.n { (interval(&r.l_mean)) } td.n { (iqm(&r.l_mean)) } td.n { (opt(r.l_mean.median)) }
-                    td.n { (opt(r.est_err.median)) } td.n { (percent(r.converged_fraction)) } td.n { (percent(r.diverged_fraction)) }
+                    td.n { (opt(r.est_err.median)) } td.n { (proportion(&r.converged)) }
+                    td.n { (with_interval(r.rmst, r.rmst_ci_low, r.rmst_ci_high)) " of " (num(r.horizon)) }
+                    td.n { (r.km_median.map_or("not reached".into(), num)) }
+                    td.n { (proportion(&r.diverged)) " at " (num(r.diverge_limit)) " d_u" }
                     td.n { (r.rank) }
                 }
             }
@@ -171,18 +184,30 @@ fn pairs_table(exp: &Experiment, stats: &Stats) -> Markup {
     }
 }
 
-/// Supported, contradicted and undecided among `claims` (the descriptive ones not counted).
-fn tally<'a>(claims: impl Iterator<Item = &'a Claim>) -> (usize, usize, usize) {
-    claims.fold((0, 0, 0), |(s, c, u), claim| match claim.verdict {
-        Verdict::Supported => (s + 1, c, u),
-        Verdict::Contradicted => (s, c + 1, u),
-        Verdict::NoDifference => (s, c, u + 1),
-        Verdict::Descriptive => (s, c, u),
-    })
+/// How many of `claims` of the paper came out each way (the descriptive ones not counted).
+fn tally<'a>(claims: impl Iterator<Item = &'a Claim>) -> String {
+    let verdicts: Vec<Verdict> = claims.filter(|c| c.question.of_the_paper()).map(|c| c.verdict).collect();
+    let each =
+        [Verdict::Supported, Verdict::Contradicted, Verdict::Negligible, Verdict::Equivalent, Verdict::Undecided];
+    let words: Vec<String> = each
+        .iter()
+        .map(|&v| (v, verdicts.iter().filter(|&&x| x == v).count()))
+        .filter(|&(v, n)| n > 0 || matches!(v, Verdict::Supported | Verdict::Contradicted))
+        .map(|(v, n)| format!("{n} {}", v.words()))
+        .collect();
+    words.join(", ")
 }
 
-fn tally_words((s, c, u): (usize, usize, usize)) -> String {
-    format!("{s} supported, {c} contradicted, {u} without a significant difference")
+/// How a user scheme's comparisons came out: "closer than 2, farther than 1, …".
+fn outcomes(c: &Claim) -> String {
+    let each =
+        [Verdict::Supported, Verdict::Contradicted, Verdict::Negligible, Verdict::Equivalent, Verdict::Undecided];
+    each.iter()
+        .map(|v| (v.compared_words(), c.rows.iter().filter(|r| r.verdict == v.compared_words()).count()))
+        .filter(|(_, n)| *n > 0)
+        .map(|(w, n)| format!("{w}: {n}"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// The summary a reader sees first: per point and α the scheme of lowest l_mean IQM with its
@@ -196,9 +221,23 @@ fn glance(exp: &Experiment, stats: &Stats, claims: &[Claim]) -> Markup {
         claim.rows.iter().any(|row| row.sweep == r.cell.sweep && row.alpha == Some(r.cell.alpha))
     };
     let iqm = |d: &Describe| with_interval(d.iqm, d.iqm_ci_low, d.iqm_ci_high);
+    // The winner by the mean, said where it is not the winner by the IQM.
+    let by_mean = |r: &SummaryRow| {
+        let group = stats.summary.iter().filter(|o| o.cell.sweep == r.cell.sweep && o.cell.alpha == r.cell.alpha);
+        match group
+            .min_by(|a, b| a.l_mean.mean.unwrap_or(f64::INFINITY).total_cmp(&b.l_mean.mean.unwrap_or(f64::INFINITY)))
+        {
+            Some(m) if m.cell.scheme != r.cell.scheme => format!(
+                "{} {}: the mean and the IQM name different winners",
+                m.cell.scheme,
+                with_interval(m.l_mean.mean, m.l_mean.ci_low, m.l_mean.ci_high)
+            ),
+            _ => "the same".into(),
+        }
+    };
     html! {
         p {
-            b { "The paper's claims, tested here: " } (tally_words(tally(claims.iter()))) "."
+            b { "The paper's claims, tested here: " } (tally(claims.iter())) "."
             @if exp.schemes.len() > 1 {
                 " The table gives, for each " (if exp.sweep.is_empty() { "α" } else { "point and α" })
                 ", the scheme whose trials kept l_mean lowest by IQM (the mean of the middle half of the trials) with its interval, and the next one (" (interval_words(stats.resamples)) "); overlapping intervals are not a test (the claims and pairs.csv are)."
@@ -208,7 +247,7 @@ fn glance(exp: &Experiment, stats: &Stats, claims: &[Claim]) -> Markup {
             div.scroll { table {
                 tr {
                     @for a in &exp.sweep { th { (a.column()) } }
-                    th { "α" } th { "lowest l_mean, IQM [95 % CI]" } th { "next" } th { "claims here" }
+                    th { "α" } th { "lowest l_mean, IQM [95 % CI]" } th { "next" } th { "lowest by the mean" } th { "claims here" }
                 }
                 @for r in &groups {
                     tr {
@@ -216,7 +255,8 @@ fn glance(exp: &Experiment, stats: &Stats, claims: &[Claim]) -> Markup {
                         td.n { (fmt_num(r.cell.alpha)) }
                         td.t { (r.cell.scheme.to_string()) " " (iqm(&r.l_mean)) }
                         td.t { @if let Some(n) = by_rank(r, 2) { (n.cell.scheme.to_string()) " " (iqm(&n.l_mean)) } @else { "–" } }
-                        td.t { (tally_words(tally(claims.iter().filter(|c| at(c, r))))) }
+                        td.t { (by_mean(r)) }
+                        td.t { (tally(claims.iter().filter(|c| at(c, r)))) }
                     }
                 }
             } }
@@ -231,13 +271,18 @@ fn claims_tables(claims: &[Claim]) -> Markup {
             @let these: Vec<&Claim> = claims.iter().filter(|c| c.question == q).collect();
             @if !these.is_empty() {
                 h3 { (q.words()) }
-                p.muted { (tally_words(tally(these.iter().copied()))) "." }
+                @if q.of_the_paper() { p.muted { (tally(these.iter().copied())) "." } }
                 (folded(these.len(), html! {
                     div.scroll { table {
-                        tr { th { "claim of the paper" } th { "measured" } th { "statistic" } th { "verdict" } }
+                        @if q.of_the_paper() {
+                            tr { th { "claim of the paper" } th { "measured" } th { "statistic" } th { "verdict" } }
+                        } @else {
+                            tr { th { "comparison (claims nothing)" } th { "measured" } th { "statistic" } th { "outcomes" } }
+                        }
                         @for c in &these {
                             @let class = match c.verdict { Verdict::Supported => "supported", Verdict::Contradicted => "contradicted", _ => "" };
-                            tr { td.t { (c.claim) } td.t { (c.measured) } td.t { (c.statistic) } td class={ "t " (class) } { (c.verdict.words()) } }
+                            @let verdict = if q.of_the_paper() { c.verdict.words().to_string() } else { outcomes(c) };
+                            tr { td.t { (c.claim) } td.t { (c.measured) } td.t { (c.statistic) } td class={ "t " (class) } { (verdict) } }
                         }
                     } }
                 }))
@@ -307,11 +352,19 @@ pub fn page(exp: &Experiment, stats: &Stats, claims: &[Claim], figures: &[Named]
                 }
                 h2 { "The paper's claims against this experiment" }
                 p.muted {
-                    "Each claim is a family of paired Wilcoxon signed-rank tests on A − B, Holm-adjusted within the family. \
-                     A verdict of supported or contradicted needs an adjusted p below 0.05 and takes its direction from the \
-                     test itself (the sign of the rank-biserial r); otherwise there is no significant difference. The effect \
-                     is the Hodges–Lehmann estimate of the paired difference with its 95 % interval; the mean is descriptive. \
-                     p-values below 1e−10 are shown only as that. Every row: claims.csv."
+                    "Each claim is a family of paired comparisons of A − B, Holm-adjusted within "
+                    (if exp.report.family() == Family::Alpha { "the family (one per claim, point and α)" } else { "one family over the whole experiment" })
+                    ". Each comparison has one procedure: on l_mean Pratt's signed-rank test with the Hodges–Lehmann interval \
+                     that inverts it; on the time to convergence the restricted mean (a trial that never converged counts the \
+                     horizon) by the paired t test and its interval, and the fraction converged by McNemar's test. Every \
+                     interval is taken at the level Holm's procedure judged its comparison at, so a verdict is significant \
+                     exactly when its interval leaves 0 out. Margins of practical equivalence: ±"
+                    (fmt_num(exp.report.margin.l_mean())) " d_u on l_mean, ±" (fmt_num(exp.report.margin.convergence()))
+                    " s on the time to convergence. Supported or contradicted: significant and not within the margin; \
+                     negligible: significant but within it; equivalent: not significant and within it; undecided: neither. \
+                     The mean difference is a second estimand with its 95 % bootstrap interval; where it and the robust \
+                     centre point different ways, the row says so. p-values below 1e−10 are shown only as that. Every row: \
+                     claims.csv."
                 }
                 (claims_tables(claims))
                 h2 { "Every cell" }
@@ -321,8 +374,10 @@ pub fn page(exp: &Experiment, stats: &Stats, claims: &[Claim], figures: &[Named]
                 p.muted {
                     "Per trial, l_mean of A minus l_mean of B (negative: A kept the swarm closer); the effect is the \
                      Hodges–Lehmann estimate, the paired P(A better) the fraction of trials in which A was closer (ties \
-                     half); Holm within each "
-                    (if exp.sweep.is_empty() { "α" } else { "point and α" }) ". Every column: pairs.csv."
+                     half); Holm within "
+                    (if exp.report.family() == Family::Experiment { "the whole experiment".to_string() } else if exp.sweep.is_empty() { "each α".to_string() } else { "each point and α".to_string() })
+                    ", the Hodges–Lehmann interval at the level Holm judged the pair at, verdicts (closer, farther, \
+                     negligible, equivalent, undecided) against ±" (fmt_num(exp.report.margin.l_mean())) " d_u. Every column: pairs.csv."
                 }
                 (folded(stats.pairs.len(), pairs_table(exp, stats)))
                 p.muted { "The columns of every table are explained in README.md. Generated by swarmplc " (env!("CARGO_PKG_VERSION")) "." }

@@ -1,14 +1,18 @@
 //! `summary.csv` and `pairs.csv` from `trials.csv`: per cell the per-trial columns in trial
 //! order, so every comparison is paired by trial. Pairs compare the schemes of one group (one
-//! point of a sweep and one α); Holm's adjustment is taken within each group, so a group's
-//! verdicts do not depend on what else the experiment holds.
+//! point of a sweep and one α); Holm's adjustment is taken within each group (or over the
+//! experiment, `[report] family`), so that by default a group's verdicts do not depend on what
+//! else the experiment holds.
 
 use crate::model::rng;
 use crate::model::scheme::Scheme;
-use crate::report::stats::{
-    hodges_lehmann, holm, intervals, iqm, mean, median, sd, signed_rank, Job, SignedRank, Statistic, Stream,
+use crate::report::claims::{Centres, Verdict};
+use crate::report::inference::{self, holm_levels, km_median, mcnemar, ALPHA};
+use crate::report::stats::{hl_interval, holm, intervals, iqm, mean, median, sd, signed_rank, Job, Statistic, Stream};
+use crate::report::tables::{
+    read_each, trial_keys, Describe, GroupKey, Layout, PairRow, Proportion, SummaryRow, TrialRow,
 };
-use crate::report::tables::{read_each, trial_keys, Describe, GroupKey, Layout, PairRow, SummaryRow, TrialRow};
+use crate::spec::report::Family;
 use crate::spec::Experiment;
 use anyhow::Result;
 use rayon::prelude::*;
@@ -18,11 +22,12 @@ use std::path::Path;
 pub const DEFAULT_BOOTSTRAP: usize = 2000;
 
 /// Kinds of bootstrap stream (`stats::Stream`). Every interval of a group (point and α)
-/// resamples the group's trials with one set of indices (`id` = the group): every column,
-/// scheme and paired difference sees the same resampled trials (paired, as the design is),
-/// and each group is resampled on its own (stratified). A cell whose est_err column is shorter
-/// (trials that lost no packet have none) resamples it with a set of its own (`id` = the cell).
-const GROUP_STREAM: u32 = 8;
+/// resamples the group's trials with one set of indices (`id` = what the group is: `GroupId`):
+/// every column, scheme and paired difference sees the same resampled trials (paired, as the
+/// design is), and each group is resampled on its own (stratified). A cell whose est_err
+/// column is shorter (trials that lost no packet have none) resamples it with a set of its own
+/// (`id` = what the cell is).
+pub const GROUP_STREAM: u32 = 8;
 const EST_ERR_STREAM: u32 = 9;
 
 /// One cell's per-trial values, in trial order.
@@ -33,7 +38,60 @@ pub struct Column {
     pub est_err: Vec<f64>,
     /// The step from which the swarm stayed formed; None when it never did.
     pub converge: Vec<Option<f64>>,
-    pub diverged: usize,
+    /// Whether the trial's cell diverged (and froze).
+    pub diverged: Vec<bool>,
+}
+
+impl Column {
+    /// The time to convergence restricted to `horizon` seconds, per trial: min(T, horizon),
+    /// T = converge_step · dt (a trial that never converged counts the horizon).
+    pub fn restricted_time(&self, dt: f64, horizon: f64) -> Vec<f64> {
+        let times: Vec<Option<f64>> = self.converge.iter().map(|s| s.map(|s| s * dt)).collect();
+        inference::restricted(&times, horizon)
+    }
+
+    pub fn diverged_count(&self) -> u64 {
+        self.diverged.iter().filter(|&&d| d).count() as u64
+    }
+}
+
+/// What the trials of a group ran at: the step, its horizon and L_div; `id`, what the group is.
+#[derive(Clone, Copy, Debug)]
+pub struct GroupInfo {
+    pub dt: f64,
+    /// (S + 1)·dt: where the time to convergence is censored.
+    pub horizon: f64,
+    pub diverge_limit: f64,
+    pub id: u32,
+}
+
+impl GroupInfo {
+    /// Group `g` of the experiment.
+    pub fn of(exp: &Experiment, layout: &Layout, g: usize) -> GroupInfo {
+        let point = &exp.points[layout.point_of(g)];
+        let alpha = layout.groups[g].alpha;
+        let id = stream_id(&(&point.swarm, &point.channel, alpha.to_bits()));
+        GroupInfo {
+            dt: point.swarm.dt,
+            horizon: (point.swarm.steps + 1) as f64 * point.swarm.dt,
+            diverge_limit: point.swarm.diverge_limit,
+            id,
+        }
+    }
+}
+
+/// A stream id from what a thing is (its JSON, hashed), not from where it stands in the run:
+/// the same cell of the same trials gets the same intervals in every experiment holding it.
+fn stream_id(what: &impl serde::Serialize) -> u32 {
+    use sha2::Digest;
+    let json = serde_json::to_vec(what).expect("parameters serialise");
+    let h = sha2::Sha256::digest(json);
+    u32::from_le_bytes([h[0], h[1], h[2], h[3]])
+}
+
+/// A scheme as it is defined: its name, and a user scheme's program.
+fn scheme_identity(s: Scheme) -> (String, Option<(usize, String)>) {
+    (s.name().to_string(), s.program().map(|p| (p.needs, p.source.clone())))
 }
 
 /// The statistics of an experiment's trials, and the columns they came from.
@@ -41,6 +99,7 @@ pub struct Stats {
     pub summary: Vec<SummaryRow>,
     pub pairs: Vec<PairRow>,
     pub columns: Vec<Column>,
+    pub groups: Vec<GroupInfo>,
     /// Bootstrap resamples of every interval (0: none was made).
     pub resamples: usize,
 }
@@ -69,7 +128,7 @@ pub fn columns(trials_csv: &Path, layout: &Layout, trials: Range<u64>) -> Result
         c.l_final.push(s.l_final);
         c.est_err.extend(s.est_err_mean);
         c.converge.push(s.converge_step.map(|s| s as f64));
-        c.diverged += usize::from(s.diverge_step.is_some());
+        c.diverged.push(s.diverge_step.is_some());
         k += 1;
         Ok(())
     })?;
@@ -98,56 +157,31 @@ fn describe(x: &[f64], [ci, iqm_ci]: [Interval; 2]) -> Describe {
 }
 
 /// The paired differences d = a − b.
-fn differences(a: &[f64], b: &[f64]) -> Vec<f64> {
+pub fn differences(a: &[f64], b: &[f64]) -> Vec<f64> {
     a.iter().zip(b).map(|(x, y)| x - y).collect()
 }
 
-/// The paired comparison of A's and B's per-trial values (lower is better), on d = a − b:
-/// the signed-rank test and its rank-biserial r, the Hodges–Lehmann estimate with its
-/// interval, the mean difference (descriptive), and the paired probability that A is better.
-pub fn compare(a: &[f64], b: &[f64]) -> PairStats {
-    paired(&differences(a, b))
+/// Per trial, 1 where d < 0 (A better), ½ where d = 0, 0 where d > 0: its mean is the paired
+/// probability of improvement, and its bootstrap the interval of that.
+pub fn better_indicator(d: &[f64]) -> Vec<f64> {
+    d.iter()
+        .map(|&v| {
+            if v < 0.0 {
+                1.0
+            } else if v == 0.0 {
+                0.5
+            } else {
+                0.0
+            }
+        })
+        .collect()
 }
 
-fn paired(d: &[f64]) -> PairStats {
-    let n = d.len() as u64;
-    let wins = d.iter().filter(|&&v| v < 0.0).count() as u64;
-    let ties = d.iter().filter(|&&v| v == 0.0).count() as u64;
-    let hl = hodges_lehmann(d);
-    PairStats {
-        n,
-        mean_diff: mean(d),
-        test: signed_rank(d),
-        hl: hl.map(|h| h.0),
-        hl_ci: hl.and_then(|h| h.1),
-        wins,
-        ties,
-    }
-}
-
-/// What `compare` finds.
-pub struct PairStats {
-    pub n: u64,
-    pub mean_diff: Option<f64>,
-    /// None when every difference is zero.
-    pub test: Option<SignedRank>,
-    pub hl: Option<f64>,
-    pub hl_ci: Option<(f64, f64)>,
-    pub wins: u64,
-    pub ties: u64,
-}
-
-impl PairStats {
-    pub fn p(&self) -> Option<f64> {
-        self.test.map(|t| t.p)
-    }
-
-    /// The paired probability of improvement: the fraction of trials in which A's value is
-    /// below B's, ties counted half. Paired, trial by trial, unlike rliable's P(X < Y) over
-    /// independent draws of the two columns.
-    pub fn p_better(&self) -> Option<f64> {
-        (self.n > 0).then(|| (self.wins as f64 + 0.5 * self.ties as f64) / self.n as f64)
-    }
+/// The paired probability of improvement: the fraction of trials in which A's value is below
+/// B's, ties counted half. Paired, trial by trial, unlike rliable's P(X < Y) over independent
+/// draws of the two columns.
+pub fn p_better(d: &[f64]) -> Option<f64> {
+    mean(&better_indicator(d))
 }
 
 /// The summary and paired comparisons of `trials.csv`, which holds the trials `trials` of the
@@ -163,19 +197,63 @@ pub fn stats(
     let key = rng::key_of(exp.seed);
     let all = columns(trials_csv, layout, trials)?;
     let schemes: &[Scheme] = &exp.schemes;
+    let info: Vec<GroupInfo> = (0..layout.groups.len()).map(|g| GroupInfo::of(exp, layout, g)).collect();
     // Groups in parallel (each is resampled on its own), collected in order.
     let groups: Vec<(Vec<SummaryRow>, Vec<PairRow>)> = layout
         .groups
         .par_iter()
         .zip(all.par_chunks(schemes.len()))
         .enumerate()
-        .map(|(gi, (group, cols))| group_stats(layout, schemes, gi, group, cols, resamples, key))
+        .map(|(gi, (group, cols))| group_stats(layout, schemes, gi, group, cols, resamples, key, &info[gi]))
         .collect();
     let (summary, pairs): (Vec<_>, Vec<_>) = groups.into_iter().unzip();
-    Ok(Stats { summary: summary.concat(), pairs: pairs.concat(), columns: all, resamples })
+    let mut pairs = pairs.concat();
+    judge_pairs(&mut pairs, &all, exp, layout);
+    Ok(Stats { summary: summary.concat(), pairs, columns: all, groups: info, resamples })
 }
 
-/// The summary rows and pairs of group `gi` (one point and α), whose cells' columns are `cols`.
+/// The pairs' Holm levels (per group, or over the experiment), each pair's Hodges–Lehmann
+/// interval at its level and its verdict with the l_mean margin.
+fn judge_pairs(pairs: &mut [PairRow], all: &[Column], exp: &Experiment, layout: &Layout) {
+    let n = exp.schemes.len();
+    let per_group = n * n.saturating_sub(1) / 2;
+    let p: Vec<f64> = pairs.iter().map(|r| r.p_wilcoxon.unwrap_or(f64::NAN)).collect();
+    let levels: Vec<f64> = match exp.report.family() {
+        Family::Alpha => p.chunks(per_group.max(1)).flat_map(|f| holm_levels(f, ALPHA)).collect(),
+        Family::Experiment => holm_levels(&p, ALPHA),
+    };
+    let adjusted: Vec<f64> = match exp.report.family() {
+        Family::Alpha => p.chunks(per_group.max(1)).flat_map(holm).collect(),
+        Family::Experiment => holm(&p),
+    };
+    let margin = exp.report.margin.l_mean();
+    let index: Vec<(usize, usize)> = (0..n).flat_map(|a| (a + 1..n).map(move |b| (a, b))).collect();
+    // Each pair's Walsh averages in parallel: the longest serial work of the statistics.
+    pairs.par_iter_mut().enumerate().for_each(|(k, r)| {
+        let (g, (a, b)) = (k / per_group.max(1), index[k % per_group.max(1)]);
+        let (ca, cb) = (&all[layout.cell(g, a)].l_mean, &all[layout.cell(g, b)].l_mean);
+        let d = differences(ca, cb);
+        let test = signed_rank(&d);
+        let level = levels[k];
+        let hl = hl_interval(&d, level);
+        let interval = hl.and_then(|h| h.1);
+        let significant = r.p_wilcoxon.is_some_and(|p| p < level);
+        let a_better = test.map(|t| t.w_plus < t.w_minus);
+        r.hl = hl.map(|h| h.0);
+        r.hl_ci_low = interval.map(|c| c.0);
+        r.hl_ci_high = interval.map(|c| c.1);
+        r.hl_confidence = Some(1.0 - level);
+        r.p_holm = r.p_wilcoxon.map(|_| adjusted[k]);
+        r.margin = margin;
+        r.verdict = Verdict::judge(significant, a_better, interval, Some(margin)).compared_words().into();
+        let centres = Centres { robust: interval, mean: r.ci_low.zip(r.ci_high) };
+        r.centres_disagree = centres.disagree(iqm(ca).zip(iqm(cb)), mean(ca).zip(mean(cb)));
+    });
+}
+
+/// The summary rows and pairs of group `gi` (one point and α), whose cells' columns are `cols`;
+/// the pairs' Hodges–Lehmann intervals and verdicts wait for their Holm levels (`judge_pairs`).
+#[allow(clippy::too_many_arguments)]
 fn group_stats(
     layout: &Layout,
     schemes: &[Scheme],
@@ -184,82 +262,102 @@ fn group_stats(
     cols: &[Column],
     resamples: usize,
     key: [u32; 2],
+    info: &GroupInfo,
 ) -> (Vec<SummaryRow>, Vec<PairRow>) {
     let (mut summary, mut pairs) = (Vec::new(), Vec::new());
     let iqms: Vec<f64> = cols.iter().map(|c| iqm(&c.l_mean).unwrap_or(f64::INFINITY)).collect();
     let pair_of: Vec<(usize, usize)> = (0..cols.len()).flat_map(|a| (a + 1..cols.len()).map(move |b| (a, b))).collect();
     let d: Vec<Vec<f64>> = pair_of.iter().map(|&(a, b)| differences(&cols[a].l_mean, &cols[b].l_mean)).collect();
+    let better: Vec<Vec<f64>> = d.iter().map(|d| better_indicator(d)).collect();
+    let restricted: Vec<Vec<f64>> = cols.iter().map(|c| c.restricted_time(info.dt, info.horizon)).collect();
     // Every interval of the group on the group's one index set, in this order: per cell
-    // l_mean, l_final (mean, IQM), then each pair's mean difference; est_err columns as
-    // long as the group join them, the others are resampled apart.
+    // l_mean, l_final (mean, IQM), the restricted time's mean, then each pair's mean difference
+    // and probability of improvement; est_err columns as long as the group join them, the others
+    // are resampled apart.
     let trials = cols.first().map_or(0, |c| c.l_mean.len());
     let full = |c: &Column| c.est_err.len() == trials;
     let mut group_jobs: Vec<Job> = Vec::new();
-    for c in cols {
+    for (c, r) in cols.iter().zip(&restricted) {
         group_jobs.extend(jobs(&c.l_mean).into_iter().chain(jobs(&c.l_final)));
+        group_jobs.push(Job { x: r, statistic: Statistic::Mean });
         if full(c) {
             group_jobs.extend(jobs(&c.est_err));
         }
     }
-    group_jobs.extend(d.iter().map(|x| Job { x, statistic: Statistic::Mean }));
-    let mut ci = intervals(&group_jobs, resamples, key, Stream { kind: GROUP_STREAM, id: gi as u32 }).into_iter();
-    let mut two = || [ci.next().flatten(), ci.next().flatten()];
+    for (d, w) in d.iter().zip(&better) {
+        group_jobs.push(Job { x: d, statistic: Statistic::Mean });
+        group_jobs.push(Job { x: w, statistic: Statistic::Mean });
+    }
+    let mut ci = intervals(&group_jobs, resamples, key, Stream { kind: GROUP_STREAM, id: info.id }).into_iter();
+    let mut next = || ci.next().flatten();
     for (k, c) in cols.iter().enumerate() {
-        let converged: Vec<f64> = c.converge.iter().flatten().copied().collect();
-        let trials = c.converge.len();
+        let trials = c.converge.len() as u64;
         let cell = layout.cell(gi, k);
-        let (l_mean, l_final) = (two(), two());
+        let (l_mean, l_final) = ([next(), next()], [next(), next()]);
+        let rmst_ci = next();
         let est_err = match full(c) {
-            true => two(),
+            true => [next(), next()],
             false => {
-                let own = Stream { kind: EST_ERR_STREAM, id: cell as u32 };
-                let v = intervals(&jobs(&c.est_err), resamples, key, own);
+                let id = stream_id(&(info.id, scheme_identity(schemes[k])));
+                let v = intervals(&jobs(&c.est_err), resamples, key, Stream { kind: EST_ERR_STREAM, id });
                 [v[0], v[1]]
             }
         };
+        let times: Vec<Option<f64>> = c.converge.iter().map(|s| s.map(|s| s * info.dt)).collect();
+        let converged = c.converge.iter().flatten().count() as u64;
         summary.push(SummaryRow {
             cell: layout.cells[cell].clone(),
-            trials: trials as u64,
+            trials,
             l_mean: describe(&c.l_mean, l_mean),
             l_final: describe(&c.l_final, l_final),
             est_err: describe(&c.est_err, est_err),
-            converge_step_median: median(&converged),
-            converged_fraction: (trials > 0).then(|| converged.len() as f64 / trials as f64),
-            diverged_fraction: (trials > 0).then(|| c.diverged as f64 / trials as f64),
+            converged: Proportion::of(converged, trials),
+            horizon: info.horizon,
+            rmst: mean(&restricted[k]),
+            rmst_ci_low: rmst_ci.map(|c| c.0),
+            rmst_ci_high: rmst_ci.map(|c| c.1),
+            km_median: km_median(&times, info.horizon),
+            diverge_limit: info.diverge_limit,
+            diverged_trials: c.diverged_count(),
+            diverged: Proportion::of(c.diverged_count(), trials),
             rank: 1 + iqms.iter().filter(|&&m| m < iqms[k]).count(),
         });
     }
-    // Each pair's tests in parallel: the Walsh averages of its differences are the group's
-    // longest serial work.
-    let tests: Vec<_> = d.par_iter().map(|d| paired(d)).collect();
-    for (&(a, b), s) in pair_of.iter().zip(tests) {
-        let ci = ci.next().flatten();
+    for (&(a, b), d) in pair_of.iter().zip(&d) {
+        let (mean_ci, better_ci) = (next(), next());
+        let test = signed_rank(d);
+        let (wins, ties) =
+            (d.iter().filter(|&&v| v < 0.0).count() as u64, d.iter().filter(|&&v| v == 0.0).count() as u64);
+        let (da, db) = (&cols[a].diverged, &cols[b].diverged);
+        let only = |x: &[bool], y: &[bool]| x.iter().zip(y).filter(|(p, q)| **p && !**q).count() as u64;
         pairs.push(PairRow {
             group: group.clone(),
             a: schemes[a],
             b: schemes[b],
-            trials: s.n,
-            mean_diff: s.mean_diff,
-            ci_low: ci.map(|c| c.0),
-            ci_high: ci.map(|c| c.1),
-            hl: s.hl,
-            hl_ci_low: s.hl_ci.map(|c| c.0),
-            hl_ci_high: s.hl_ci.map(|c| c.1),
-            p_wilcoxon: s.p(),
+            trials: d.len() as u64,
+            mean_diff: mean(d),
+            ci_low: mean_ci.map(|c| c.0),
+            ci_high: mean_ci.map(|c| c.1),
+            hl: None,
+            hl_ci_low: None,
+            hl_ci_high: None,
+            hl_confidence: None,
+            p_wilcoxon: test.map(|t| t.p),
             p_holm: None,
-            rank_biserial: s.test.map(|t| t.rank_biserial()),
-            p_better: s.p_better(),
-            wins: s.wins,
-            ties: s.ties,
-            losses: s.n - s.wins - s.ties,
+            rank_biserial: test.map(|t| t.rank_biserial()),
+            p_better: p_better(d),
+            p_better_ci_low: better_ci.map(|c| c.0),
+            p_better_ci_high: better_ci.map(|c| c.1),
+            wins,
+            ties,
+            losses: d.len() as u64 - wins - ties,
+            margin: 0.0,
+            verdict: String::new(),
+            centres_disagree: false,
+            diverged_a: cols[a].diverged_count(),
+            diverged_b: cols[b].diverged_count(),
+            p_mcnemar_diverged: mcnemar(only(da, db), only(db, da)),
         });
-    }
-    // Holm within the group, over the pairs that have a p-value (identical schemes have none).
-    let group_pairs = &mut pairs[..];
-    let defined: Vec<f64> = group_pairs.iter().filter_map(|p| p.p_wilcoxon).collect();
-    let mut adjusted = holm(&defined).into_iter();
-    for p in group_pairs.iter_mut().filter(|p| p.p_wilcoxon.is_some()) {
-        p.p_holm = adjusted.next();
     }
     (summary, pairs)
 }

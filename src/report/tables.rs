@@ -478,23 +478,64 @@ pub struct SummaryRow {
     pub l_final: Describe,
     /// The per-trial estimation error over the trials that lost a packet.
     pub est_err: Describe,
-    pub converge_step_median: Option<f64>,
-    pub converged_fraction: Option<f64>,
-    /// Trials whose cell diverged (MODEL.md §6); the statistics above include them, frozen.
-    pub diverged_fraction: Option<f64>,
+    /// Convergence as a time to event, watched until the horizon (S + 1)·dt (MODEL.md §5):
+    /// the fraction converged by S with its Wilson interval, the restricted mean time
+    /// E[min(T, horizon)] with its bootstrap interval, and the Kaplan–Meier median (None: not
+    /// reached, fewer than half converged).
+    pub converged: Proportion,
+    pub horizon: f64,
+    pub rmst: Option<f64>,
+    pub rmst_ci_low: Option<f64>,
+    pub rmst_ci_high: Option<f64>,
+    pub km_median: Option<f64>,
+    /// Trials whose cell diverged at L_div = `diverge_limit` d_u (MODEL.md §6), with their
+    /// fraction's Wilson interval; the statistics above hold them, frozen.
+    pub diverge_limit: f64,
+    pub diverged_trials: u64,
+    pub diverged: Proportion,
     pub rank: usize,
+}
+
+/// A fraction of the trials and its 95 % Wilson interval.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Proportion {
+    pub fraction: Option<f64>,
+    pub ci_low: Option<f64>,
+    pub ci_high: Option<f64>,
+}
+
+impl Proportion {
+    /// `k` of `n` trials.
+    pub fn of(k: u64, n: u64) -> Proportion {
+        let ci = crate::report::inference::wilson(k, n);
+        Proportion { fraction: (n > 0).then(|| k as f64 / n as f64), ci_low: ci.map(|c| c.0), ci_high: ci.map(|c| c.1) }
+    }
+
+    fn fields(&self) -> [String; 3] {
+        [self.fraction, self.ci_low, self.ci_high].map(fmt_opt)
+    }
+
+    fn from_row(r: &Row, c: [&'static str; 3]) -> Result<Proportion> {
+        Ok(Proportion { fraction: r.opt_num(c[0])?, ci_low: r.opt_num(c[1])?, ci_high: r.opt_num(c[2])? })
+    }
 }
 
 const L_MEAN: [&str; 8] = describe_columns!("l_mean");
 const L_FINAL: [&str; 8] = describe_columns!("l_final");
 const EST_ERR: [&str; 8] = describe_columns!("est_err");
+const CONVERGED: [&str; 3] = ["converged_fraction", "converged_ci_low", "converged_ci_high"];
+const DIVERGED: [&str; 3] = ["diverged_fraction", "diverged_ci_low", "diverged_ci_high"];
 /// summary.csv's columns: the cell, then each described quantity's eight, then the rest.
-const SUMMARY_COLUMNS: [&str; 31] = join(&[
+const SUMMARY_COLUMNS: [&str; 41] = join(&[
     &["alpha", "scheme", "trials"],
     &L_MEAN,
     &L_FINAL,
     &EST_ERR,
-    &["converge_step_median", "converged_fraction", "diverged_fraction", "rank"],
+    &CONVERGED,
+    &["converge_horizon", "converge_rmst", "converge_rmst_ci_low", "converge_rmst_ci_high", "converge_km_median"],
+    &["diverge_limit", "diverged_trials"],
+    &DIVERGED,
+    &["rank"],
 ]);
 
 /// The lists one after the other (N their total length: a wrong N fails the build).
@@ -527,9 +568,15 @@ impl Record for SummaryRow {
             l_mean: Describe::from_row(r, L_MEAN)?,
             l_final: Describe::from_row(r, L_FINAL)?,
             est_err: Describe::from_row(r, EST_ERR)?,
-            converge_step_median: r.opt_num("converge_step_median")?,
-            converged_fraction: r.opt_num("converged_fraction")?,
-            diverged_fraction: r.opt_num("diverged_fraction")?,
+            converged: Proportion::from_row(r, CONVERGED)?,
+            horizon: r.num("converge_horizon")?,
+            rmst: r.opt_num("converge_rmst")?,
+            rmst_ci_low: r.opt_num("converge_rmst_ci_low")?,
+            rmst_ci_high: r.opt_num("converge_rmst_ci_high")?,
+            km_median: r.opt_num("converge_km_median")?,
+            diverge_limit: r.num("diverge_limit")?,
+            diverged_trials: r.int("diverged_trials")?,
+            diverged: Proportion::from_row(r, DIVERGED)?,
             rank: r.int("rank")?,
         })
     }
@@ -539,12 +586,11 @@ impl Record for SummaryRow {
         f.extend(self.l_mean.fields());
         f.extend(self.l_final.fields());
         f.extend(self.est_err.fields());
-        f.extend([
-            fmt_opt(self.converge_step_median),
-            fmt_opt(self.converged_fraction),
-            fmt_opt(self.diverged_fraction),
-            self.rank.to_string(),
-        ]);
+        f.extend(self.converged.fields());
+        f.extend([fmt_num(self.horizon), fmt_opt(self.rmst), fmt_opt(self.rmst_ci_low), fmt_opt(self.rmst_ci_high)]);
+        f.extend([fmt_opt(self.km_median), fmt_num(self.diverge_limit), self.diverged_trials.to_string()]);
+        f.extend(self.diverged.fields());
+        f.push(self.rank.to_string());
         f
     }
 }
@@ -586,23 +632,53 @@ pub struct PairRow {
     pub a: Scheme,
     pub b: Scheme,
     pub trials: u64,
-    /// The mean of d (descriptive) and its bootstrap interval.
+    /// The mean of d (the second estimand) and its 95 % bootstrap interval.
     pub mean_diff: Option<f64>,
     pub ci_low: Option<f64>,
     pub ci_high: Option<f64>,
-    /// The Hodges–Lehmann estimate of d and its distribution-free interval: the effect.
+    /// The Hodges–Lehmann estimate of d and the interval that inverts the signed-rank test at
+    /// the Holm level of this comparison (`hl_confidence`): the effect the verdict reads.
     pub hl: Option<f64>,
     pub hl_ci_low: Option<f64>,
     pub hl_ci_high: Option<f64>,
+    pub hl_confidence: Option<f64>,
     pub p_wilcoxon: Option<f64>,
     pub p_holm: Option<f64>,
     /// (W⁺ − W⁻)/(W⁺ + W⁻) of the signed-rank test: its direction.
     pub rank_biserial: Option<f64>,
-    /// The paired probability of improvement (stats: `PairStats::p_better`).
+    /// The paired probability of improvement (stats: `PairStats::p_better`) and its 95 %
+    /// bootstrap interval.
     pub p_better: Option<f64>,
+    pub p_better_ci_low: Option<f64>,
+    pub p_better_ci_high: Option<f64>,
     pub wins: u64,
     pub ties: u64,
     pub losses: u64,
+    /// The margin of practical equivalence on l_mean (d_u) and the verdict on "A closer".
+    pub margin: f64,
+    pub verdict: String,
+    /// The mean and the robust centre point different ways (`claims::centres_disagree`).
+    pub centres_disagree: bool,
+    /// Trials in which A, and B, diverged (at the cells' L_div), and McNemar's p on them.
+    pub diverged_a: u64,
+    pub diverged_b: u64,
+    pub p_mcnemar_diverged: Option<f64>,
+}
+
+/// A flag as the tables write it.
+fn fmt_bool(b: bool) -> String {
+    if b { "true" } else { "false" }.into()
+}
+
+impl Row<'_> {
+    /// `true` or `false`.
+    pub fn flag(&self, column: &'static str) -> Result<bool> {
+        match self.field(column) {
+            "true" => Ok(true),
+            "false" => Ok(false),
+            v => Err(self.bad(column, v, "true or false")),
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -640,13 +716,22 @@ impl Record for PairRow {
         "hl",
         "hl_ci_low",
         "hl_ci_high",
+        "hl_confidence",
         "p_wilcoxon",
         "p_holm",
         "rank_biserial",
         "p_better",
+        "p_better_ci_low",
+        "p_better_ci_high",
         "wins",
         "ties",
         "losses",
+        "margin",
+        "verdict",
+        "centres_disagree",
+        "diverged_a",
+        "diverged_b",
+        "p_mcnemar_diverged",
     ];
     type Key = PairKey;
     fn key(&self) -> PairKey {
@@ -664,13 +749,22 @@ impl Record for PairRow {
             hl: r.opt_num("hl")?,
             hl_ci_low: r.opt_num("hl_ci_low")?,
             hl_ci_high: r.opt_num("hl_ci_high")?,
+            hl_confidence: r.opt_num("hl_confidence")?,
             p_wilcoxon: r.opt_num("p_wilcoxon")?,
             p_holm: r.opt_num("p_holm")?,
             rank_biserial: r.opt_num("rank_biserial")?,
             p_better: r.opt_num("p_better")?,
+            p_better_ci_low: r.opt_num("p_better_ci_low")?,
+            p_better_ci_high: r.opt_num("p_better_ci_high")?,
             wins: r.int("wins")?,
             ties: r.int("ties")?,
             losses: r.int("losses")?,
+            margin: r.num("margin")?,
+            verdict: r.field("verdict").to_string(),
+            centres_disagree: r.flag("centres_disagree")?,
+            diverged_a: r.int("diverged_a")?,
+            diverged_b: r.int("diverged_b")?,
+            p_mcnemar_diverged: r.opt_num("p_mcnemar_diverged")?,
         })
     }
     fn fields(&self) -> Vec<String> {
@@ -686,20 +780,29 @@ impl Record for PairRow {
             fmt_opt(self.hl),
             fmt_opt(self.hl_ci_low),
             fmt_opt(self.hl_ci_high),
+            fmt_opt(self.hl_confidence),
             fmt_opt(self.p_wilcoxon),
             fmt_opt(self.p_holm),
             fmt_opt(self.rank_biserial),
             fmt_opt(self.p_better),
+            fmt_opt(self.p_better_ci_low),
+            fmt_opt(self.p_better_ci_high),
             self.wins.to_string(),
             self.ties.to_string(),
             self.losses.to_string(),
+            fmt_num(self.margin),
+            self.verdict.clone(),
+            fmt_bool(self.centres_disagree),
+            self.diverged_a.to_string(),
+            self.diverged_b.to_string(),
+            fmt_opt(self.p_mcnemar_diverged),
         ]);
         f
     }
 }
 
-/// `claims.csv`: one row per claim of the paper, point and comparison (report::claims), with
-/// d = A − B on the claim's metric (negative: A better).
+/// `claims.csv`: one row per claim of the paper (or comparison of a user scheme), point and
+/// comparison (report::claims), with d = A − B on the row's metric.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ClaimRow {
     pub claim: String,
@@ -712,26 +815,67 @@ pub struct ClaimRow {
     pub metric: String,
     pub a: String,
     pub b: String,
-    /// The Hodges–Lehmann estimate of d and its distribution-free 95 % interval.
+    /// The row's estimate and the interval of its own test at `confidence`, the Holm level at
+    /// which the test was judged (report::inference).
     pub estimate: Option<f64>,
     pub ci_low: Option<f64>,
     pub ci_high: Option<f64>,
-    /// The paired probability that A is better.
+    pub confidence: Option<f64>,
+    /// The margin of practical equivalence in the metric's unit (None: no equivalence verdict).
+    pub margin: Option<f64>,
+    /// The mean of d (the second estimand) and its 95 % paired bootstrap interval.
+    pub mean_diff: Option<f64>,
+    pub mean_ci_low: Option<f64>,
+    pub mean_ci_high: Option<f64>,
+    /// The paired probability that A is better, and its 95 % bootstrap interval.
     pub p_better: Option<f64>,
+    pub p_better_ci_low: Option<f64>,
+    pub p_better_ci_high: Option<f64>,
     pub p: Option<f64>,
     pub holm_p: Option<f64>,
+    /// The Holm family: its words and its size.
+    pub family: String,
+    pub family_size: usize,
+    /// Trials in which A or B diverged (frozen, MODEL.md §6), and the verdict with them left
+    /// out (empty where none was).
+    pub frozen: u64,
+    pub verdict_without_frozen: String,
+    pub centres_disagree: bool,
     pub verdict: String,
 }
 
 impl Record for ClaimRow {
     const FILE: &'static str = "claims.csv";
     const COLUMNS: &'static [&'static str] = &[
-        "claim", "point", "alpha", "metric", "a", "b", "estimate", "ci_low", "ci_high", "p_better", "p", "holm_p",
+        "claim",
+        "point",
+        "alpha",
+        "metric",
+        "a",
+        "b",
+        "estimate",
+        "ci_low",
+        "ci_high",
+        "confidence",
+        "margin",
+        "mean_diff",
+        "mean_ci_low",
+        "mean_ci_high",
+        "p_better",
+        "p_better_ci_low",
+        "p_better_ci_high",
+        "p",
+        "holm_p",
+        "family",
+        "family_size",
+        "frozen",
+        "verdict_without_frozen",
+        "centres_disagree",
         "verdict",
     ];
     type Key = String;
     fn key(&self) -> String {
-        format!("{}: {} against {}", self.claim, self.a, self.b)
+        format!("{}: {} against {} on {}", self.claim, self.a, self.b, self.metric)
     }
     fn from_row(r: &Row) -> Result<Self> {
         let text = |c: &str| r.field(c).to_string();
@@ -746,28 +890,48 @@ impl Record for ClaimRow {
             estimate: r.opt_num("estimate")?,
             ci_low: r.opt_num("ci_low")?,
             ci_high: r.opt_num("ci_high")?,
+            confidence: r.opt_num("confidence")?,
+            margin: r.opt_num("margin")?,
+            mean_diff: r.opt_num("mean_diff")?,
+            mean_ci_low: r.opt_num("mean_ci_low")?,
+            mean_ci_high: r.opt_num("mean_ci_high")?,
             p_better: r.opt_num("p_better")?,
+            p_better_ci_low: r.opt_num("p_better_ci_low")?,
+            p_better_ci_high: r.opt_num("p_better_ci_high")?,
             p: r.opt_num("p")?,
             holm_p: r.opt_num("holm_p")?,
+            family: text("family"),
+            family_size: r.int("family_size")?,
+            frozen: r.int("frozen")?,
+            verdict_without_frozen: text("verdict_without_frozen"),
+            centres_disagree: r.flag("centres_disagree")?,
             verdict: text("verdict"),
         })
     }
     fn fields(&self) -> Vec<String> {
         let mut f = vec![self.claim.clone(), fmt_opt_int(self.point)];
         f.extend(self.sweep.iter().map(|(_, v)| v.to_string()));
-        f.extend([
-            fmt_opt(self.alpha),
-            self.metric.clone(),
-            self.a.clone(),
-            self.b.clone(),
-            fmt_opt(self.estimate),
-            fmt_opt(self.ci_low),
-            fmt_opt(self.ci_high),
-            fmt_opt(self.p_better),
-            fmt_opt(self.p),
-            fmt_opt(self.holm_p),
-            self.verdict.clone(),
-        ]);
+        f.extend([fmt_opt(self.alpha), self.metric.clone(), self.a.clone(), self.b.clone()]);
+        f.extend(
+            [
+                self.estimate,
+                self.ci_low,
+                self.ci_high,
+                self.confidence,
+                self.margin,
+                self.mean_diff,
+                self.mean_ci_low,
+                self.mean_ci_high,
+                self.p_better,
+                self.p_better_ci_low,
+                self.p_better_ci_high,
+                self.p,
+                self.holm_p,
+            ]
+            .map(fmt_opt),
+        );
+        f.extend([self.family.clone(), self.family_size.to_string(), self.frozen.to_string()]);
+        f.extend([self.verdict_without_frozen.clone(), fmt_bool(self.centres_disagree), self.verdict.clone()]);
         f
     }
 }

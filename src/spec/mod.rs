@@ -21,7 +21,7 @@ use check::{
     MAX_STEPS, MIN_ROBOTS,
 };
 use document::Set;
-use report::{Look, ReportSpec};
+use report::{Family, Look, Margins, ReportSpec};
 use serde::{Deserialize, Serialize, Serializer};
 use std::path::{Path, PathBuf};
 use sweep::{Axis, SweepPoint};
@@ -102,6 +102,15 @@ struct FileSpec {
 struct FileReport {
     figures: Option<String>,
     pairs: Option<Vec<Vec<String>>>,
+    margin: Option<FileMargin>,
+    family: Option<String>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct FileMargin {
+    l_mean: Option<f64>,
+    convergence: Option<f64>,
 }
 
 #[derive(Deserialize, Default)]
@@ -365,7 +374,30 @@ fn report_spec(f: &FileReport, schemes: &[Scheme]) -> Res<ReportSpec> {
             )))
         }
     };
-    Ok(ReportSpec { figures, pairs })
+    let margin = |name: &str, v: Option<f64>| -> Res<Option<f64>> {
+        match v {
+            Some(x) if !(x.is_finite() && x >= 0.0) => Err(InputError::new(format!(
+                "report.margin.{name} = {x} is not allowed: a finite number ≥ 0 (0: no equivalence verdicts)"
+            ))),
+            _ => Ok(v),
+        }
+    };
+    let m = f.margin.as_ref();
+    let margin = Margins {
+        l_mean: margin("l_mean", m.and_then(|m| m.l_mean))?,
+        convergence: margin("convergence", m.and_then(|m| m.convergence))?,
+    };
+    let family = match f.family.as_deref() {
+        None => None,
+        Some("alpha") => Some(Family::Alpha),
+        Some("experiment") => Some(Family::Experiment),
+        Some(other) => {
+            return Err(InputError::new(format!(
+                "report.family = \"{other}\" is not allowed: \"alpha\" (Holm within each point and α) or \"experiment\" (one family per kind over the whole experiment)"
+            )))
+        }
+    };
+    Ok(ReportSpec { figures, pairs, margin, family })
 }
 
 impl Experiment {

@@ -1,5 +1,6 @@
-//! `[report]`: how the statistics are shown, which the run's numbers do not depend on: the
-//! figures' look and the pairs the regime maps draw.
+//! `[report]`: how the statistics are shown and judged, which the run's trials do not depend on:
+//! the figures' look, the pairs the regime maps draw, the margins of practical equivalence and
+//! the family that Holm's adjustment is taken over.
 
 use crate::model::scheme::Scheme;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
@@ -29,11 +30,72 @@ pub struct ReportSpec {
         deserialize_with = "pair_parse"
     )]
     pub pairs: Vec<(Scheme, Scheme)>,
+    /// Differences smaller than these are of no practical consequence (`report::claims`).
+    #[serde(default, skip_serializing_if = "Margins::is_default")]
+    pub margin: Margins,
+    /// What a Holm family holds (`--set report.family=experiment`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub family: Option<Family>,
+}
+
+/// The margins of practical equivalence, per metric; None takes the default.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Margins {
+    /// On l_mean, in d_u.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub l_mean: Option<f64>,
+    /// On the restricted mean time to convergence, in seconds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub convergence: Option<f64>,
+}
+
+/// A tenth of the 0.05 d_u within which a swarm counts as formed (MODEL.md §5): a difference
+/// in l_mean below it cannot change whether, or when, a swarm is called formed.
+pub const DEFAULT_MARGIN_L_MEAN: f64 = 0.005;
+/// One second: ten steps of the paper's dt = 0.1 s, under 5 % of its 21 s horizon, and finer
+/// than the paper's figures resolve a time to form.
+pub const DEFAULT_MARGIN_CONVERGENCE: f64 = 1.0;
+
+impl Margins {
+    pub fn is_default(&self) -> bool {
+        *self == Margins::default()
+    }
+
+    pub fn l_mean(&self) -> f64 {
+        self.l_mean.unwrap_or(DEFAULT_MARGIN_L_MEAN)
+    }
+
+    pub fn convergence(&self) -> f64 {
+        self.convergence.unwrap_or(DEFAULT_MARGIN_CONVERGENCE)
+    }
+}
+
+/// Holm's family: the comparisons of one point and α (each α answers its own question), or
+/// every comparison of the experiment of the same kind (a sweep's pairs, or its claims).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Family {
+    #[default]
+    Alpha,
+    Experiment,
+}
+
+impl Family {
+    pub fn name(self) -> &'static str {
+        match self {
+            Family::Alpha => "alpha",
+            Family::Experiment => "experiment",
+        }
+    }
 }
 
 impl ReportSpec {
     pub fn is_default(&self) -> bool {
         *self == ReportSpec::default()
+    }
+
+    pub fn family(&self) -> Family {
+        self.family.unwrap_or_default()
     }
 }
 
