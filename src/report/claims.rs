@@ -20,11 +20,11 @@
 
 use crate::model::scheme::Scheme;
 use crate::report::cost::SchemeCost;
-use crate::report::inference::{hl_interval, holm_levels, mcnemar, paired_t, signed_rank, ALPHA};
-use crate::report::stats::{holm, intervals, iqm, mean, Job, Statistic, Stream};
+use crate::report::inference::{hl_interval, holm_family, mcnemar, paired_t, signed_rank, ALPHA};
+use crate::report::stats::{intervals, iqm, mean, Job, Statistic, Stream};
 use crate::report::summary::{better_indicator, differences, Column, GroupInfo, Stats, GROUP_STREAM};
 use crate::report::tables::{ClaimRow, GroupKey, Layout};
-use crate::spec::report::Family;
+use crate::spec::report::{Family, Margins};
 use crate::spec::sweep::SweepValue;
 use crate::spec::Experiment;
 use rayon::prelude::*;
@@ -40,6 +40,10 @@ pub enum Verdict {
 }
 
 impl Verdict {
+    /// The verdicts a comparison can get, in the order the page counts them.
+    pub const JUDGED: [Verdict; 5] =
+        [Verdict::Supported, Verdict::Contradicted, Verdict::Negligible, Verdict::Equivalent, Verdict::Undecided];
+
     /// The verdict on "A is better": `significant` at the comparison's Holm level, in the
     /// direction `a_better`, and whether `interval` lies within ±`margin`.
     pub fn judge(significant: bool, a_better: Option<bool>, interval: Option<(f64, f64)>, margin: Option<f64>) -> Self {
@@ -92,14 +96,16 @@ impl Centres {
     /// The two intervals leave zero out on opposite sides, or the lower of the two columns by
     /// IQM is not the lower by mean (`iqms`, `means`: A's and B's).
     pub fn disagree(&self, iqms: Option<(f64, f64)>, means: Option<(f64, f64)>) -> bool {
+        use std::cmp::Ordering::{Equal, Greater, Less};
+        // Where an interval lies: above 0, below 0, or across it.
         let side = |c: Option<(f64, f64)>| match c {
-            Some((lo, _)) if lo > 0.0 => 1,
-            Some((_, hi)) if hi < 0.0 => -1,
-            _ => 0,
+            Some((lo, _)) if lo > 0.0 => Greater,
+            Some((_, hi)) if hi < 0.0 => Less,
+            _ => Equal,
         };
-        let (r, m) = (side(self.robust), side(self.mean));
-        let sign = |p: Option<(f64, f64)>| p.map_or(0.0, |(a, b)| (a - b).signum() * f64::from(u8::from(a != b)));
-        r * m < 0 || sign(iqms) * sign(means) < 0.0
+        let lower = |p: Option<(f64, f64)>| p.and_then(|(a, b)| a.partial_cmp(&b)).unwrap_or(Equal);
+        let opposite = |x, y| matches!((x, y), (Less, Greater) | (Greater, Less));
+        opposite(side(self.robust), side(self.mean)) || opposite(lower(iqms), lower(means))
     }
 }
 
@@ -179,15 +185,89 @@ fn percent(x: Option<f64>) -> String {
     x.map_or("–".into(), |v| format!("{:.0} %", 100.0 * v))
 }
 
-/// How a comparison is tested.
+/// What a comparison compares, which fixes its test, its direction and its margin.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Method {
-    /// Pratt's signed rank with the Hodges–Lehmann interval.
-    SignedRank,
-    /// The paired t test with its interval (on the restricted time to convergence).
-    PairedT,
-    /// McNemar's test on yes/no outcomes (d = A − B in {−1, 0, 1}); no interval.
-    McNemar,
+enum Metric {
+    /// Per-trial l_mean: Pratt's signed rank with the Hodges–Lehmann interval.
+    LMean,
+    /// The difference in differences of l_mean between two α: the same procedure.
+    LMeanDid,
+    /// The restricted time to convergence (s): the paired t test with its interval.
+    ConvergeTime,
+    /// Converged by the horizon, yes (1) or no (0): McNemar's test, no interval. Higher is
+    /// better.
+    Converged,
+}
+
+impl Metric {
+    /// Its name in claims.csv.
+    fn name(self) -> &'static str {
+        match self {
+            Metric::LMean => "l_mean",
+            Metric::LMeanDid => "l_mean_did",
+            Metric::ConvergeTime => "converge_time",
+            Metric::Converged => "converged",
+        }
+    }
+
+    fn lower_better(self) -> bool {
+        self != Metric::Converged
+    }
+
+    /// The margin of practical equivalence in its unit (None: no equivalence verdict).
+    fn margin(self, m: &Margins) -> Option<f64> {
+        match self {
+            Metric::LMean | Metric::LMeanDid => Some(m.l_mean()),
+            Metric::ConvergeTime => Some(m.convergence()),
+            Metric::Converged => None,
+        }
+    }
+
+    /// The test of `d`: its p (None: nothing to test) and whether it found A better.
+    fn test(self, d: &[f64]) -> (Option<f64>, Option<bool>) {
+        match self {
+            Metric::LMean | Metric::LMeanDid => {
+                let t = signed_rank(d);
+                (t.map(|t| t.p), t.map(|t| t.w_plus < t.w_minus))
+            }
+            Metric::ConvergeTime => {
+                let t = paired_t(d, ALPHA);
+                (t.as_ref().and_then(|t| t.p), t.map(|t| t.mean < 0.0))
+            }
+            Metric::Converged => {
+                let (b, c) = discordant(d);
+                (mcnemar(b, c), Some(b > c))
+            }
+        }
+    }
+
+    /// The estimate of `d` and the interval that inverts the test at `level`.
+    fn estimate(self, d: &[f64], level: f64) -> (Option<f64>, Option<(f64, f64)>) {
+        match self {
+            Metric::LMean | Metric::LMeanDid => {
+                let hl = hl_interval(d, level);
+                (hl.map(|h| h.0), hl.and_then(|h| h.1))
+            }
+            Metric::ConvergeTime => {
+                let t = paired_t(d, level);
+                (t.as_ref().map(|t| t.mean), t.and_then(|t| t.interval))
+            }
+            Metric::Converged => (mean(d), None),
+        }
+    }
+
+    /// The verdict on `d` at `level` (its test's p `p`), against `margin`.
+    fn verdict(
+        self,
+        d: &[f64],
+        level: f64,
+        (p, a_better): (Option<f64>, Option<bool>),
+        margin: Option<f64>,
+    ) -> (Verdict, Option<f64>, Option<(f64, f64)>) {
+        let (estimate, interval) = self.estimate(d, level);
+        let significant = p.is_some_and(|p| p < level);
+        (Verdict::judge(significant, a_better, interval, margin), estimate, interval)
+    }
 }
 
 /// One paired comparison of a claim, before it is judged.
@@ -195,8 +275,7 @@ struct Comparison {
     /// Its claim (an index into the drafts) and family (into the families).
     claim: usize,
     family: usize,
-    method: Method,
-    metric: &'static str,
+    metric: Metric,
     a: String,
     b: String,
     point: usize,
@@ -204,8 +283,6 @@ struct Comparison {
     alpha: Option<f64>,
     /// A − B per trial, in the metric.
     d: Vec<f64>,
-    /// Whether lower values of the metric are better (l_mean, time) or higher (converged).
-    lower_better: bool,
     /// Per trial: A or B diverged and froze.
     frozen: Vec<bool>,
     margin: Option<f64>,
@@ -232,105 +309,90 @@ struct Judged {
     centres_disagree: bool,
 }
 
-/// The p of a comparison's test on `d`.
-fn p_of(method: Method, d: &[f64]) -> Option<f64> {
-    match method {
-        Method::SignedRank => signed_rank(d).map(|t| t.p),
-        Method::PairedT => paired_t(d, ALPHA).and_then(|t| t.p),
-        Method::McNemar => {
-            let (b, c) = discordant(d);
-            mcnemar(b, c)
-        }
-    }
-}
-
 /// Trials where only A said yes (d = 1), and where only B did (d = −1).
 fn discordant(d: &[f64]) -> (u64, u64) {
     (d.iter().filter(|&&x| x > 0.0).count() as u64, d.iter().filter(|&&x| x < 0.0).count() as u64)
 }
 
-/// What a procedure finds at a level: the estimate, the interval, whether the test rejects,
-/// and whether A is better.
-type Found = (Option<f64>, Option<(f64, f64)>, bool, Option<bool>);
-
-/// A comparison's procedure on `d` at `level`.
-fn procedure(c: &Comparison, d: &[f64], level: f64) -> Found {
-    let significant = p_of(c.method, d).is_some_and(|p| p < level);
-    let better = |x: f64| if c.lower_better { x < 0.0 } else { x > 0.0 };
-    match c.method {
-        Method::SignedRank => {
-            let hl = hl_interval(d, level);
-            let direction =
-                signed_rank(d).map(|t| if c.lower_better { t.w_plus < t.w_minus } else { t.w_plus > t.w_minus });
-            (hl.map(|h| h.0), hl.and_then(|h| h.1), significant, direction)
-        }
-        Method::PairedT => {
-            let t = paired_t(d, level);
-            (t.as_ref().map(|t| t.mean), t.as_ref().and_then(|t| t.interval), significant, t.map(|t| better(t.mean)))
-        }
-        Method::McNemar => {
-            let (b, c2) = discordant(d);
-            (mean(d), None, significant, Some(better(b as f64 - c2 as f64)))
+/// Per comparison the 95 % bootstrap intervals of its mean difference and of its probability
+/// of improvement (`better`, per trial): one draw of resample indices per stream, shared by
+/// every comparison on it.
+fn bootstraps(
+    comparisons: &[Comparison],
+    better: &[Vec<f64>],
+    resamples: usize,
+    key: [u32; 2],
+) -> Vec<[Option<(f64, f64)>; 2]> {
+    let mut out = vec![[None; 2]; comparisons.len()];
+    let mut streams: Vec<u32> = comparisons.iter().map(|c| c.stream).collect();
+    streams.sort_unstable();
+    streams.dedup();
+    for id in streams {
+        let on: Vec<usize> = (0..comparisons.len()).filter(|&k| comparisons[k].stream == id).collect();
+        let jobs: Vec<Job> = on
+            .iter()
+            .flat_map(|&k| [&comparisons[k].d, &better[k]].map(|x| Job { x, statistic: Statistic::Mean }))
+            .collect();
+        let ci = intervals(&jobs, resamples, key, Stream { kind: GROUP_STREAM, id });
+        for (&k, two) in on.iter().zip(ci.chunks(2)) {
+            out[k] = [two[0], two[1]];
         }
     }
+    out
 }
 
 /// Every comparison judged: Holm levels within each family (or over all of them), then each
 /// one's procedure at its level.
 fn judge(comparisons: &[Comparison], family: Family, resamples: usize, key: [u32; 2]) -> Vec<Judged> {
-    let p: Vec<Option<f64>> = comparisons.par_iter().map(|c| p_of(c.method, &c.d)).collect();
-    let families = comparisons.iter().map(|c| c.family).max().map_or(0, |m| m + 1);
-    let (mut levels, mut adjusted) = (vec![ALPHA; comparisons.len()], vec![None; comparisons.len()]);
-    let members: Vec<Vec<usize>> = match family {
-        Family::Alpha => {
-            (0..families).map(|f| (0..comparisons.len()).filter(|&k| comparisons[k].family == f).collect()).collect()
-        }
-        Family::Experiment => vec![(0..comparisons.len()).collect()],
+    let tests: Vec<(Option<f64>, Option<bool>)> = comparisons.par_iter().map(|c| c.metric.test(&c.d)).collect();
+    let families = match family {
+        Family::Alpha => comparisons.iter().map(|c| c.family).max().map_or(0, |m| m + 1),
+        Family::Experiment => 1,
     };
-    for m in &members {
-        // Comparisons without a p (no difference at all) take no part in the adjustment.
-        let tested: Vec<usize> = m.iter().copied().filter(|&k| p[k].is_some()).collect();
-        let ps: Vec<f64> = tested.iter().map(|&k| p[k].unwrap_or(1.0)).collect();
-        for ((&k, l), h) in tested.iter().zip(holm_levels(&ps, ALPHA)).zip(holm(&ps)) {
-            (levels[k], adjusted[k]) = (l, Some(h));
-        }
-        let stop = tested.iter().map(|&k| levels[k]).fold(f64::INFINITY, f64::min);
-        for &k in m.iter().filter(|&&k| p[k].is_none()) {
-            levels[k] = if stop.is_finite() { stop } else { ALPHA };
+    let of = |c: &Comparison| if family == Family::Alpha { c.family } else { 0 };
+    let mut judged = vec![(ALPHA, None); comparisons.len()];
+    for f in 0..families {
+        let members: Vec<usize> = (0..comparisons.len()).filter(|&k| of(&comparisons[k]) == f).collect();
+        let p: Vec<Option<f64>> = members.iter().map(|&k| tests[k].0).collect();
+        for (&k, j) in members.iter().zip(holm_family(&p)) {
+            judged[k] = j;
         }
     }
+    // "A better" trial by trial, in the metric's direction.
+    let better: Vec<Vec<f64>> = comparisons
+        .iter()
+        .map(|c| match c.metric.lower_better() {
+            true => better_indicator(&c.d),
+            false => better_indicator(&c.d.iter().map(|x| -x).collect::<Vec<_>>()),
+        })
+        .collect();
+    let cis = bootstraps(comparisons, &better, resamples, key);
     comparisons
         .par_iter()
         .enumerate()
         .map(|(k, c)| {
-            let level = levels[k];
-            let (estimate, interval, significant, a_better) = procedure(c, &c.d, level);
-            let verdict = Verdict::judge(significant, a_better, interval, c.margin);
+            let (level, holm_p) = judged[k];
+            let (verdict, estimate, interval) = c.metric.verdict(&c.d, level, tests[k], c.margin);
             let without_frozen = c.frozen.iter().any(|&f| f).then(|| {
                 let kept: Vec<f64> = c.d.iter().zip(&c.frozen).filter(|(_, &f)| !f).map(|(&x, _)| x).collect();
-                let (_, interval, significant, a_better) = procedure(c, &kept, level);
-                Verdict::judge(significant, a_better, interval, c.margin)
+                c.metric.verdict(&kept, level, c.metric.test(&kept), c.margin).0
             });
-            // "A better" trial by trial, in the metric's direction.
-            let toward_a: Vec<f64> = if c.lower_better { c.d.clone() } else { c.d.iter().map(|x| -x).collect() };
-            let w = better_indicator(&toward_a);
-            let jobs = [Job { x: &c.d, statistic: Statistic::Mean }, Job { x: &w, statistic: Statistic::Mean }];
-            let ci = intervals(&jobs, resamples, key, Stream { kind: GROUP_STREAM, id: c.stream });
-            let robust = if c.method == Method::SignedRank { interval } else { None };
+            let [mean_ci, p_better_ci] = cis[k];
+            let robust = if c.metric == Metric::LMean { interval } else { None };
             let centres_disagree = c
                 .centres
-                .is_some_and(|(iqms, means)| Centres { robust, mean: ci[0] }.disagree(Some(iqms), Some(means)));
+                .is_some_and(|(iqms, means)| Centres { robust, mean: mean_ci }.disagree(Some(iqms), Some(means)));
             Judged {
                 estimate,
                 interval,
                 level,
-                p: p[k],
-                holm_p: adjusted[k],
+                p: tests[k].0,
+                holm_p,
                 verdict,
                 without_frozen,
-                mean_ci: ci[0],
-                p_better: mean(&w),
-                p_better_ci: ci[1],
+                mean_ci,
+                p_better: mean(&better[k]),
+                p_better_ci,
                 centres_disagree,
             }
         })
@@ -402,12 +464,10 @@ impl<'a> Builder<'a> {
     }
 
     /// A comparison of A and B on `metric` (their values per trial `va`, `vb`).
-    #[allow(clippy::too_many_arguments)]
     fn compare(
         &mut self,
         (claim, family): (usize, usize),
-        method: Method,
-        metric: &'static str,
+        metric: Metric,
         (a, b): (String, String),
         g: usize,
         (sa, sb): (Side, Side),
@@ -416,16 +476,11 @@ impl<'a> Builder<'a> {
         let group = self.layout.groups[g].clone();
         let same_group = sa.info.id == sb.info.id;
         let frozen = sa.col.diverged.iter().zip(&sb.col.diverged).map(|(x, y)| *x || *y).collect();
-        let (margin, lower_better, centres) = match metric {
-            "l_mean" => (Some(self.exp.report.margin.l_mean()), true, iqm(va).zip(iqm(vb)).zip(mean(va).zip(mean(vb)))),
-            "l_mean_did" => (Some(self.exp.report.margin.l_mean()), true, None),
-            "converge_time" => (Some(self.exp.report.margin.convergence()), true, None),
-            _ => (None, false, None),
-        };
+        // Only l_mean has a robust centre (its IQM) beside the mean to disagree with.
+        let centres = (metric == Metric::LMean).then(|| iqm(va).zip(iqm(vb)).zip(mean(va).zip(mean(vb)))).flatten();
         self.comparisons.push(Comparison {
             claim,
             family,
-            method,
             metric,
             a,
             b,
@@ -433,9 +488,8 @@ impl<'a> Builder<'a> {
             alpha: same_group.then_some(group.alpha),
             group,
             d: differences(va, vb),
-            lower_better,
             frozen,
-            margin,
+            margin: metric.margin(&self.exp.report.margin),
             centres,
             stream: if same_group { sa.info.id } else { sa.info.id.rotate_left(16) ^ sb.info.id },
         });
@@ -504,8 +558,7 @@ pub fn claims(exp: &Experiment, layout: &Layout, stats: &Stats, cost: Option<&[S
             });
             b.compare(
                 (d, f),
-                Method::SignedRank,
-                "l_mean",
+                Metric::LMean,
                 (x.to_string(), y.to_string()),
                 g,
                 (sx, sy),
@@ -537,8 +590,7 @@ pub fn claims(exp: &Experiment, layout: &Layout, stats: &Stats, cost: Option<&[S
             });
             b.compare(
                 (d, ft),
-                Method::PairedT,
-                "converge_time",
+                Metric::ConvergeTime,
                 (x.to_string(), y.to_string()),
                 g,
                 (sx, sy),
@@ -546,8 +598,7 @@ pub fn claims(exp: &Experiment, layout: &Layout, stats: &Stats, cost: Option<&[S
             );
             b.compare(
                 (d, fc),
-                Method::McNemar,
-                "converged",
+                Metric::Converged,
                 (x.to_string(), y.to_string()),
                 g,
                 (sx, sy),
@@ -609,15 +660,7 @@ fn loss_claims(b: &mut Builder) {
         for s in built_in {
             if let (Some(sa), Some(sb)) = (b.side(g_lo, s), b.side(g_hi, s)) {
                 let names = (format!("{s} at alpha 0.2"), format!("{s} at alpha 0.5"));
-                b.compare(
-                    (d, f),
-                    Method::SignedRank,
-                    "l_mean",
-                    names,
-                    g_lo,
-                    (sa, sb),
-                    (&sa.col.l_mean, &sb.col.l_mean),
-                );
+                b.compare((d, f), Metric::LMean, names, g_lo, (sa, sb), (&sa.col.l_mean, &sb.col.l_mean));
             }
         }
         let f = b.family(format!("eef less affected, {point}α 0.2 against 0.5"));
@@ -645,15 +688,7 @@ fn loss_claims(b: &mut Builder) {
             let frozen_a = Column { diverged: either(e_lo, e_hi), ..Column::default() };
             let frozen_b = Column { diverged: either(o_lo, o_hi), ..Column::default() };
             let (sa, sb) = (Side { col: &frozen_a, info: e_lo.info }, Side { col: &frozen_b, info: e_hi.info });
-            b.compare(
-                (d, f),
-                Method::SignedRank,
-                "l_mean_did",
-                ("eef".into(), other.to_string()),
-                g_lo,
-                (sa, sb),
-                (&ra, &rb),
-            );
+            b.compare((d, f), Metric::LMeanDid, ("eef".into(), other.to_string()), g_lo, (sa, sb), (&ra, &rb));
         }
     }
 }
@@ -701,10 +736,10 @@ fn assemble(b: &Builder, judged: &[Judged], family: Family, words: fn(Verdict) -
 fn statistic_words(rows: &[(&Comparison, &Judged)], family: impl Fn(usize) -> (String, usize)) -> String {
     let Some((c, j)) = rows.first() else { return "no comparison".into() };
     let (words, size) = family(c.family);
-    let method = match c.method {
-        Method::SignedRank => "paired signed-rank (Pratt), Hodges–Lehmann interval",
-        Method::PairedT => "paired t on the restricted times, t interval",
-        Method::McNemar => "McNemar",
+    let method = match c.metric {
+        Metric::LMean | Metric::LMeanDid => "paired signed-rank (Pratt), Hodges–Lehmann interval",
+        Metric::ConvergeTime => "paired t on the restricted times, t interval",
+        Metric::Converged => "McNemar",
     };
     let p = j.holm_p.map_or("no test: every paired difference is zero".into(), |h| format!("Holm p = {}", p_words(h)));
     let margin = c.margin.map_or(String::new(), |m| format!(", margin ±{}", crate::model::real::fmt_num(m)));
@@ -732,13 +767,13 @@ fn claim_row(
         point: Some(c.point),
         sweep: c.group.sweep.clone(),
         alpha: c.alpha,
-        metric: c.metric.into(),
+        metric: c.metric.name().into(),
         a: c.a.clone(),
         b: c.b.clone(),
         estimate: j.estimate,
         ci_low: j.interval.map(|i| i.0),
         ci_high: j.interval.map(|i| i.1),
-        confidence: (c.method != Method::McNemar).then_some(1.0 - j.level),
+        confidence: (c.metric != Metric::Converged).then_some(1.0 - j.level),
         margin: c.margin,
         mean_diff: mean(&c.d),
         mean_ci_low: j.mean_ci.map(|i| i.0),
@@ -794,8 +829,7 @@ fn yours(exp: &Experiment, layout: &Layout, stats: &Stats) -> Vec<Claim> {
                 if let Some(ss) = b.side(g, s) {
                     b.compare(
                         (d, f),
-                        Method::SignedRank,
-                        "l_mean",
+                        Metric::LMean,
                         (u.to_string(), s.to_string()),
                         g,
                         (su, ss),
@@ -847,29 +881,12 @@ fn cost_claim(layout: &Layout, cost: Option<&[SchemeCost]>) -> Claim {
             claim: claim.into(),
             point: None,
             sweep: layout.sweep.iter().map(|k| (k.clone(), SweepValue::Text(String::new()))).collect(),
-            alpha: None,
             metric: "cost".into(),
             a: "eef".into(),
             b: "zoh".into(),
             estimate: ratio,
-            ci_low: None,
-            ci_high: None,
-            confidence: None,
-            margin: None,
-            mean_diff: None,
-            mean_ci_low: None,
-            mean_ci_high: None,
-            p_better: None,
-            p_better_ci_low: None,
-            p_better_ci_high: None,
-            p: None,
-            holm_p: None,
-            family: String::new(),
-            family_size: 0,
-            frozen: 0,
-            verdict_without_frozen: String::new(),
-            centres_disagree: false,
             verdict: Verdict::Descriptive.words().into(),
+            ..ClaimRow::default()
         }],
     }
 }

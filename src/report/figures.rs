@@ -513,6 +513,23 @@ fn wilson(k: usize, n: usize) -> (f64, f64) {
     crate::report::inference::wilson(k as u64, n as u64).unwrap_or((0.0, 1.0))
 }
 
+/// A scheme's fraction of its `n` trials with `count(x)` at each x, with Wilson bands.
+fn fraction_series(s: Scheme, xs: &[f64], n: usize, count: impl Fn(f64) -> usize) -> Series {
+    let counts: Vec<(f64, usize)> = xs.iter().map(|&x| (x, count(x))).collect();
+    Series {
+        label: s.to_string(),
+        style: style_of(s),
+        points: counts.iter().map(|&(x, k)| (x, k as f64 / n.max(1) as f64)).collect(),
+        band: counts
+            .iter()
+            .map(|&(x, k)| {
+                let (l, h) = wilson(k, n);
+                (x, l, h)
+            })
+            .collect(),
+    }
+}
+
 /// The cumulative fraction of trials converged by time t, against t up to the horizon, with
 /// Wilson bands: the time to convergence as the event it is, censored at the horizon.
 fn convergence(exp: &Experiment, layout: &Layout, stats: &Stats, set: &Set) -> Named {
@@ -522,28 +539,20 @@ fn convergence(exp: &Experiment, layout: &Layout, stats: &Stats, set: &Set) -> N
         .map(|&(gi, p, ref g)| {
             let (cols, info) = (&stats.columns[layout.cells_of(gi)], &stats.groups[gi]);
             let steps = layout.steps[layout.cell(gi, 0)];
-            // At most ~100 times, every step where there are fewer.
+            // At most ~100 times, every step where there are fewer, the last step always.
             let stride = steps.div_ceil(100).max(1);
-            let at: Vec<usize> = (0..=steps).step_by(stride).chain(std::iter::once(steps)).collect();
+            let mut at: Vec<usize> = (0..=steps).step_by(stride).collect();
+            if at.last() != Some(&steps) {
+                at.push(steps);
+            }
+            let times: Vec<f64> = at.iter().map(|&k| k as f64 * info.dt).collect();
             let series = exp
                 .schemes
                 .iter()
                 .zip(cols)
                 .map(|(&s, c)| {
-                    let n = c.converge.len();
-                    let by = |k: usize| c.converge.iter().flatten().filter(|&&t| t <= k as f64).count();
-                    Series {
-                        label: s.to_string(),
-                        style: style_of(s),
-                        points: at.iter().map(|&k| (k as f64 * info.dt, by(k) as f64 / n.max(1) as f64)).collect(),
-                        band: at
-                            .iter()
-                            .map(|&k| {
-                                let (l, h) = wilson(by(k), n);
-                                (k as f64 * info.dt, l, h)
-                            })
-                            .collect(),
-                    }
+                    let converged: Vec<f64> = c.times(info.dt).into_iter().flatten().collect();
+                    fraction_series(s, &times, c.converge.len(), |t| converged.iter().filter(|&&x| x <= t).count())
                 })
                 .collect();
             Panel {
@@ -589,20 +598,7 @@ fn profile(exp: &Experiment, layout: &Layout, stats: &Stats, set: &Set) -> Named
                 .iter()
                 .zip(cols)
                 .map(|(&s, c)| {
-                    let n = c.l_mean.len();
-                    let at = |t: f64| c.l_mean.iter().filter(|&&v| v <= t).count();
-                    Series {
-                        label: s.to_string(),
-                        style: style_of(s),
-                        points: taus.iter().map(|&t| (t, at(t) as f64 / n.max(1) as f64)).collect(),
-                        band: taus
-                            .iter()
-                            .map(|&t| {
-                                let (l, h) = wilson(at(t), n);
-                                (t, l, h)
-                            })
-                            .collect(),
-                    }
+                    fraction_series(s, &taus, c.l_mean.len(), |t| c.l_mean.iter().filter(|&&v| v <= t).count())
                 })
                 .collect();
             Panel {

@@ -16,7 +16,7 @@
 //!   else χ² with continuity correction.
 //! - Wilson's interval of a proportion (statsmodels' `proportion_confint(method="wilson")`).
 
-use crate::report::stats::{mean, sd};
+use crate::report::stats::{holm, mean, sd, usable};
 use crate::report::walsh::walsh_order_statistic;
 use statrs::distribution::{ContinuousCDF, Normal, StudentsT};
 
@@ -50,6 +50,23 @@ pub fn holm_levels(p: &[f64], alpha: f64) -> Vec<f64> {
     out
 }
 
+/// One Holm family of comparisons, some without a p (every difference zero: nothing to test),
+/// which take no part in the adjustment and are judged at the unadjusted `ALPHA`. Per
+/// comparison its level and its adjusted p (None without a p).
+pub fn holm_family(p: &[Option<f64>]) -> Vec<(f64, Option<f64>)> {
+    let tested: Vec<f64> = p.iter().flatten().copied().collect();
+    let mut judged = holm_levels(&tested, ALPHA).into_iter().zip(holm(&tested));
+    p.iter()
+        .map(|v| match v {
+            Some(_) => {
+                let (level, adjusted) = judged.next().expect("one level per p");
+                (level, Some(adjusted))
+            }
+            None => (ALPHA, None),
+        })
+        .collect()
+}
+
 /// The Wilcoxon signed-rank test of paired differences d with Pratt's zeros: every |d| is
 /// ranked (zeros included), W⁺ and W⁻ sum the ranks of the positive and the negative ones.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -67,21 +84,23 @@ impl SignedRank {
     }
 }
 
-fn usable(x: &[f64]) -> Option<&[f64]> {
-    (!x.is_empty() && !x.iter().any(|v| v.is_nan())).then_some(x)
-}
-
-/// Σ (t³ − t) over the runs of equal values of sorted `v`.
-fn tie_sum(v: &[f64]) -> f64 {
-    let mut sum = 0.0;
-    let mut i = 0;
+/// The runs of equal values of sorted `v` (by `key`), from `start`, each as its range.
+fn runs<T>(v: &[T], start: usize, key: impl Fn(&T) -> f64) -> Vec<std::ops::Range<usize>> {
+    let mut out = Vec::new();
+    let mut i = start;
     while i < v.len() {
-        let j = (i + 1..v.len()).find(|&j| v[j] != v[i]).unwrap_or(v.len());
-        let t = (j - i) as f64;
-        sum += t * t * t - t;
+        // The run of values equal to v[i] (≥ 1 long, so the scan always advances).
+        let j = (i + 1..v.len()).find(|&j| key(&v[j]) != key(&v[i])).unwrap_or(v.len());
+        out.push(i..j);
         i = j;
     }
-    sum
+    out
+}
+
+/// t³ − t of a run of t tied values: its share of the tie correction.
+fn tie_term(run: &std::ops::Range<usize>) -> f64 {
+    let t = run.len() as f64;
+    t * t * t - t
 }
 
 /// Pratt's signed-rank test of `d`; None when every difference is zero or one is NaN.
@@ -95,17 +114,12 @@ pub fn signed_rank(d: &[f64]) -> Option<SignedRank> {
         return None;
     }
     let (mut w_plus, mut w_minus, mut ties) = (0.0, 0.0, 0.0);
-    let mut i = zeros;
-    while i < n {
-        // The run of values equal to a[i] (≥ 1 long, so the scan always advances).
-        let j = (i + 1..n).find(|&j| a[j].0 != a[i].0).unwrap_or(n);
-        let rank = (i + j + 1) as f64 / 2.0; // average of ranks i+1 ..= j
-        let positive = a[i..j].iter().filter(|x| x.1).count() as f64;
+    for run in runs(&a, zeros, |x| x.0) {
+        let rank = (run.start + run.end + 1) as f64 / 2.0; // average of ranks start+1 ..= end
+        let positive = a[run.clone()].iter().filter(|x| x.1).count() as f64;
         w_plus += rank * positive;
-        w_minus += rank * ((j - i) as f64 - positive);
-        let t = (j - i) as f64;
-        ties += t * t * t - t;
-        i = j;
+        w_minus += rank * (run.len() as f64 - positive);
+        ties += tie_term(&run);
     }
     let (nf, z0) = (n as f64, zeros as f64);
     let centre = (nf * (nf + 1.0) - z0 * (z0 + 1.0)) / 4.0;
@@ -137,7 +151,8 @@ pub fn hl_interval(d: &[f64], level: f64) -> Option<(f64, Option<(f64, f64)>)> {
         (walsh_order_statistic(&v, total / 2) + walsh_order_statistic(&v, total / 2 + 1)) / 2.0
     };
     let nf = n as f64;
-    let sigma = ((nf * (nf + 1.0) * (2.0 * nf + 1.0) - tie_sum(&v) / 2.0) / 24.0).sqrt();
+    let ties: f64 = runs(&v, 0, |&x| x).iter().map(tie_term).sum();
+    let sigma = ((nf * (nf + 1.0) * (2.0 * nf + 1.0) - ties / 2.0) / 24.0).sqrt();
     let c = (nf * (nf + 1.0) / 4.0 - z_two_sided(level) * sigma).ceil();
     let ci = (c >= 1.0).then(|| {
         let c = c as u64;
@@ -207,15 +222,17 @@ pub fn wilson(k: u64, n: u64) -> Option<(f64, f64)> {
     Some(((centre - half).max(0.0), (centre + half).min(1.0)))
 }
 
-/// Times to an event that every trial was watched for until `horizon` (a trial without one is
-/// censored there): the restricted mean E[min(T, horizon)], and the Kaplan–Meier median, the
-/// first time by which at least half the trials had the event (lifelines'
-/// `median_survival_time_`; None, "not reached", when fewer than half had it by the horizon).
-/// With every censoring at the horizon the Kaplan–Meier curve is the empirical one.
+/// Times to an event that every trial was watched for until `horizon` (None: it did not
+/// come; censored there), restricted to the horizon: min(T, horizon) per trial, whose mean is
+/// the restricted mean E[min(T, horizon)].
 pub fn restricted(times: &[Option<f64>], horizon: f64) -> Vec<f64> {
     times.iter().map(|t| t.map_or(horizon, |t| t.min(horizon))).collect()
 }
 
+/// The Kaplan–Meier median of such times: the first time by which at least half the trials had
+/// the event (lifelines' `median_survival_time_`; None, "not reached", when fewer than half had
+/// it by the horizon). With every censoring at the horizon the Kaplan–Meier curve is the
+/// empirical one.
 pub fn km_median(times: &[Option<f64>], horizon: f64) -> Option<f64> {
     let mut t: Vec<f64> = times.iter().flatten().copied().filter(|&t| t <= horizon).collect();
     t.sort_by(f64::total_cmp);
@@ -227,6 +244,15 @@ pub fn km_median(times: &[Option<f64>], horizon: f64) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_family_leaves_the_untested_out_of_the_adjustment() {
+        let got = holm_family(&[Some(0.01), None, Some(0.04)]);
+        assert_eq!(got[1], (ALPHA, None));
+        // Two tested, not three: 0.01 at 0.025, then 0.04 at 0.05.
+        assert_eq!((got[0].0, got[2].0), (ALPHA / 2.0, ALPHA));
+        assert_eq!((got[0].1, got[2].1), (Some(0.02), Some(0.04)));
+    }
 
     #[test]
     fn holm_levels_reject_exactly_what_holm_rejects() {

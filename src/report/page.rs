@@ -187,9 +187,7 @@ fn pairs_table(exp: &Experiment, stats: &Stats) -> Markup {
 /// How many of `claims` of the paper came out each way (the descriptive ones not counted).
 fn tally<'a>(claims: impl Iterator<Item = &'a Claim>) -> String {
     let verdicts: Vec<Verdict> = claims.filter(|c| c.question.of_the_paper()).map(|c| c.verdict).collect();
-    let each =
-        [Verdict::Supported, Verdict::Contradicted, Verdict::Negligible, Verdict::Equivalent, Verdict::Undecided];
-    let words: Vec<String> = each
+    let words: Vec<String> = Verdict::JUDGED
         .iter()
         .map(|&v| (v, verdicts.iter().filter(|&&x| x == v).count()))
         .filter(|&(v, n)| n > 0 || matches!(v, Verdict::Supported | Verdict::Contradicted))
@@ -198,11 +196,10 @@ fn tally<'a>(claims: impl Iterator<Item = &'a Claim>) -> String {
     words.join(", ")
 }
 
-/// How a user scheme's comparisons came out: "closer than 2, farther than 1, …".
+/// How a user scheme's comparisons came out: "closer: 2, farther: 1, …".
 fn outcomes(c: &Claim) -> String {
-    let each =
-        [Verdict::Supported, Verdict::Contradicted, Verdict::Negligible, Verdict::Equivalent, Verdict::Undecided];
-    each.iter()
+    Verdict::JUDGED
+        .iter()
         .map(|v| (v.compared_words(), c.rows.iter().filter(|r| r.verdict == v.compared_words()).count()))
         .filter(|(_, n)| *n > 0)
         .map(|(w, n)| format!("{w}: {n}"))

@@ -14,7 +14,7 @@ fn finite(x: f64) -> Option<f64> {
 }
 
 /// The input, when it is not empty and holds no NaN.
-fn usable(x: &[f64]) -> Option<&[f64]> {
+pub(crate) fn usable(x: &[f64]) -> Option<&[f64]> {
     (!x.is_empty() && !x.iter().any(|v| v.is_nan())).then_some(x)
 }
 

@@ -7,8 +7,8 @@
 use crate::model::rng;
 use crate::model::scheme::Scheme;
 use crate::report::claims::{Centres, Verdict};
-use crate::report::inference::{self, holm_levels, km_median, mcnemar, ALPHA};
-use crate::report::stats::{hl_interval, holm, intervals, iqm, mean, median, sd, signed_rank, Job, Statistic, Stream};
+use crate::report::inference::{self, holm_family, km_median, mcnemar};
+use crate::report::stats::{hl_interval, intervals, iqm, mean, median, sd, signed_rank, Job, Statistic, Stream};
 use crate::report::tables::{
     read_each, trial_keys, Describe, GroupKey, Layout, PairRow, Proportion, SummaryRow, TrialRow,
 };
@@ -22,7 +22,7 @@ use std::path::Path;
 pub const DEFAULT_BOOTSTRAP: usize = 2000;
 
 /// Kinds of bootstrap stream (`stats::Stream`). Every interval of a group (point and α)
-/// resamples the group's trials with one set of indices (`id` = what the group is: `GroupId`):
+/// resamples the group's trials with one set of indices (`id` = what the group is: `GroupInfo::id`):
 /// every column, scheme and paired difference sees the same resampled trials (paired, as the
 /// design is), and each group is resampled on its own (stratified). A cell whose est_err
 /// column is shorter (trials that lost no packet have none) resamples it with a set of its own
@@ -46,8 +46,12 @@ impl Column {
     /// The time to convergence restricted to `horizon` seconds, per trial: min(T, horizon),
     /// T = converge_step · dt (a trial that never converged counts the horizon).
     pub fn restricted_time(&self, dt: f64, horizon: f64) -> Vec<f64> {
-        let times: Vec<Option<f64>> = self.converge.iter().map(|s| s.map(|s| s * dt)).collect();
-        inference::restricted(&times, horizon)
+        inference::restricted(&self.times(dt), horizon)
+    }
+
+    /// The time to convergence per trial, T = converge_step · dt (None: never converged).
+    pub fn times(&self, dt: f64) -> Vec<Option<f64>> {
+        self.converge.iter().map(|s| s.map(|s| s * dt)).collect()
     }
 
     pub fn diverged_count(&self) -> u64 {
@@ -212,43 +216,46 @@ pub fn stats(
     Ok(Stats { summary: summary.concat(), pairs, columns: all, groups: info, resamples })
 }
 
+/// The pairs (A, B), A before B, of `n` schemes: the order of a group's rows in pairs.csv.
+fn pair_order(n: usize) -> Vec<(usize, usize)> {
+    (0..n).flat_map(|a| (a + 1..n).map(move |b| (a, b))).collect()
+}
+
 /// The pairs' Holm levels (per group, or over the experiment), each pair's Hodges–Lehmann
 /// interval at its level and its verdict with the l_mean margin.
 fn judge_pairs(pairs: &mut [PairRow], all: &[Column], exp: &Experiment, layout: &Layout) {
-    let n = exp.schemes.len();
-    let per_group = n * n.saturating_sub(1) / 2;
-    let p: Vec<f64> = pairs.iter().map(|r| r.p_wilcoxon.unwrap_or(f64::NAN)).collect();
-    let levels: Vec<f64> = match exp.report.family() {
-        Family::Alpha => p.chunks(per_group.max(1)).flat_map(|f| holm_levels(f, ALPHA)).collect(),
-        Family::Experiment => holm_levels(&p, ALPHA),
-    };
-    let adjusted: Vec<f64> = match exp.report.family() {
-        Family::Alpha => p.chunks(per_group.max(1)).flat_map(holm).collect(),
-        Family::Experiment => holm(&p),
+    let order = pair_order(exp.schemes.len());
+    if order.is_empty() {
+        return;
+    }
+    let p: Vec<Option<f64>> = pairs.iter().map(|r| r.p_wilcoxon).collect();
+    let judged: Vec<(f64, Option<f64>)> = match exp.report.family() {
+        Family::Alpha => p.chunks(order.len()).flat_map(holm_family).collect(),
+        Family::Experiment => holm_family(&p),
     };
     let margin = exp.report.margin.l_mean();
-    let index: Vec<(usize, usize)> = (0..n).flat_map(|a| (a + 1..n).map(move |b| (a, b))).collect();
     // Each pair's Walsh averages in parallel: the longest serial work of the statistics.
-    pairs.par_iter_mut().enumerate().for_each(|(k, r)| {
-        let (g, (a, b)) = (k / per_group.max(1), index[k % per_group.max(1)]);
-        let (ca, cb) = (&all[layout.cell(g, a)].l_mean, &all[layout.cell(g, b)].l_mean);
-        let d = differences(ca, cb);
-        let test = signed_rank(&d);
-        let level = levels[k];
-        let hl = hl_interval(&d, level);
-        let interval = hl.and_then(|h| h.1);
-        let significant = r.p_wilcoxon.is_some_and(|p| p < level);
-        let a_better = test.map(|t| t.w_plus < t.w_minus);
-        r.hl = hl.map(|h| h.0);
-        r.hl_ci_low = interval.map(|c| c.0);
-        r.hl_ci_high = interval.map(|c| c.1);
-        r.hl_confidence = Some(1.0 - level);
-        r.p_holm = r.p_wilcoxon.map(|_| adjusted[k]);
-        r.margin = margin;
-        r.verdict = Verdict::judge(significant, a_better, interval, Some(margin)).compared_words().into();
-        let centres = Centres { robust: interval, mean: r.ci_low.zip(r.ci_high) };
-        r.centres_disagree = centres.disagree(iqm(ca).zip(iqm(cb)), mean(ca).zip(mean(cb)));
-    });
+    pairs.par_chunks_mut(order.len()).zip(judged.par_chunks(order.len())).enumerate().for_each(
+        |(g, (rows, judged))| {
+            for ((r, &(a, b)), &(level, adjusted)) in rows.iter_mut().zip(&order).zip(judged) {
+                let (ca, cb) = (&all[layout.cell(g, a)].l_mean, &all[layout.cell(g, b)].l_mean);
+                let hl = hl_interval(&differences(ca, cb), level);
+                let interval = hl.and_then(|h| h.1);
+                let significant = r.p_wilcoxon.is_some_and(|p| p < level);
+                // The test's direction: W⁺ < W⁻, A closer.
+                let a_better = r.rank_biserial.map(|rb| rb < 0.0);
+                r.hl = hl.map(|h| h.0);
+                r.hl_ci_low = interval.map(|c| c.0);
+                r.hl_ci_high = interval.map(|c| c.1);
+                r.hl_confidence = Some(1.0 - level);
+                r.p_holm = adjusted;
+                r.margin = margin;
+                r.verdict = Verdict::judge(significant, a_better, interval, Some(margin)).compared_words().into();
+                let centres = Centres { robust: interval, mean: r.ci_low.zip(r.ci_high) };
+                r.centres_disagree = centres.disagree(iqm(ca).zip(iqm(cb)), mean(ca).zip(mean(cb)));
+            }
+        },
+    );
 }
 
 /// The summary rows and pairs of group `gi` (one point and α), whose cells' columns are `cols`;
@@ -266,7 +273,7 @@ fn group_stats(
 ) -> (Vec<SummaryRow>, Vec<PairRow>) {
     let (mut summary, mut pairs) = (Vec::new(), Vec::new());
     let iqms: Vec<f64> = cols.iter().map(|c| iqm(&c.l_mean).unwrap_or(f64::INFINITY)).collect();
-    let pair_of: Vec<(usize, usize)> = (0..cols.len()).flat_map(|a| (a + 1..cols.len()).map(move |b| (a, b))).collect();
+    let pair_of = pair_order(cols.len());
     let d: Vec<Vec<f64>> = pair_of.iter().map(|&(a, b)| differences(&cols[a].l_mean, &cols[b].l_mean)).collect();
     let better: Vec<Vec<f64>> = d.iter().map(|d| better_indicator(d)).collect();
     let restricted: Vec<Vec<f64>> = cols.iter().map(|c| c.restricted_time(info.dt, info.horizon)).collect();
@@ -303,7 +310,6 @@ fn group_stats(
                 [v[0], v[1]]
             }
         };
-        let times: Vec<Option<f64>> = c.converge.iter().map(|s| s.map(|s| s * info.dt)).collect();
         let converged = c.converge.iter().flatten().count() as u64;
         summary.push(SummaryRow {
             cell: layout.cells[cell].clone(),
@@ -316,7 +322,7 @@ fn group_stats(
             rmst: mean(&restricted[k]),
             rmst_ci_low: rmst_ci.map(|c| c.0),
             rmst_ci_high: rmst_ci.map(|c| c.1),
-            km_median: km_median(&times, info.horizon),
+            km_median: km_median(&c.times(info.dt), info.horizon),
             diverge_limit: info.diverge_limit,
             diverged_trials: c.diverged_count(),
             diverged: Proportion::of(c.diverged_count(), trials),

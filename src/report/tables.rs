@@ -88,6 +88,15 @@ impl Row<'_> {
         }
     }
 
+    /// `true` or `false`.
+    pub fn flag(&self, column: &'static str) -> Result<bool> {
+        match self.field(column) {
+            "true" => Ok(true),
+            "false" => Ok(false),
+            v => Err(self.bad(column, v, "true or false")),
+        }
+    }
+
     pub fn scheme(&self, column: &'static str) -> Result<Scheme> {
         let v = self.field(column);
         v.parse().map_err(|_| self.bad(column, v, &format!("a scheme ({})", Scheme::names())))
@@ -670,17 +679,6 @@ fn fmt_bool(b: bool) -> String {
     if b { "true" } else { "false" }.into()
 }
 
-impl Row<'_> {
-    /// `true` or `false`.
-    pub fn flag(&self, column: &'static str) -> Result<bool> {
-        match self.field(column) {
-            "true" => Ok(true),
-            "false" => Ok(false),
-            v => Err(self.bad(column, v, "true or false")),
-        }
-    }
-}
-
 #[derive(Clone, Debug, PartialEq)]
 pub struct PairKey {
     pub group: GroupKey,
@@ -803,7 +801,7 @@ impl Record for PairRow {
 
 /// `claims.csv`: one row per claim of the paper (or comparison of a user scheme), point and
 /// comparison (report::claims), with d = A − B on the row's metric.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct ClaimRow {
     pub claim: String,
     /// The point of the sweep (0 without one; None for a claim no run measures).

@@ -80,15 +80,6 @@ pub enum Family {
     Experiment,
 }
 
-impl Family {
-    pub fn name(self) -> &'static str {
-        match self {
-            Family::Alpha => "alpha",
-            Family::Experiment => "experiment",
-        }
-    }
-}
-
 impl ReportSpec {
     pub fn is_default(&self) -> bool {
         *self == ReportSpec::default()
