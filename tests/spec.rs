@@ -114,3 +114,26 @@ fn bad_sweeps_and_sets_are_refused() {
         assert!(stderr(&o).contains(words), "{set}: {}", stderr(&o));
     }
 }
+
+#[test]
+fn bad_margins_and_families_are_refused_before_anything_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    for (report, words) in [
+        ("margin.l_mean = -1", "report.margin.l_mean = -1 is not allowed: a finite number ≥ 0"),
+        ("margin.convergence = nan", "report.margin.convergence = NaN is not allowed: a finite number ≥ 0"),
+        ("margin.convergence = inf", "report.margin.convergence = inf is not allowed: a finite number ≥ 0"),
+        ("margin.width = 2", "unknown key `width`, expected `l_mean` or `convergence`"),
+        ("family = \"both\"", "report.family = \"both\" is not allowed: \"alpha\""),
+    ] {
+        fs::write(dir.path().join("e.toml"), format!("trials = 2\n[report]\n{report}\n")).unwrap();
+        let o = swarmplc(dir.path(), &["run", "e.toml", "--quiet"]);
+        assert_eq!(o.status.code(), Some(2), "{report}: {}", stderr(&o));
+        assert!(first_error_line(&o).contains(words), "{report}: {}", first_error_line(&o));
+        assert_eq!(stderr(&o).lines().filter(|l| l.starts_with("error")).count(), 1, "{report}: {}", stderr(&o));
+        assert!(!dir.path().join("results").exists());
+    }
+    let o = swarmplc(dir.path(), &["run", "--quiet", "--set", "report.margin.l_mean=-2"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("report.margin.l_mean = -2 is not allowed"), "{}", stderr(&o));
+    assert!(!dir.path().join("results").exists());
+}
