@@ -256,9 +256,10 @@ fn show(a: ShowArgs) -> Result<()> {
 pub struct PredictArgs {
     #[arg(long, help = format!("A scheme ({}, or one FILE defines), or \"all\"", Scheme::names()))]
     scheme: String,
-    /// Float type of the prediction.
-    #[arg(long, value_enum, default_value = "f64")]
-    precision: Precision,
+    /// Float type of the prediction [default: the experiment file's precision, else f32, as
+    /// a run's]; stderr says which.
+    #[arg(long, value_enum)]
+    precision: Option<Precision>,
     /// An experiment file first, where the scheme is one of its own (its swarm's dt and
     /// spacing are the program's); then the samples, oldest first (at least the scheme needs).
     #[arg(required = true, allow_negative_numbers = true, value_name = "[FILE] X")]
@@ -285,6 +286,8 @@ fn predict(a: PredictArgs) -> Result<()> {
         return Err(InputError::new("predict: give the samples after the experiment file").into());
     }
     let swarm = exp.as_ref().map_or_else(|| SwarmParams::defaults(10), |e| e.swarm.clone());
+    // The precision a run of the same experiment computes in, unless told otherwise.
+    let precision = a.precision.unwrap_or_else(|| exp.as_ref().map_or(Precision::F32, |e| e.precision));
     let schemes: Vec<Scheme> = match (&exp, a.scheme.as_str()) {
         (None, "all") => Scheme::ALL.to_vec(),
         (Some(e), "all") => Scheme::ALL.iter().chain(&e.definitions).copied().collect(),
@@ -302,7 +305,7 @@ fn predict(a: PredictArgs) -> Result<()> {
         ))
         .into());
     }
-    if let Some(x) = samples.iter().find(|x| a.precision == Precision::F32 && x.abs() > f32::MAX as f64) {
+    if let Some(x) = samples.iter().find(|x| precision == Precision::F32 && x.abs() > f32::MAX as f64) {
         return Err(InputError::new(format!(
             "predict: sample {x:e} is outside f32's range (|x| ≤ {:e}): give --precision f64, or a smaller sample",
             f32::MAX
@@ -314,8 +317,13 @@ fn predict(a: PredictArgs) -> Result<()> {
         let xs: Vec<R> = samples.iter().map(|&x| R::c(x)).collect();
         fmt_num(predict_after(scheme, &xs, &k))
     }
+    eprintln!(
+        "predict: in {}{}",
+        precision.name(),
+        if a.precision.is_some() { "" } else { " (a run's precision; --precision f32|f64 to choose)" }
+    );
     for s in schemes {
-        let x = match a.precision {
+        let x = match precision {
             Precision::F32 => predict_in::<f32>(s, &swarm, &samples),
             Precision::F64 => predict_in::<f64>(s, &swarm, &samples),
         };
@@ -353,6 +361,10 @@ pub struct TraceArgs {
     /// .png (FILE without its extension).
     #[arg(long, value_delimiter = ',')]
     snapshot: Vec<usize>,
+    /// Also write FILE.html: a self-contained page that plays the trial (the lossless twin and
+    /// the lossy swarm at every step, links of lost packets dashed, l_α(t)), with a slider.
+    #[arg(long, value_name = "FILE.html")]
+    animate: Option<PathBuf>,
 }
 
 /// Refuses a file `trace` may not write: a folder, anything but a regular file (a link, a
@@ -404,7 +416,10 @@ fn trace(a: TraceArgs) -> Result<()> {
         return Err(InputError::new(msg).into());
     }
     let drawings = if a.snapshot.is_empty() { Vec::new() } else { snapshot_paths(&a.out).to_vec() };
-    for path in std::iter::once(&a.out).filter(|_| !to_stdout).chain(&drawings) {
+    if a.animate.as_ref().is_some_and(|p| *p == a.out || drawings.contains(p)) {
+        return Err(InputError::new("--animate: give a file of its own, not --out's or a snapshot's").into());
+    }
+    for path in std::iter::once(&a.out).filter(|_| !to_stdout).chain(&drawings).chain(&a.animate) {
         check_file_target(path, a.force)?;
     }
     let steps = exp.points[a.point].swarm.steps;
@@ -412,20 +427,24 @@ fn trace(a: TraceArgs) -> Result<()> {
         return Err(InputError::new(format!("--snapshot {s} is outside the run: allowed 0 ≤ step ≤ {steps}")).into());
     }
     let p = a.precision.unwrap_or(exp.precision);
-    let mut svg = None;
+    let mut drawn = crate::trace::Drawings::default();
     let scheme = exp.scheme_named("--scheme", &a.scheme)?;
     let request = crate::trace::TraceRequest { exp: &exp, point: a.point, trial: a.trial, alpha: a.alpha, scheme };
+    let animate = a.animate.is_some();
     if to_stdout {
         let mut w = std::io::BufWriter::new(std::io::stdout().lock());
-        crate::trace::write_trace(&mut w, &request, p, &[])?;
+        drawn = crate::trace::write_trace(&mut w, &request, p, &[], animate)?;
         std::io::Write::flush(&mut w)?;
-        return Ok(());
+    } else {
+        write_atomic(&a.out, |w| {
+            drawn = crate::trace::write_trace(w, &request, p, &a.snapshot, animate)?;
+            Ok(())
+        })?;
     }
-    write_atomic(&a.out, |w| {
-        svg = crate::trace::write_trace(w, &request, p, &a.snapshot)?;
-        Ok(())
-    })?;
-    if let (Some(svg), [svg_path, png_path]) = (svg, drawings.as_slice()) {
+    if let (Some(page), Some(path)) = (drawn.animation, &a.animate) {
+        write_atomic(path, |w| Ok(w.write_all(page.as_bytes())?))?;
+    }
+    if let (Some(svg), [svg_path, png_path]) = (drawn.snapshots, drawings.as_slice()) {
         let png = crate::report::render::png(&svg, Look::Screen)?;
         write_atomic(svg_path, |w| Ok(w.write_all(svg.as_bytes())?))?;
         write_atomic(png_path, |w| Ok(w.write_all(&png)?))?;

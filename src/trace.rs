@@ -8,6 +8,7 @@ use crate::model::real::{Precision, Real};
 use crate::model::scheme::Scheme;
 use crate::model::start::initial_positions;
 use crate::model::step::V2;
+use crate::report::animate::Frame;
 use crate::report::plot::{snapshots_svg, Snapshot};
 use crate::report::tables::{write_table, TraceRow};
 use crate::spec::Experiment;
@@ -19,6 +20,8 @@ struct Recorder<'a, R> {
     /// The spacing d_u: positions are written in its units, as every length swarmplc reports.
     du: R,
     rows: Vec<TraceRow<R>>,
+    /// Per row: whether the packets from its two neighbors were lost at its step.
+    lost: Vec<[bool; 2]>,
     /// The step the cell froze from and the step whose values it holds (MODEL.md §6).
     freeze: Option<(usize, usize)>,
 }
@@ -38,6 +41,16 @@ impl<R: Real> Observer<R> for Recorder<'_, R> {
                 neighbors: neighbors.and_then(|nb| nb[i]),
                 frozen: frozen.is_some(),
             });
+            self.lost.push([false; 2]);
+        }
+    }
+
+    fn lost(&mut self, s: usize, lost: &dyn Fn(usize, usize) -> bool) {
+        let start = self.rows.len() - self.rows.iter().rev().take_while(|r| r.step == s).count();
+        for (r, l) in self.rows[start..].iter().zip(&mut self.lost[start..]) {
+            if let Some((a, b)) = r.neighbors {
+                *l = [lost(r.robot, a), lost(r.robot, b)];
+            }
         }
     }
 
@@ -55,8 +68,12 @@ pub struct TraceRequest<'a> {
     pub scheme: Scheme,
 }
 
-/// Every robot of the requested trial and cell at every step.
-pub fn trace<R: Real>(req: &TraceRequest) -> Result<Vec<TraceRow<R>>> {
+/// A trace's rows, and per row whether the packets from its two neighbors were lost.
+type Traced<R> = (Vec<TraceRow<R>>, Vec<[bool; 2]>);
+
+/// Every robot of the requested trial and cell at every step, and per row whether the packets
+/// from its two neighbors were lost at that step.
+pub fn trace<R: Real>(req: &TraceRequest) -> Result<Traced<R>> {
     let plan = req.exp.plan().at_point(req.point);
     let plan = Plan { cells: vec![Cell::new(req.alpha, req.scheme)], ..plan };
     let (point, cell) = (&plan.points[0], &plan.cells[0]);
@@ -64,32 +81,83 @@ pub fn trace<R: Real>(req: &TraceRequest) -> Result<Vec<TraceRow<R>>> {
     let t = req.trial as u32;
     let pos0 = initial_positions(plan.key, t, point.swarm.robots, &k).map_err(|e| InputError::new(e.to_string()))?;
     let ideal = ideal_twin(point, &k, &pos0);
-    let mut rec = Recorder { ideal: &ideal, du: R::c(point.swarm.spacing), rows: Vec::new(), freeze: None };
+    let mut rec =
+        Recorder { ideal: &ideal, du: R::c(point.swarm.spacing), rows: Vec::new(), lost: Vec::new(), freeze: None };
     lossy_run(&plan, &k, cell, t, &pos0, &ideal, &mut rec);
-    Ok(rec.rows)
+    Ok((rec.rows, rec.lost))
 }
 
-/// The trace as CSV in the precision asked for, and the SVG snapshots of `snapshot_steps`
-/// (None when no steps are asked for).
+/// What `trace` draws beside its CSV: the snapshots' SVG and the animation's page, each where
+/// asked for.
+#[derive(Default)]
+pub struct Drawings {
+    pub snapshots: Option<String>,
+    pub animation: Option<String>,
+}
+
+/// The trace as CSV in the precision asked for, the SVG snapshots of `snapshot_steps` (none
+/// asked for: None) and, where `animate`, the page that plays the trial.
 pub fn write_trace(
     out: &mut dyn Write,
     req: &TraceRequest,
     p: Precision,
     snapshot_steps: &[usize],
-) -> Result<Option<String>> {
-    fn rows<R: Real>(out: &mut dyn Write, req: &TraceRequest, steps: &[usize]) -> Result<Option<String>> {
-        let trace = trace::<R>(req)?;
+    animate: bool,
+) -> Result<Drawings> {
+    fn rows<R: Real>(out: &mut dyn Write, req: &TraceRequest, steps: &[usize], animate: bool) -> Result<Drawings> {
+        let (trace, lost) = trace::<R>(req)?;
         write_table(out, &[], &trace)?;
-        let title = format!(
-            "{} trial {}, alpha {}, {}: ideal (rings), lossy (dots), neighbors (lines)",
-            req.exp.name, req.trial, req.alpha, req.scheme
-        );
-        Ok((!steps.is_empty()).then(|| snapshots_svg(&title, &snapshots(&trace, steps))))
+        let what = format!("{} trial {}, alpha {}, {}", req.exp.name, req.trial, req.alpha, req.scheme);
+        let snapshots = (!steps.is_empty()).then(|| {
+            let title = format!("{what}: ideal (rings), lossy (dots), neighbors (lines)");
+            snapshots_svg(&title, &snapshots(&trace, steps))
+        });
+        let animation = animate.then(|| {
+            let dt = req.exp.points[req.point].swarm.dt;
+            crate::report::animate::page(
+                &format!("{what}: the lossless twin and the lossy swarm"),
+                &frames(&trace, &lost),
+                dt,
+            )
+        });
+        Ok(Drawings { snapshots, animation })
     }
     match p {
-        Precision::F32 => rows::<f32>(out, req, snapshot_steps),
-        Precision::F64 => rows::<f64>(out, req, snapshot_steps),
+        Precision::F32 => rows::<f32>(out, req, snapshot_steps, animate),
+        Precision::F64 => rows::<f64>(out, req, snapshot_steps, animate),
     }
+}
+
+/// l_α of one step's rows: the mean distance of each lossy robot from its twin.
+fn l_alpha_of<R: Real>(at: &[&TraceRow<R>]) -> f64 {
+    at.iter().map(|r| (r.ideal[0] - r.lossy[0]).f64().hypot((r.ideal[1] - r.lossy[1]).f64())).sum::<f64>()
+        / at.len() as f64
+}
+
+/// Every step of the trace as the animation's frames.
+fn frames<R: Real>(rows: &[TraceRow<R>], lost: &[[bool; 2]]) -> Vec<Frame> {
+    let xy = |v: V2<R>| (v[0].f64(), v[1].f64());
+    let mut out: Vec<Frame> = Vec::new();
+    let mut k = 0;
+    while k < rows.len() {
+        let step = rows[k].step;
+        let n = rows[k..].iter().take_while(|r| r.step == step).count();
+        let at: Vec<&TraceRow<R>> = rows[k..k + n].iter().collect();
+        out.push(Frame {
+            step,
+            l_alpha: l_alpha_of(&at),
+            ideal: at.iter().map(|r| xy(r.ideal)).collect(),
+            lossy: at.iter().map(|r| xy(r.lossy)).collect(),
+            links: at
+                .iter()
+                .zip(&lost[k..k + n])
+                .filter_map(|(r, l)| r.neighbors.map(|(a, b)| [(r.robot, a, l[0]), (r.robot, b, l[1])]))
+                .flatten()
+                .collect(),
+        });
+        k += n;
+    }
+    out
 }
 
 /// The formation at `steps` of the trace (steps beyond the run are skipped).
@@ -101,11 +169,7 @@ pub fn snapshots<R: Real>(rows: &[TraceRow<R>], steps: &[usize]) -> Vec<Snapshot
             let at: Vec<&TraceRow<R>> = rows.iter().filter(|r| r.step == s).collect();
             (!at.is_empty()).then(|| Snapshot {
                 step: s,
-                l_alpha: at
-                    .iter()
-                    .map(|r| (r.ideal[0] - r.lossy[0]).f64().hypot((r.ideal[1] - r.lossy[1]).f64()))
-                    .sum::<f64>()
-                    / at.len() as f64,
+                l_alpha: l_alpha_of(&at),
                 ideal: at.iter().map(|r| xy(r.ideal)).collect(),
                 lossy: at.iter().map(|r| xy(r.lossy)).collect(),
                 edges: at

@@ -33,11 +33,13 @@ fn small_files() -> Vec<String> {
     let mut v: Vec<String> = [
         "accumulators.json",
         "claims.csv",
+        "claims.tex",
         "curves.csv",
         "manifest.json",
         "pairs.csv",
         "report.html",
         "summary.csv",
+        "summary.tex",
         "trials.csv",
     ]
     .map(String::from)
@@ -214,10 +216,21 @@ fn an_output_path_that_is_a_file_is_refused() {
 #[test]
 fn predict_prints_the_errata_values() {
     let dir = tempfile::tempdir().unwrap();
+    // In f32, as a run computes, by default; stderr says so.
+    let o = swarmplc(dir.path(), &["predict", "--scheme", "linear", "0.1", "0.4"]);
+    assert!(o.status.success());
+    assert_eq!(stdout(&o), format!("linear\t{}\n", 2.0f32 * 0.4 - 0.1), "f32's 0.7");
+    assert!(stderr(&o).contains("predict: in f32 (a run's precision"), "{}", stderr(&o));
+    let o = swarmplc(dir.path(), &["predict", "--scheme", "linear", "--precision", "f64", "0.1", "0.4"]);
+    assert_eq!(stdout(&o), format!("linear\t{}\n", 2.0f64 * 0.4 - 0.1));
+    assert_eq!(stderr(&o), "predict: in f64\n");
     let o = swarmplc(dir.path(), &["predict", "--scheme", "ee", "0.8", "1.28"]);
     assert!(o.status.success());
     assert_eq!(stdout(&o), "ee\t1.568\n");
-    let o = swarmplc(dir.path(), &["predict", "--scheme", "eef", "-0.5", "-0.65", "-0.665", "-0.5855"]);
+    let o = swarmplc(
+        dir.path(),
+        &["predict", "--scheme", "eef", "--precision", "f64", "-0.5", "-0.65", "-0.665", "-0.5855"],
+    );
     let v: f64 = stdout(&o).trim().split('\t').nth(1).unwrap().parse().unwrap();
     assert!((v + 0.43985).abs() < 1e-12, "{v}");
     let o = swarmplc(dir.path(), &["predict", "--scheme", "all", "1", "2"]);

@@ -222,5 +222,5 @@ fn every_shipped_experiment_parses_and_is_in_the_readme() {
             n += 1;
         }
     }
-    assert_eq!(n, 10);
+    assert_eq!(n, 11);
 }

@@ -37,6 +37,7 @@ window.addEventListener('load', () => {
     overflow: document.documentElement.scrollWidth > window.innerWidth,
     wide: wide,
     text: document.body.innerText,
+    answer: document.getElementById('answer')?.getBoundingClientRect().bottom ?? null,
   });
   document.body.appendChild(out);
 });
@@ -73,6 +74,8 @@ struct Layout {
     overflow: bool,
     wide: Vec<String>,
     text: String,
+    /// Where the answer block ends, px from the top (None: no answer).
+    answer_bottom: Option<f64>,
 }
 
 fn lay_out(browser: &Path, html: &str, width: u32) -> Layout {
@@ -96,6 +99,7 @@ fn lay_out(browser: &Path, html: &str, width: u32) -> Layout {
         overflow: v["overflow"].as_bool().unwrap(),
         wide: v["wide"].as_array().unwrap().iter().map(|x| x.as_str().unwrap().to_string()).collect(),
         text: v["text"].as_str().unwrap().to_string(),
+        answer_bottom: v["answer"].as_f64(),
     }
 }
 
@@ -167,4 +171,90 @@ fn the_report_reads_at_1400_and_800_px() {
     for width in [1400, 800] {
         assert_eq!(faults(&browser, &dict, &html, width), Vec::<String>::new(), "at {width} px");
     }
+    // The answer (four points and α here) is on the first screen of a 1400 × 900 window.
+    let bottom = lay_out(&browser, &html, 1400).answer_bottom.expect("no answer block");
+    assert!(bottom <= FIRST_SCREEN, "the answer ends {bottom} px down, below the fold at {FIRST_SCREEN}");
+}
+
+/// The first screen's height at 1400 px wide: a laptop's 1400 × 900.
+const FIRST_SCREEN: f64 = 900.0;
+
+/// Runs in the animation after load: the shown step's robots as drawn, as JSON.
+const DOTS: &str = r#"<script>
+window.addEventListener('load', () => {
+  const at = c => [+c.getAttribute('cx'), -c.getAttribute('cy')];
+  const out = document.createElement('pre');
+  out.id = 'page-check';
+  out.textContent = JSON.stringify({
+    lossy: [...document.querySelectorAll('circle.lossy')].map(at),
+    ideal: [...document.querySelectorAll('circle.ideal')].map(at),
+    dashed: document.querySelectorAll('line.lost').length,
+    label: document.getElementById('label').textContent,
+  });
+  document.body.appendChild(out);
+});
+</script>"#;
+
+#[test]
+fn the_animation_draws_each_step_where_trace_put_it() {
+    let Some((browser, _)) = tools("the_animation_draws_each_step_where_trace_put_it") else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let args = ["trace", "--trial", "4", "--alpha", "0.5", "--scheme", "eef", "--out", "t.csv", "--animate", "t.html"];
+    let o = swarmplc(d, &args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let page = fs::read_to_string(d.join("t.html")).unwrap();
+    // Offline: no address but SVG's namespace name (an identifier, never fetched), no file it loads.
+    let addresses = page.replace("http://www.w3.org/2000/svg", "");
+    assert!(!addresses.contains("http") && !page.contains("src="), "not self-contained");
+    let csv = fs::read_to_string(d.join("t.csv")).unwrap();
+    let rows: Vec<Vec<f64>> =
+        csv.lines().skip(1).map(|l| l.split(',').take(6).map(|v| v.parse().unwrap()).collect()).collect();
+    fs::write(d.join("probe.html"), page.replace("</body>", &format!("{DOTS}</body>"))).unwrap();
+    let mut shots = Vec::new();
+    for step in [0usize, 150] {
+        let url = format!("file://{}#step={step}", d.join("probe.html").display());
+        let run = |extra: &[String]| {
+            Command::new(&browser)
+                .args(["--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars", "--window-size=1200,800"])
+                .arg(format!("--user-data-dir={}", d.join(format!("profile{step}")).display()))
+                .args(extra)
+                .arg(&url)
+                .output()
+                .unwrap()
+        };
+        let dom = String::from_utf8_lossy(&run(&["--dump-dom".into()]).stdout).into_owned();
+        let start = dom.find("<pre id=\"page-check\">").unwrap_or_else(|| panic!("no probe output at step {step}"));
+        let body = &dom[start + "<pre id=\"page-check\">".len()..];
+        let v: serde_json::Value = serde_json::from_str(&body[..body.find("</pre>").unwrap()]).unwrap();
+        let drawn = |k: &str| -> Vec<(f64, f64)> {
+            v[k].as_array().unwrap().iter().map(|p| (p[0].as_f64().unwrap(), p[1].as_f64().unwrap())).collect()
+        };
+        // trace's CSV at this step: robot r's ideal (x, y) and lossy (x, y).
+        let at: Vec<&Vec<f64>> = rows.iter().filter(|r| r[0] as usize == step).collect();
+        assert_eq!(at.len(), 10);
+        for (r, (lossy, ideal)) in at.iter().zip(drawn("lossy").into_iter().zip(drawn("ideal"))) {
+            let near = |a: f64, b: f64| (a - b).abs() <= 1e-5 * b.abs().max(1.0);
+            assert!(
+                near(lossy.0, r[4]) && near(lossy.1, r[5]),
+                "step {step}, robot {}: drawn {lossy:?}, CSV {r:?}",
+                r[1]
+            );
+            assert!(
+                near(ideal.0, r[2]) && near(ideal.1, r[3]),
+                "step {step}, robot {}: drawn {ideal:?}, CSV {r:?}",
+                r[1]
+            );
+        }
+        let label = v["label"].as_str().unwrap();
+        assert!(label.starts_with(&format!("step {step} (t = ")), "{label}");
+        let l: f64 = at.iter().map(|r| (r[2] - r[4]).hypot(r[3] - r[5])).sum::<f64>() / 10.0;
+        let shown: f64 = label.split("l_α = ").nth(1).and_then(|s| s.split(' ').next()).unwrap().parse().unwrap();
+        assert!((shown - l).abs() <= 1e-3 * l.max(1e-6), "{label}: l_α from the CSV is {l}");
+        let shot = d.join(format!("step{step}.png"));
+        let o = run(&[format!("--screenshot={}", shot.display())]);
+        assert!(shot.is_file(), "no screenshot: {}", stderr(&o));
+        shots.push(fs::read(&shot).unwrap());
+    }
+    assert_ne!(shots[0], shots[1], "the swarm drawn at step 0 and step 150 looks the same");
 }

@@ -78,7 +78,39 @@ fn set_overrides_any_key_and_show_prints_what_reads_back() {
     let dir = tempfile::tempdir().unwrap();
     let o = swarmplc(dir.path(), &["show", "--set", "trials=7"]);
     assert!(o.status.success());
-    assert!(stdout(&o).contains("trials = 7\n") && stdout(&o).contains("name = \"default\""), "{}", stdout(&o));
+    // Another experiment than the file's: another name, so another folder.
+    assert!(
+        stdout(&o).contains("trials = 7\n") && stdout(&o).contains("name = \"default-trials-7\""),
+        "{}",
+        stdout(&o)
+    );
+}
+
+#[test]
+fn a_scalar_is_a_one_element_list_and_set_names_its_own_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    fs::write(d.join("one.toml"), "schemes = \"ee\"\ntrials = 3\n[swarm]\nsteps = 5\n[channel]\nalpha = 0.3\n")
+        .unwrap();
+    let listed = "schemes = [\"ee\"]\ntrials = 3\n[swarm]\nsteps = 5\n[channel]\nalpha = [0.3]\n";
+    assert_eq!(
+        Experiment::parse(&fs::read_to_string(d.join("one.toml")).unwrap(), "one", "one").unwrap(),
+        Experiment::parse(listed, "one", "one").unwrap()
+    );
+    let run = |args: &[&str]| {
+        let o = swarmplc(d, &[&["run", "one.toml", "--quiet", "--bootstrap", "0", "--backend", "cpu"], args].concat());
+        assert!(o.status.success(), "{}", stderr(&o));
+    };
+    run(&[]);
+    run(&["--set", "channel.alpha=0.1", "--set", "schemes=[\"ee\", \"zoh\"]"]);
+    run(&["--set", "channel.alpha=0.1", "--set", "name=mine"]);
+    for folder in ["one", "one-alpha-0.1-schemes-ee_zoh", "mine"] {
+        assert!(d.join("results").join(folder).join("manifest.json").is_file(), "{folder}");
+    }
+    let long = format!("sweep.swarm.robots=[{}]", (3..60).map(|n| n.to_string()).collect::<Vec<_>>().join(","));
+    let o = swarmplc(d, &["show", "one.toml", "--set", &long]);
+    let name = stdout(&o).lines().find(|l| l.starts_with("name = ")).unwrap().to_string();
+    assert!(name.starts_with("name = \"one-set-") && name.len() == "name = \"one-set-12345678\"".len(), "{name}");
 }
 
 #[test]
@@ -124,6 +156,9 @@ fn bad_margins_and_families_are_refused_before_anything_is_written() {
         ("margin.convergence = inf", "report.margin.convergence = inf is not allowed: a finite number ≥ 0"),
         ("margin.width = 2", "unknown key `width`, expected `l_mean` or `convergence`"),
         ("family = \"both\"", "report.family = \"both\" is not allowed: \"alpha\""),
+        ("precision.l_mean = 0", "report.precision.l_mean = 0 is not allowed: a finite number > 0"),
+        ("precision.convergence = -0.5", "report.precision.convergence = -0.5 is not allowed: a finite number > 0"),
+        ("precision.l_mean = nan", "report.precision.l_mean = NaN is not allowed: a finite number > 0"),
     ] {
         fs::write(dir.path().join("e.toml"), format!("trials = 2\n[report]\n{report}\n")).unwrap();
         let o = swarmplc(dir.path(), &["run", "e.toml", "--quiet"]);

@@ -7,7 +7,7 @@ use common::{pairs_of, summary_of, swarmplc, trials_of};
 
 use std::fs;
 use swarmplc::model::scheme::Scheme;
-use swarmplc::report::claims::{claims, Verdict};
+use swarmplc::report::claims::{claims, p_words, Verdict};
 use swarmplc::report::inference::{hl_interval, km_median, mcnemar, paired_t, restricted, wilson};
 use swarmplc::report::stats::{
     bootstrap_ci, hodges_lehmann, holm, iqm, mean, median, sd, signed_rank, wilcoxon_p, Stream,
@@ -286,7 +286,8 @@ fn the_report_page_is_self_contained_and_states_the_paper_claims() {
         assert!(fs::read_to_string(out.join(f)).unwrap().starts_with("<svg"), "{f}");
         assert!(out.join(format!("{stem}.png")).is_file() && out.join(format!("{stem}.pdf")).is_file(), "{stem}");
     }
-    assert!(page.contains("the paper's Fig. 2") || page.contains("paper's Fig. 2 at α = 0.2"));
+    // 80 steps is not the paper's configuration: no caption sets it beside the paper's figures.
+    assert!(!page.contains("paper's Fig."), "a caption names the paper's figures");
     // Per α: six l_mean claims and six convergence claims, then α (every scheme, and eef less
     // affected than ee, eee, ekf) and cost.
     let rows = claim_rows(&page);
@@ -325,6 +326,14 @@ fn the_report_page_is_self_contained_and_states_the_paper_claims() {
     assert!(rows.iter().any(|r| r[0].starts_with("eef is less affected by α than ee (α = 0.2 against 0.5)")));
     assert!(rows.iter().any(|r| r[0].starts_with("eeef forms the lattice faster than ekf (α = 0.5)")));
     assert_eq!(claims_follow_their_own_tests(&out), 2 * (6 + 12) + 8);
+    // The paper's configuration (the default experiment, fewer trials) is set beside them.
+    let o = swarmplc(d, &["run", "--quiet", "--backend", "cpu", "--bootstrap", "0", "--trials", "8", "--out", "paper"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let paper = fs::read_to_string(d.join("paper/report.html")).unwrap();
+    assert!(
+        paper.contains("Ours beside the paper's Fig. 2 at α = 0.2 and Fig. 3 at α = 0.5"),
+        "no paper figures named"
+    );
 }
 
 /// Every pairs.csv row: its Hodges–Lehmann interval at its confidence leaves 0 out exactly
@@ -605,4 +614,156 @@ mod any_input {
             }
         }
     }
+}
+
+/// The page's answer sentences, in order, unescaped enough to read.
+fn answer_sentences(page: &str) -> Vec<String> {
+    page.split("<p class=\"answer\">")
+        .skip(1)
+        .map(|s| s[..s.find("</p>").unwrap()].replace("&gt;", ">").replace("&lt;", "<").replace("&amp;", "&"))
+        .collect()
+}
+
+#[test]
+fn the_answer_pairs_the_best_with_the_runner_up_by_the_page_centre() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let out = run_pc(d, "answer", "\"zoh\", \"ee\", \"eef\", \"ekf\", \"kf-cv\"", "0.2, 0.5");
+    let (summary, pairs) = (summary_of(&out), pairs_of(&out));
+    for centre in ["iqm", "mean"] {
+        let o = swarmplc(d, &["report", out.to_str().unwrap(), "--centre", centre, "--bootstrap", "200"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let sentences = answer_sentences(&fs::read_to_string(out.join("report.html")).unwrap());
+        assert_eq!(sentences.len(), 2, "{sentences:?}");
+        for (alpha, s) in [0.2, 0.5].into_iter().zip(&sentences) {
+            // Recomputed here: the lowest and second-lowest centre, and the other centre's lowest.
+            let value = |r: &swarmplc::report::tables::SummaryRow, c: &str| {
+                if c == "iqm" { r.l_mean.iqm } else { r.l_mean.mean }.unwrap()
+            };
+            let mut rows: Vec<_> = summary.iter().filter(|r| r.cell.alpha == alpha).collect();
+            rows.sort_by(|a, b| value(a, centre).total_cmp(&value(b, centre)));
+            let (best, runner) = (rows[0].cell.scheme, rows[1].cell.scheme);
+            let other = if centre == "iqm" { "mean" } else { "iqm" };
+            let other_best =
+                rows.iter().min_by(|a, b| value(a, other).total_cmp(&value(b, other))).unwrap().cell.scheme;
+            assert!(s.starts_with(&format!("At α = {alpha}, {best} keeps the swarm closest")), "{s}");
+            assert!(s.contains(&format!("Paired against the runner-up {runner} (")), "{s}");
+            // The pair read from best's side: P(best closer) is 1 − P(A closer) where best is B.
+            let p = pairs
+                .iter()
+                .find(|p| p.group.alpha == alpha && [p.a, p.b].contains(&best) && [p.a, p.b].contains(&runner))
+                .unwrap();
+            let p_best = if p.a == best { p.p_better.unwrap() } else { 1.0 - p.p_better.unwrap() };
+            assert!(s.contains(&format!("{best} closer in {:.1} %", 100.0 * p_best)), "{s}: {p_best}");
+            let verdict = match (p.a == best, p.verdict.as_str()) {
+                (false, "closer") => "farther",
+                (false, "farther") => "closer",
+                (_, v) => v,
+            };
+            let words = match verdict {
+                "closer" => "closer, beyond",
+                "farther" => "farther by the paired test",
+                "negligible" => "a negligible difference",
+                "equivalent" => "equivalent in practice",
+                _ => "undecided",
+            };
+            assert!(s.contains(words), "{s}: {verdict}");
+            let holm = p.p_holm.unwrap();
+            let want =
+                if holm < 1e-10 { "Holm p < 1e−10: ".to_string() } else { format!("Holm p = {}: ", p_words(holm)) };
+            assert!(s.contains(&want), "{s}: {want}");
+            let hl = if p.a == best { p.hl.unwrap() } else { -p.hl.unwrap() };
+            assert!(s.contains(&format!("{best} − {runner} = {}", if hl < 0.0 { "−" } else { "+" })), "{s}: {hl}");
+            assert_eq!(s.contains("name different winners"), other_best != best, "{s}: {other} names {other_best}");
+        }
+    }
+}
+
+#[test]
+fn trials_to_decide_follow_from_the_half_width_the_estimate_and_the_margin() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let mut seen = 0;
+    for (name, precision) in [("few", None), ("target", Some(0.002))] {
+        let mut exp = format!("name = \"{name}\"\ntrials = 24\n[swarm]\nsteps = 60\n[channel]\nalpha = [0.2, 0.5]\n");
+        if let Some(w) = precision {
+            exp += &format!("[report]\nprecision = {{ l_mean = {w} }}\n");
+        }
+        fs::write(d.join(format!("{name}.toml")), exp).unwrap();
+        let o = swarmplc(d, &["run", &format!("{name}.toml"), "--quiet", "--backend", "cpu", "--bootstrap", "100"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let text = fs::read_to_string(d.join("results").join(name).join("claims.csv")).unwrap();
+        let mut rows = csv::Reader::from_reader(text.as_bytes());
+        let head = rows.headers().unwrap().clone();
+        let col = |r: &csv::StringRecord, c: &str| r[head.iter().position(|h| h == c).unwrap()].to_string();
+        let num = |r: &csv::StringRecord, c: &str| col(r, c).parse::<f64>().ok();
+        for r in rows.records().map(Result::unwrap) {
+            let interval = num(&r, "ci_low").zip(num(&r, "ci_high"));
+            assert_eq!(num(&r, "half_width"), interval.map(|(lo, hi)| (hi - lo) / 2.0), "{r:?}");
+            let want = match (col(&r, "verdict").as_str(), interval, num(&r, "estimate")) {
+                ("undecided", Some((lo, hi)), Some(e)) => {
+                    let w = (hi - lo) / 2.0;
+                    let goal = match (col(&r, "metric").starts_with("l_mean"), precision) {
+                        (true, Some(p)) => p,
+                        _ => e.abs().max(num(&r, "margin").unwrap() - e.abs()),
+                    };
+                    seen += 1;
+                    Some((24.0 * (w / goal).powi(2)).ceil() as u64)
+                }
+                _ => None,
+            };
+            assert_eq!(col(&r, "trials_to_decide").parse::<u64>().ok(), want, "{r:?}");
+        }
+    }
+    assert!(seen > 0, "no undecided row with an interval: the test tests nothing");
+}
+
+#[test]
+fn the_claim_stability_table_reads_each_verdict_off_claims_csv() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let exp = "name = \"st\"\ntrials = 40\n[swarm]\nsteps = 80\n[channel]\nalpha = [0.2, 0.5]\n\
+               [sweep]\nswarm.frame = [\"relative\", \"global\"]\n";
+    fs::write(d.join("st.toml"), exp).unwrap();
+    let o = swarmplc(d, &["run", "st.toml", "--quiet", "--backend", "cpu", "--bootstrap", "100"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = d.join("results/st");
+    let page = fs::read_to_string(out.join("report.html")).unwrap();
+    let start = page.find("Does a verdict survive the sweep?").expect("no stability table");
+    let table = &page[start..start + page[start..].find("</table>").unwrap()];
+    let cells = |row: &str| -> Vec<String> {
+        row.split("<td").skip(1).map(|c| c[c.find('>').unwrap() + 1..c.find("</td>").unwrap()].to_string()).collect()
+    };
+    let rows: Vec<Vec<String>> = table.split("<tr>").skip(2).map(cells).collect();
+    let text = fs::read_to_string(out.join("claims.csv")).unwrap();
+    let mut csv = csv::Reader::from_reader(text.as_bytes());
+    let head = csv.headers().unwrap().clone();
+    let records: Vec<csv::StringRecord> = csv.records().map(Result::unwrap).collect();
+    let col = |r: &csv::StringRecord, c: &str| r[head.iter().position(|h| h == c).unwrap()].to_string();
+    let mut checked = 0;
+    for row in &rows {
+        let claim = row[0].replace("&gt;", ">");
+        // The l_mean claims between two schemes at one α: one comparison each.
+        let Some(at) = claim.strip_suffix(")").and_then(|c| c.rsplit_once(" (α = ")) else { continue };
+        if !claim.contains("keeps the swarm closer") {
+            continue;
+        }
+        let mut supported = 0;
+        for (p, frame) in ["relative", "global"].into_iter().enumerate() {
+            let name = format!("{} (frame {frame}, α = {})", at.0, at.1);
+            let r = records.iter().find(|r| col(r, "claim") == name).unwrap_or_else(|| panic!("no row {name}"));
+            let (verdict, e): (String, f64) = (col(r, "verdict"), col(r, "estimate").parse().unwrap());
+            let want = match verdict.as_str() {
+                "negligible" | "equivalent" | "undecided" if e != 0.0 => {
+                    format!("{verdict} ({})", if e < 0.0 { "its way" } else { "against" })
+                }
+                v => v.to_string(),
+            };
+            assert_eq!(row[1 + p], want, "{name}");
+            supported += usize::from(verdict == "supported");
+            checked += 1;
+        }
+        assert_eq!(row[3], format!("{supported} of 2"), "{claim}");
+    }
+    assert_eq!(checked, 2 * 2 * 6, "every closer-claim at both α and both frames");
 }

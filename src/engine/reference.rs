@@ -28,6 +28,8 @@ pub trait Observer<R> {
     fn step(&mut self, s: usize, pos: &[V2<R>], neighbors: Option<&[Neighbors]>);
     /// The cell froze (MODEL.md §6): from step `from` on, its values are those of step `held`.
     fn frozen(&mut self, _from: usize, _held: usize) {}
+    /// After `step(s, …)` of a step that ran: whether the packet of link (i, j) was lost at s.
+    fn lost(&mut self, _s: usize, _lost: &dyn Fn(usize, usize) -> bool) {}
 }
 
 impl<R> Observer<R> for () {
@@ -344,6 +346,8 @@ pub fn lossy_run_from<R: Real, M: LinkMemory<R>>(
                 }
                 verdict => {
                     obs.step(s, state.previous(), Some(&state.neighbors));
+                    // A link's run of losses is nonzero after step s exactly when its packet was lost.
+                    obs.lost(s, &|i, j| state.link_state(i * n + j).lost_run > 0);
                     run.est_err_sum[s] = c.err.f64();
                     run.lost[s] = c.lost;
                     run.packets += c.drawn as u64;

@@ -134,6 +134,17 @@ impl Question {
         }
     }
 
+    /// Its short name, for a label.
+    pub fn label(self) -> &'static str {
+        match self {
+            Question::Closer => "closer",
+            Question::Faster => "faster",
+            Question::Loss => "loss",
+            Question::Cost => "cost",
+            Question::Yours => "yours",
+        }
+    }
+
     /// Whether the question's rows are claims of the paper (the others compare, claiming nothing).
     pub fn of_the_paper(self) -> bool {
         self != Question::Yours
@@ -164,7 +175,7 @@ pub fn p_words(p: f64) -> String {
 
 /// A signed value with its interval, as the page writes it: three significant digits of the
 /// largest of the three, the same decimals for all.
-fn signed_words(x: Option<f64>, ci: Option<(f64, f64)>, unit: &str) -> String {
+pub(crate) fn signed_words(x: Option<f64>, ci: Option<(f64, f64)>, unit: &str) -> String {
     let top = [x, ci.map(|c| c.0), ci.map(|c| c.1)].into_iter().flatten().fold(0.0f64, |a, x| a.max(x.abs()));
     let decimals = if top > 0.0 { (2 - top.log10().floor() as i32).max(0) as usize } else { 0 };
     let v = |x: f64| {
@@ -207,6 +218,15 @@ impl Metric {
             Metric::LMeanDid => "l_mean_did",
             Metric::ConvergeTime => "converge_time",
             Metric::Converged => "converged",
+        }
+    }
+
+    /// `[report] precision` of the metric, where it is set (None: `trials_to_decide`'s rule).
+    fn target(self, p: &Margins) -> Option<f64> {
+        match self {
+            Metric::LMean | Metric::LMeanDid => p.l_mean,
+            Metric::ConvergeTime => p.convergence,
+            Metric::Converged => None,
         }
     }
 
@@ -286,6 +306,8 @@ struct Comparison {
     /// Per trial: A or B diverged and froze.
     frozen: Vec<bool>,
     margin: Option<f64>,
+    /// `[report] precision` of its metric (None: the half-width that would decide it).
+    target: Option<f64>,
     /// A's and B's IQM and mean, where the two centres of the metric can disagree.
     centres: Option<((f64, f64), (f64, f64))>,
     /// The id of its bootstrap's stream: the group's own where both sides are in one group
@@ -490,6 +512,7 @@ impl<'a> Builder<'a> {
             d: differences(va, vb),
             frozen,
             margin: metric.margin(&self.exp.report.margin),
+            target: metric.target(&self.exp.report.precision),
             centres,
             stream: if same_group { sa.info.id } else { sa.info.id.rotate_left(16) ^ sb.info.id },
         });
@@ -775,6 +798,10 @@ fn claim_row(
         ci_high: j.interval.map(|i| i.1),
         confidence: (c.metric != Metric::Converged).then_some(1.0 - j.level),
         margin: c.margin,
+        half_width: half_width(j.interval),
+        trials_to_decide: (j.verdict == Verdict::Undecided)
+            .then(|| trials_to_decide(c.d.len(), half_width(j.interval)?, j.estimate?, c.margin, c.target))
+            .flatten(),
         mean_diff: mean(&c.d),
         mean_ci_low: j.mean_ci.map(|i| i.0),
         mean_ci_high: j.mean_ci.map(|i| i.1),
@@ -790,6 +817,23 @@ fn claim_row(
         centres_disagree: j.centres_disagree,
         verdict: words(j.verdict).into(),
     }
+}
+
+/// Half an interval's width.
+fn half_width(interval: Option<(f64, f64)>) -> Option<f64> {
+    interval.map(|(lo, hi)| (hi - lo) / 2.0)
+}
+
+/// The trials that would decide an undecided comparison of `n` trials whose interval has
+/// half-width `w` about `estimate`, at the observed spread: n·(w/w_target)², since an
+/// interval narrows as 1/√n. w_target is `target` where `[report] precision` sets one, else
+/// the larger of the half-widths that would decide it: |estimate| (the interval then leaves 0
+/// out) and margin − |estimate| (it then lies within the margin). An estimate: the spread,
+/// the estimate and the Holm level all move with more trials.
+pub fn trials_to_decide(n: usize, w: f64, estimate: f64, margin: Option<f64>, target: Option<f64>) -> Option<u64> {
+    let e = estimate.abs();
+    let goal = target.unwrap_or_else(|| margin.map_or(e, |m| e.max(m - e)));
+    (goal > 0.0 && w > 0.0).then(|| (n as f64 * (w / goal).powi(2)).ceil() as u64)
 }
 
 /// Each user scheme against every other scheme of the experiment, per point and α, on

@@ -18,7 +18,7 @@ use crate::model::real::fmt_num;
 use crate::model::scheme::Scheme;
 use crate::report::plot::{style_of, Figure, Panel, Series, YScale};
 use crate::report::summary::Stats;
-use crate::report::tables::{CurveRow, Describe, GroupKey, Layout, PairRow, SummaryRow};
+use crate::report::tables::{CurveRow, GroupKey, Layout, PairRow, SummaryRow};
 use crate::report::Centre;
 use crate::spec::sweep::SweepValue;
 use crate::spec::Experiment;
@@ -157,10 +157,14 @@ fn panel_title(exp: &Experiment, set: &Set, p: usize, alpha: f64) -> String {
 
 /// An l_α panel's title, with the paper's figure it matches (the paper's swarm and channel at
 /// α = 0.2 or 0.5).
-fn l_alpha_title(exp: &Experiment, set: &Set, p: usize, alpha: f64) -> String {
+/// Whether point `p` is the paper's configuration, which the paper's figures show.
+fn is_paper(exp: &Experiment, p: usize) -> bool {
     let paper = Experiment::default_experiment();
-    let is_paper = exp.points[p].swarm == paper.swarm && exp.points[p].channel == paper.channel;
-    match paper_figure(alpha).filter(|_| is_paper) {
+    exp.points[p].swarm == paper.swarm && exp.points[p].channel == paper.channel
+}
+
+fn l_alpha_title(exp: &Experiment, set: &Set, p: usize, alpha: f64) -> String {
+    match paper_figure(alpha).filter(|_| is_paper(exp, p)) {
         Some(f) => format!("{} (the paper's {f})", panel_title(exp, set, p, alpha)),
         None => panel_title(exp, set, p, alpha),
     }
@@ -227,8 +231,12 @@ fn l_alpha(exp: &Experiment, curves: &[CurveRow], set: &Set) -> Named {
         })
         .collect();
     let words = &set.words;
-    let papers: Vec<String> =
-        exp.alphas.iter().filter_map(|&a| paper_figure(a).map(|f| format!("{f} at α = {}", fmt_num(a)))).collect();
+    // The paper's figures show its configuration only: a 20-robot run is not beside them.
+    let papers: Vec<String> = if set.groups.iter().any(|(_, p, _)| is_paper(exp, *p)) {
+        exp.alphas.iter().filter_map(|&a| paper_figure(a).map(|f| format!("{f} at α = {}", fmt_num(a)))).collect()
+    } else {
+        Vec::new()
+    };
     let beside =
         if papers.is_empty() { String::new() } else { format!(" Ours beside the paper's {}.", papers.join(" and ")) };
     Named::of_set(
@@ -407,44 +415,6 @@ fn rows_of(panels: Vec<(Panel, Panel)>, strips: bool) -> Vec<Vec<Panel>> {
         }
     }
     rows
-}
-
-impl Centre {
-    /// The centre of a column and its bootstrap interval.
-    fn of(self, d: &Describe) -> (Option<f64>, Option<f64>, Option<f64>) {
-        match self {
-            Centre::Iqm => (d.iqm, d.iqm_ci_low, d.iqm_ci_high),
-            Centre::Mean => (d.mean, d.ci_low, d.ci_high),
-        }
-    }
-
-    /// "IQM" or "mean".
-    fn short(self) -> &'static str {
-        match self {
-            Centre::Iqm => "IQM",
-            Centre::Mean => "mean",
-        }
-    }
-
-    /// What the centre is, for a caption.
-    fn words(self) -> &'static str {
-        match self {
-            Centre::Iqm => {
-                "the interquartile mean (the mean of the middle half of the trials, robust to the few that run away)"
-            }
-            Centre::Mean => {
-                "the mean (which a few runaway trials can dominate; --centre iqm draws the interquartile mean)"
-            }
-        }
-    }
-
-    /// The figures' note on the bands.
-    fn note(self, resamples: usize) -> String {
-        match resamples {
-            0 => "No bands: made with --bootstrap 0.".into(),
-            _ => format!("Bands: paired 95 % bootstrap interval of the {}.", self.short()),
-        }
-    }
 }
 
 fn summaries(exp: &Experiment, stats: &Stats, centre: Centre) -> Vec<Named> {

@@ -2,12 +2,15 @@
 //! writer), the aggregates behind `curves.csv`, the statistics, the claims, the figures and
 //! the page. Nothing here writes to disk: `build` returns the files, the run layer writes them.
 
+pub mod animate;
+pub mod answer;
 pub mod bootstrap;
 pub mod claims;
 pub mod cost;
 pub mod curves;
 pub mod figures;
 pub mod inference;
+pub mod latex;
 pub mod page;
 pub mod pdf;
 pub mod plot;
@@ -25,7 +28,9 @@ use rayon::prelude::*;
 use std::ops::Range;
 use std::path::Path;
 use summary::Stats;
-use tables::{read_each, step_keys, write_table, ClaimRow, CurveRow, Layout, PairRow, Record, SummaryRow, TrialRow};
+use tables::{
+    read_each, step_keys, write_table, ClaimRow, CurveRow, Describe, Layout, PairRow, Record, SummaryRow, TrialRow,
+};
 
 /// The centre of the per-trial values that the α and sweep figures draw.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize, serde::Deserialize)]
@@ -36,6 +41,52 @@ pub enum Centre {
     Iqm,
     /// The mean, which a few runaway trials can dominate.
     Mean,
+}
+
+impl Centre {
+    /// The other centre, whose winner the page names where it differs.
+    pub fn other(self) -> Centre {
+        match self {
+            Centre::Iqm => Centre::Mean,
+            Centre::Mean => Centre::Iqm,
+        }
+    }
+
+    /// The centre of a column and its bootstrap interval.
+    pub fn of(self, d: &Describe) -> (Option<f64>, Option<f64>, Option<f64>) {
+        match self {
+            Centre::Iqm => (d.iqm, d.iqm_ci_low, d.iqm_ci_high),
+            Centre::Mean => (d.mean, d.ci_low, d.ci_high),
+        }
+    }
+
+    /// "IQM" or "mean".
+    pub fn short(self) -> &'static str {
+        match self {
+            Centre::Iqm => "IQM",
+            Centre::Mean => "mean",
+        }
+    }
+
+    /// What the centre is, for a caption.
+    pub fn words(self) -> &'static str {
+        match self {
+            Centre::Iqm => {
+                "the interquartile mean (the mean of the middle half of the trials, robust to the few that run away)"
+            }
+            Centre::Mean => {
+                "the mean (which a few runaway trials can dominate; --centre iqm draws the interquartile mean)"
+            }
+        }
+    }
+
+    /// The figures' note on the bands.
+    pub fn note(self, resamples: usize) -> String {
+        match resamples {
+            0 => "No bands: made with --bootstrap 0.".into(),
+            _ => format!("Bands: paired 95 % bootstrap interval of the {}.", self.short()),
+        }
+    }
 }
 
 /// How the statistics and figures are made; the manifest records them, so that `report DIR`
@@ -138,7 +189,15 @@ pub fn build(
     let stems: Vec<&str> = figures.iter().map(|f| f.stem.as_str()).collect();
     say(&format!("{} figures: {}", figures.len(), stems.join(", ")));
     files.extend(figure_files(&figures, opts.look)?);
-    files.push(OutFile { name: "report.html".into(), bytes: page::page(exp, &stats, &claims, &figures).into_bytes() });
+    files.push(OutFile {
+        name: "report.html".into(),
+        bytes: page::page(exp, &stats, &claims, &figures, opts.centre).into_bytes(),
+    });
+    files.push(OutFile { name: latex::CLAIMS_TEX.into(), bytes: latex::claims_tex(exp, &claims).into_bytes() });
+    files.push(OutFile {
+        name: latex::SUMMARY_TEX.into(),
+        bytes: latex::summary_tex(exp, &stats, opts.centre).into_bytes(),
+    });
     Ok(files)
 }
 

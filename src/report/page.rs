@@ -6,10 +6,12 @@
 
 use crate::model::channel::ChannelModel;
 use crate::model::real::fmt_num;
+use crate::report::answer::answers;
 use crate::report::claims::{p_words, Claim, Question, Verdict};
 use crate::report::figures::Named;
 use crate::report::summary::{interval_words, Stats};
-use crate::report::tables::{Describe, Proportion, SummaryRow};
+use crate::report::tables::{ClaimRow, Describe, GroupKey, Proportion, SummaryRow};
+use crate::report::Centre;
 use crate::spec::report::Family;
 use crate::spec::Experiment;
 use maud::{html, Markup, PreEscaped, DOCTYPE};
@@ -22,7 +24,7 @@ table{border-collapse:collapse;font-size:13px}td,th{border:1px solid #d4d4d4;pad
 th{background:#f3f3f3;text-align:left}td.n{text-align:right;font-variant-numeric:tabular-nums;white-space:nowrap}\
 td.t{text-align:left}figure{margin:1.5em 0}figure img{max-width:100%;height:auto;border:1px solid #eee}\
 figcaption{font-size:14px;color:#333;margin-top:.4em}details{margin:1.5em 0}summary{cursor:pointer;font-weight:600}.supported{color:#0a6b2b}.contradicted{color:#a4260b}\
-.muted{color:#666;font-size:13px}";
+.muted{color:#666;font-size:13px}#answer{border-left:4px solid #2b6cb0;padding:.1em 0 .1em .9em;margin:1em 0}p.answer{margin:.4em 0;font-size:16px}";
 
 /// A number for the page: three significant digits, in scientific notation when small or large.
 pub fn num(x: f64) -> String {
@@ -207,53 +209,191 @@ fn outcomes(c: &Claim) -> String {
         .join(", ")
 }
 
-/// The summary a reader sees first: per point and α the scheme of lowest l_mean IQM with its
-/// interval and the runner-up, and how the claims at that point and α came out.
+/// How the paper's claims fared: the tally, and per point and α where there are several.
 fn glance(exp: &Experiment, stats: &Stats, claims: &[Claim]) -> Markup {
     let groups: Vec<&SummaryRow> = stats.summary.iter().filter(|r| r.rank == 1).collect();
-    let by_rank = |r: &SummaryRow, k: usize| {
-        stats.summary.iter().find(|o| o.cell.sweep == r.cell.sweep && o.cell.alpha == r.cell.alpha && o.rank == k)
-    };
     let at = |claim: &Claim, r: &SummaryRow| {
         claim.rows.iter().any(|row| row.sweep == r.cell.sweep && row.alpha == Some(r.cell.alpha))
     };
-    let iqm = |d: &Describe| with_interval(d.iqm, d.iqm_ci_low, d.iqm_ci_high);
-    // The winner by the mean, said where it is not the winner by the IQM.
-    let by_mean = |r: &SummaryRow| {
-        let group = stats.summary.iter().filter(|o| o.cell.sweep == r.cell.sweep && o.cell.alpha == r.cell.alpha);
-        match group
-            .min_by(|a, b| a.l_mean.mean.unwrap_or(f64::INFINITY).total_cmp(&b.l_mean.mean.unwrap_or(f64::INFINITY)))
-        {
-            Some(m) if m.cell.scheme != r.cell.scheme => format!(
-                "{} {}: the mean and the IQM name different winners",
-                m.cell.scheme,
-                with_interval(m.l_mean.mean, m.l_mean.ci_low, m.l_mean.ci_high)
-            ),
-            _ => "the same".into(),
-        }
-    };
     html! {
-        p {
-            b { "The paper's claims, tested here: " } (tally(claims.iter())) "."
-            @if exp.schemes.len() > 1 {
-                " The table gives, for each " (if exp.sweep.is_empty() { "α" } else { "point and α" })
-                ", the scheme whose trials kept l_mean lowest by IQM (the mean of the middle half of the trials) with its interval, and the next one (" (interval_words(stats.resamples)) "); overlapping intervals are not a test (the claims and pairs.csv are)."
+        p { b { "The paper's claims, tested here: " } (tally(claims.iter())) "." }
+        @if groups.len() > 1 {
+            (folded(groups.len(), html! {
+                div.scroll { table {
+                    tr { @for a in &exp.sweep { th { (a.column()) } } th { "α" } th { "the paper's claims here" } }
+                    @for r in &groups {
+                        tr {
+                            (sweep_cells(&r.cell.sweep))
+                            td.n { (fmt_num(r.cell.alpha)) }
+                            td.t { (tally(claims.iter().filter(|c| at(c, r)))) }
+                        }
+                    }
+                } }
+            }))
+        }
+    }
+}
+
+/// Answers (one sentence each) shown in full above the fold; beyond, a fold holds them.
+const MAIN_ANSWERS: usize = 4;
+
+/// The answer, first on the page: per point and α the best scheme against the runner-up, paired.
+fn answer_block(exp: &Experiment, stats: &Stats, centre: Centre) -> Markup {
+    let all = answers(stats, centre);
+    if exp.schemes.len() < 2 || all.is_empty() {
+        return html! {};
+    }
+    let (first, rest) = all.split_at(all.len().min(MAIN_ANSWERS));
+    html! {
+        div #answer {
+            @for a in first { p.answer { (a.sentence()) } }
+            @if !rest.is_empty() {
+                details { summary { "The answer at the other " (rest.len()) " points and α" }
+                    @for a in rest { p.answer { (a.sentence()) } }
+                }
+            }
+            p.muted {
+                "Best by the " (centre.short()) " of l_mean over the trials (" (if centre == Centre::Iqm { "the mean of their middle half; --centre mean ranks by the mean" } else { "--centre iqm ranks by the interquartile mean" })
+                "); the pair's difference is per trial, so it is a test where overlapping intervals are not. \
+                 Every pair: pairs.csv."
             }
         }
-        (folded(groups.len(), html! {
-            div.scroll { table {
-                tr {
-                    @for a in &exp.sweep { th { (a.column()) } }
-                    th { "α" } th { "lowest l_mean, IQM [95 % CI]" } th { "next" } th { "lowest by the mean" } th { "claims here" }
+    }
+}
+
+/// What the run resolved: per metric the claims' interval half-widths, and for each undecided
+/// claim the trials that would decide it.
+fn precision_block(exp: &Experiment, claims: &[Claim]) -> Markup {
+    let rows: Vec<&ClaimRow> = claims.iter().filter(|c| c.question.of_the_paper()).flat_map(|c| &c.rows).collect();
+    let spans: Vec<String> = [("l_mean", "d_u on l_mean"), ("converge_time", "s on the time to converge")]
+        .iter()
+        .filter_map(|&(metric, words)| {
+            let w: Vec<f64> =
+                rows.iter().filter(|r| r.metric.starts_with(metric)).filter_map(|r| r.half_width).collect();
+            let lo = w.iter().copied().reduce(f64::min)?;
+            let hi = w.iter().copied().reduce(f64::max)?;
+            Some(format!("±{} to ±{} {words}", num(lo), num(hi)))
+        })
+        .collect();
+    let undecided: Vec<&&ClaimRow> = rows.iter().filter(|r| r.trials_to_decide.is_some()).collect();
+    // Undecided without an interval to narrow: the fraction converged, by McNemar's test.
+    let untold =
+        rows.iter().filter(|r| r.verdict == Verdict::Undecided.words() && r.trials_to_decide.is_none()).count();
+    let target = |metric: &str| {
+        let set =
+            if metric.starts_with("l_mean") { exp.report.precision.l_mean } else { exp.report.precision.convergence };
+        set.map_or("the half-width that would decide it".to_string(), |w| {
+            format!("±{} ([report] precision)", fmt_num(w))
+        })
+    };
+    html! {
+        @if !spans.is_empty() {
+            p {
+                b { "Precision. " }
+                "At " (exp.trials) " trials the claims' intervals (each at its Holm level) reach " (spans.join("; ")) "."
+                @if untold > 0 {
+                    " " (untold) " undecided comparisons have no interval to narrow (the fraction converged, by McNemar's test)."
                 }
-                @for r in &groups {
+                @if undecided.is_empty() { " No comparison with an interval is undecided." } @else {
+                    " " (undecided.len()) " comparisons are undecided; an interval narrows as 1/√n, so at the observed spread n·(w/w_target)² trials would decide each (an estimate: the spread and the estimate move with more trials):"
+                }
+            }
+            @if !undecided.is_empty() {
+                (folded(undecided.len(), html! {
+                    div.scroll { table {
+                        tr { th { "claim" } th { "A − B" } th { "half-width now" } th { "w_target" } th { "trials that would decide it" } }
+                        @for r in &undecided {
+                            tr {
+                                td.t { (r.claim) } td.t { (r.a) " − " (r.b) }
+                                td.n { (opt(r.half_width)) } td.t { (target(&r.metric)) }
+                                td.n { "about " (r.trials_to_decide.unwrap_or(0)) }
+                            }
+                        }
+                    } }
+                }))
+            }
+        }
+    }
+}
+
+/// A claim's verdict at one point, and whether its estimate points the claim's way (None:
+/// no estimate, zero, or a claim of several comparisons).
+type Seen = (Verdict, Option<bool>);
+type AtPoint = Option<Seen>;
+
+/// A claim of the paper with its point's words taken out ("… (α = 0.2)"), and its verdict at
+/// each point: what the claim-stability table lists.
+fn by_point(exp: &Experiment, claims: &[Claim]) -> Vec<(String, Vec<AtPoint>)> {
+    let mut out: Vec<(String, Vec<AtPoint>)> = Vec::new();
+    for c in claims.iter().filter(|c| c.question.of_the_paper()) {
+        let Some(row) = c.rows.first() else { continue };
+        let Some(point) = row.point.filter(|&p| p < exp.points.len()) else { continue };
+        let words = GroupKey { sweep: row.sweep.clone(), alpha: 0.0 }.point();
+        let claim = c.claim.replacen(&words, "", 1);
+        // A claim of one comparison (a faster-claim's first row is its time): the sign of its
+        // estimate, so that a flip within the margin (negligible one way, then the other) shows.
+        let one = c.rows.len() == 1 || c.question == Question::Faster;
+        let higher_better = row.metric == "converged";
+        let way = row.estimate.filter(|&e| one && e != 0.0).map(|e| (e < 0.0) != higher_better);
+        let k = match out.iter().position(|(t, _)| *t == claim) {
+            Some(k) => k,
+            None => {
+                out.push((claim, vec![None; exp.points.len()]));
+                out.len() - 1
+            }
+        };
+        out[k].1[point] = Some((c.verdict, way));
+    }
+    out
+}
+
+/// A sweep value as a column head: a number to the page's digits.
+fn short_value(v: &crate::spec::sweep::SweepValue) -> String {
+    let text = v.to_string();
+    text.parse::<f64>().map_or(text, num)
+}
+
+/// The claim-stability table of a sweep: each claim of the paper's verdict at each point, and
+/// under how many of the points it holds (supported) and points its way.
+fn stability(exp: &Experiment, claims: &[Claim]) -> Markup {
+    if exp.points.len() < 2 {
+        return html! {};
+    }
+    let rows = by_point(exp, claims);
+    let head = |p: usize| exp.points[p].values.iter().map(short_value).collect::<Vec<_>>().join(" / ");
+    let axes = exp.sweep.iter().map(|a| a.column()).collect::<Vec<_>>().join(" / ");
+    let count = |v: &[AtPoint], f: &dyn Fn(&Seen) -> bool| v.iter().flatten().filter(|x| f(x)).count();
+    let cell = |x: &Seen| match x {
+        (v @ (Verdict::Negligible | Verdict::Equivalent | Verdict::Undecided), Some(w)) => {
+            format!("{} ({})", v.words(), if *w { "its way" } else { "against" })
+        }
+        (v, _) => v.words().to_string(),
+    };
+    let steady = rows.iter().filter(|(_, v)| v.iter().flatten().all(|x| Some(x) == v.iter().flatten().next())).count();
+    html! {
+        h3 { "Does a verdict survive the sweep?" }
+        p.muted {
+            "Each claim of the paper's verdict at each of the " (exp.points.len()) " points of the sweep (columns: " (axes)
+            "; each choice a sweep varies is a reading the paper may leave open, docs/robustness.md), \
+             whether its estimate points the claim's way where the verdict alone does not say, and under how \
+             many points it holds (supported) and points its way. "
+            (steady) " of " (rows.len())
+            " claims get the same verdict at every point; a claim that one choice flips is not a finding of \
+             either reading alone."
+        }
+        (folded(rows.len(), html! {
+            div.scroll { table {
+                tr { th { "claim of the paper" } @for p in 0..exp.points.len() { th { (head(p)) } } th { "holds under" } th { "its way under" } }
+                @for (claim, verdicts) in &rows {
+                    @let measured = verdicts.iter().flatten().count();
                     tr {
-                        (sweep_cells(&r.cell.sweep))
-                        td.n { (fmt_num(r.cell.alpha)) }
-                        td.t { (r.cell.scheme.to_string()) " " (iqm(&r.l_mean)) }
-                        td.t { @if let Some(n) = by_rank(r, 2) { (n.cell.scheme.to_string()) " " (iqm(&n.l_mean)) } @else { "–" } }
-                        td.t { (by_mean(r)) }
-                        td.t { (tally(claims.iter().filter(|c| at(c, r)))) }
+                        td.t { (claim) }
+                        @for v in verdicts {
+                            @let class = match v { Some((Verdict::Supported, _)) => "supported", Some((Verdict::Contradicted, _)) => "contradicted", _ => "" };
+                            td class={ "t " (class) } { (v.as_ref().map_or("–".to_string(), cell)) }
+                        }
+                        td.n { (count(verdicts, &|x| x.0 == Verdict::Supported)) " of " (measured) }
+                        td.n { (count(verdicts, &|x| x.0 == Verdict::Supported || x.1 == Some(true) && x.0 != Verdict::Contradicted)) " of " (measured) }
                     }
                 }
             } }
@@ -313,20 +453,29 @@ fn folded(rows: usize, table: Markup) -> Markup {
     }
 }
 
-/// The page over the result folder, whose figures are `figures`.
-pub fn page(exp: &Experiment, stats: &Stats, claims: &[Claim], figures: &[Named]) -> String {
-    let (main, detail): (Vec<&Named>, Vec<&Named>) = figures.iter().partition(|f| f.figure.panels() <= MAIN_PANELS);
+/// A self-contained HTML page: its title, its style sheet and its body.
+pub fn document(title: &str, style: &str, body: Markup) -> String {
     let page = html! {
         (DOCTYPE)
         html lang="en" {
             head {
                 meta charset="utf-8";
                 meta name="viewport" content="width=device-width, initial-scale=1";
-                title { "swarmplc: " (exp.name) }
-                style { (PreEscaped(STYLE)) }
+                title { (title) }
+                style { (PreEscaped(style)) }
             }
-            body {
+            body { (body) }
+        }
+    };
+    page.into_string() + "\n"
+}
+
+/// The page over the result folder, whose figures are `figures`.
+pub fn page(exp: &Experiment, stats: &Stats, claims: &[Claim], figures: &[Named], centre: Centre) -> String {
+    let (main, detail): (Vec<&Named>, Vec<&Named>) = figures.iter().partition(|f| f.figure.panels() <= MAIN_PANELS);
+    let body = html! {
                 h1 { (exp.name) }
+                (answer_block(exp, stats, centre))
                 @if !exp.description.is_empty() { p { (exp.description) } }
                 p { (described(exp)) }
                 p {
@@ -363,6 +512,8 @@ pub fn page(exp: &Experiment, stats: &Stats, claims: &[Claim], figures: &[Named]
                      centre point different ways, the row says so. p-values below 1e−10 are shown only as that. Every row: \
                      claims.csv."
                 }
+                (precision_block(exp, claims))
+                (stability(exp, claims))
                 (claims_tables(claims))
                 h2 { "Every cell" }
                 p.muted { "Per cell over " (exp.trials) " trials; " (interval_words(stats.resamples)) ". Every column: summary.csv." }
@@ -378,8 +529,6 @@ pub fn page(exp: &Experiment, stats: &Stats, claims: &[Claim], figures: &[Named]
                 }
                 (folded(stats.pairs.len(), pairs_table(exp, stats)))
                 p.muted { "The columns of every table are explained in README.md. Generated by swarmplc " (env!("CARGO_PKG_VERSION")) "." }
-            }
-        }
     };
-    page.into_string() + "\n"
+    document(&format!("swarmplc: {}", exp.name), STYLE, body)
 }

@@ -22,7 +22,7 @@ pub fn fmt_opt(x: Option<f64>) -> String {
     x.map(fmt_num).unwrap_or_default()
 }
 
-fn fmt_opt_int(x: Option<usize>) -> String {
+fn fmt_opt_int<T: ToString>(x: Option<T>) -> String {
     x.map(|v| v.to_string()).unwrap_or_default()
 }
 
@@ -821,6 +821,11 @@ pub struct ClaimRow {
     pub confidence: Option<f64>,
     /// The margin of practical equivalence in the metric's unit (None: no equivalence verdict).
     pub margin: Option<f64>,
+    /// Half the interval's width: what the run resolved, in the metric's unit.
+    pub half_width: Option<f64>,
+    /// For an undecided row, the trials that would decide it at the observed spread
+    /// (`report::claims::trials_to_decide`, an estimate); None elsewhere.
+    pub trials_to_decide: Option<u64>,
     /// The mean of d (the second estimand) and its 95 % paired bootstrap interval.
     pub mean_diff: Option<f64>,
     pub mean_ci_low: Option<f64>,
@@ -856,6 +861,8 @@ impl Record for ClaimRow {
         "ci_high",
         "confidence",
         "margin",
+        "half_width",
+        "trials_to_decide",
         "mean_diff",
         "mean_ci_low",
         "mean_ci_high",
@@ -890,6 +897,8 @@ impl Record for ClaimRow {
             ci_high: r.opt_num("ci_high")?,
             confidence: r.opt_num("confidence")?,
             margin: r.opt_num("margin")?,
+            half_width: r.opt_num("half_width")?,
+            trials_to_decide: r.opt_int("trials_to_decide")?,
             mean_diff: r.opt_num("mean_diff")?,
             mean_ci_low: r.opt_num("mean_ci_low")?,
             mean_ci_high: r.opt_num("mean_ci_high")?,
@@ -911,12 +920,11 @@ impl Record for ClaimRow {
         f.extend(self.sweep.iter().map(|(_, v)| v.to_string()));
         f.extend([fmt_opt(self.alpha), self.metric.clone(), self.a.clone(), self.b.clone()]);
         f.extend(
+            [self.estimate, self.ci_low, self.ci_high, self.confidence, self.margin, self.half_width].map(fmt_opt),
+        );
+        f.push(fmt_opt_int(self.trials_to_decide));
+        f.extend(
             [
-                self.estimate,
-                self.ci_low,
-                self.ci_high,
-                self.confidence,
-                self.margin,
                 self.mean_diff,
                 self.mean_ci_low,
                 self.mean_ci_high,

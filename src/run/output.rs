@@ -38,7 +38,7 @@ pub struct Staged {
 /// Whether `name` is a file swarmplc writes into a staging folder: its tables and state
 /// files, figures, and `write_atomic`'s temporary names of those.
 fn ours(name: &str) -> bool {
-    const FILES: [&str; 10] = [
+    const FILES: [&str; 12] = [
         "trials.csv",
         "curves.csv",
         "summary.csv",
@@ -46,6 +46,8 @@ fn ours(name: &str) -> bool {
         "claims.csv",
         "cost.csv",
         "report.html",
+        crate::report::latex::CLAIMS_TEX,
+        crate::report::latex::SUMMARY_TEX,
         "accumulators.json",
         CHECKPOINT,
         MANIFEST,

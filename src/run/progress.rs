@@ -40,11 +40,18 @@ pub fn duration_words(d: Duration) -> String {
 /// What the watcher shows: trials `done` of `total`, `before` of them done by an earlier
 /// (resumed) run, over `elapsed`.
 fn line(done: u64, before: u64, total: u64, elapsed: Duration) -> String {
-    let rate = (done - before) as f64 / elapsed.as_secs_f64().max(1e-9);
-    let eta =
-        if rate > 0.0 { duration_words(Duration::from_secs_f64((total - done) as f64 / rate)) } else { "?".into() };
+    let (rate, eta) = rate_and_eta(done, before, total, elapsed);
     let pct = 100.0 * done as f64 / total.max(1) as f64;
     format!("{done}/{total} trials ({pct:.0} %), {}, ETA {eta}", rate_words(rate))
+}
+
+/// This run's own rate (the `before` trials of an earlier run are not its work: counting
+/// them would make a resumed run look fast, then slow) and the time left at it.
+fn rate_and_eta(done: u64, before: u64, total: u64, elapsed: Duration) -> (f64, String) {
+    let rate = done.saturating_sub(before) as f64 / elapsed.as_secs_f64().max(1e-9);
+    let left = total.saturating_sub(done) as f64;
+    let eta = if rate > 0.0 { duration_words(Duration::from_secs_f64(left / rate)) } else { "?".into() };
+    (rate, eta)
 }
 
 /// One stage of the statistics and figures, on stderr: what runs after the progress bar.
@@ -67,11 +74,14 @@ pub fn watch<T>(quiet: bool, total: u64, before: u64, body: impl FnOnce() -> T) 
             if std::io::stderr().is_terminal() {
                 let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
                 let style =
-                    ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} trials  {rate}  ETA {eta}")
+                    ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} trials  {rate}  ETA {left}")
                         .expect("a valid template")
                         .with_key("rate", move |st: &ProgressState, w: &mut dyn std::fmt::Write| {
-                            let run = st.pos().saturating_sub(before) as f64;
-                            let _ = w.write_str(&rate_words(run / st.elapsed().as_secs_f64().max(1e-9)));
+                            let _ = w.write_str(&rate_words(rate_and_eta(st.pos(), before, total, st.elapsed()).0));
+                        })
+                        // Not indicatif's {eta}: its rate counts the resumed run's jump to `before`.
+                        .with_key("left", move |st: &ProgressState, w: &mut dyn std::fmt::Write| {
+                            let _ = w.write_str(&rate_and_eta(st.pos(), before, total, st.elapsed()).1);
                         })
                         .progress_chars("=> ");
                 bar.set_style(style);
@@ -116,5 +126,9 @@ mod tests {
         assert_eq!(duration_words(Duration::from_secs(185)), "3m 05s");
         assert_eq!(duration_words(Duration::from_secs(3720)), "1h 02m");
         assert_eq!(line(150, 50, 200, Duration::from_secs(10)), "150/200 trials (75 %), 10.0 trials/s, ETA 5s");
+        // Resumed at 1096 of 2000, 52 trials/s of this run's own: 17 s left, not the 9 s that
+        // counting the earlier run's trials as this run's would give.
+        assert_eq!(rate_and_eta(1096 + 52 * 2, 1096, 2000, Duration::from_secs(2)).1, "15s");
+        assert_eq!(rate_and_eta(1096, 1096, 2000, Duration::from_secs(1)).1, "?");
     }
 }

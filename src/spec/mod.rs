@@ -74,6 +74,41 @@ fn scheme_parse<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<Scheme>, D
     names.iter().map(|n| n.parse().map_err(serde::de::Error::custom)).collect()
 }
 
+/// The name of the experiment `name` with the overrides `changes` ("KEY=VALUE", in order):
+/// "default-alpha-0.3" for `--set channel.alpha=0.3` (each key's last part and its value, other
+/// characters as '_'), or, where that would pass the name's length, the first 8 hex digits of the
+/// SHA-256 of the overrides, "default-set-1a2b3c4d".
+fn changed_name(name: &str, changes: &[String]) -> String {
+    let part = |c: &String| {
+        let (key, value) = c.split_once('=').unwrap_or((c, ""));
+        let value: String =
+            value.chars().map(|ch| if ch.is_ascii_alphanumeric() || ch == '.' { ch } else { '_' }).collect();
+        let value = value.split('_').filter(|s| !s.is_empty()).collect::<Vec<_>>().join("_");
+        format!("{}-{value}", key.rsplit('.').next().unwrap_or(key))
+    };
+    let readable = format!("{name}-{}", changes.iter().map(part).collect::<Vec<_>>().join("-"));
+    if readable.chars().count() <= check::MAX_NAME && check_name(&readable).is_ok() {
+        return readable;
+    }
+    use sha2::Digest;
+    let hash = sha2::Sha256::digest(changes.join("\n").as_bytes());
+    let hex: String = hash[..4].iter().map(|b| format!("{b:02x}")).collect();
+    let stem: String = name.chars().take(check::MAX_NAME - 13).collect();
+    format!("{stem}-set-{hex}")
+}
+
+/// A list key that also takes one value: `alpha = 0.3` is `alpha = [0.3]`.
+fn one_or_many<'de, D: serde::Deserializer<'de>, T: serde::de::DeserializeOwned>(
+    d: D,
+) -> Result<Option<Vec<T>>, D::Error> {
+    let v = toml::Value::deserialize(d)?;
+    let list = match v {
+        toml::Value::Array(_) => v,
+        one => toml::Value::Array(vec![one]),
+    };
+    Vec::<T>::deserialize(list).map(Some).map_err(serde::de::Error::custom)
+}
+
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct FileSpec {
@@ -81,6 +116,7 @@ struct FileSpec {
     description: Option<String>,
     trials: Option<i64>,
     seed: Option<i64>,
+    #[serde(default, deserialize_with = "one_or_many")]
     schemes: Option<Vec<String>>,
     #[serde(default)]
     scheme: Option<toml::Table>,
@@ -103,6 +139,7 @@ struct FileReport {
     figures: Option<String>,
     pairs: Option<Vec<Vec<String>>>,
     margin: Option<FileMargin>,
+    precision: Option<FileMargin>,
     family: Option<String>,
 }
 
@@ -135,6 +172,7 @@ pub(crate) struct FileSwarm {
 #[serde(deny_unknown_fields)]
 pub(crate) struct FileChannel {
     model: Option<String>,
+    #[serde(default, deserialize_with = "one_or_many")]
     alpha: Option<Vec<f64>>,
     burst: Option<f64>,
     noise: Option<f64>,
@@ -333,6 +371,21 @@ fn describe_robots(points: &[SweepPoint]) -> String {
 }
 
 /// `[report]`, its pairs checked against the experiment's schemes.
+/// `[report] SECTION`'s values per metric, each finite and ≥ 0 (> 0 where `positive`);
+/// `allowed` says so in a refusal.
+fn per_metric(section: &str, m: Option<&FileMargin>, positive: bool, allowed: &str) -> Res<Margins> {
+    let check = |name: &str, v: Option<f64>| match v {
+        Some(x) if !(x.is_finite() && (x > 0.0 || !positive && x == 0.0)) => {
+            Err(InputError::new(format!("report.{section}.{name} = {x} is not allowed: {allowed}")))
+        }
+        _ => Ok(v),
+    };
+    Ok(Margins {
+        l_mean: check("l_mean", m.and_then(|m| m.l_mean))?,
+        convergence: check("convergence", m.and_then(|m| m.convergence))?,
+    })
+}
+
 fn report_spec(f: &FileReport, schemes: &[Scheme]) -> Res<ReportSpec> {
     let mut pairs = Vec::new();
     for (i, names) in f.pairs.iter().flatten().enumerate() {
@@ -374,19 +427,13 @@ fn report_spec(f: &FileReport, schemes: &[Scheme]) -> Res<ReportSpec> {
             )))
         }
     };
-    let margin = |name: &str, v: Option<f64>| -> Res<Option<f64>> {
-        match v {
-            Some(x) if !(x.is_finite() && x >= 0.0) => Err(InputError::new(format!(
-                "report.margin.{name} = {x} is not allowed: a finite number ≥ 0 (0: no equivalence verdicts)"
-            ))),
-            _ => Ok(v),
-        }
-    };
-    let m = f.margin.as_ref();
-    let margin = Margins {
-        l_mean: margin("l_mean", m.and_then(|m| m.l_mean))?,
-        convergence: margin("convergence", m.and_then(|m| m.convergence))?,
-    };
+    let margin = per_metric("margin", f.margin.as_ref(), false, "a finite number ≥ 0 (0: no equivalence verdicts)")?;
+    let precision = per_metric(
+        "precision",
+        f.precision.as_ref(),
+        true,
+        "a finite number > 0 (the interval half-width to resolve, in the metric's unit)",
+    )?;
     let family = match f.family.as_deref() {
         None => None,
         Some("alpha") => Some(Family::Alpha),
@@ -397,7 +444,7 @@ fn report_spec(f: &FileReport, schemes: &[Scheme]) -> Res<ReportSpec> {
             )))
         }
     };
-    Ok(ReportSpec { figures, pairs, margin, family })
+    Ok(ReportSpec { figures, pairs, margin, precision, family })
 }
 
 impl Experiment {
@@ -441,6 +488,13 @@ impl Experiment {
         };
         let name = f.name.unwrap_or_else(|| default_name.to_string());
         check_name(&name)?;
+        let changes: Vec<String> = sets.iter().filter(|s| !s.is_label()).map(|s| s.to_string()).collect();
+        // What --set made of the file is another experiment: it goes to another folder.
+        let name = if changes.is_empty() || sets.iter().any(|s| s.key() == "name") {
+            name
+        } else {
+            changed_name(&name, &changes)
+        };
         let swarm = swarm_params(&f.swarm)?;
         let alphas = alphas(&f.channel)?;
         let definitions = schemes::definitions(f.scheme.as_ref())?;
@@ -451,7 +505,6 @@ impl Experiment {
         let (sweep, points) = sweep::points(f.sweep.as_ref(), &doc, &alphas, (&swarm, &channel))?;
         let report = report_spec(&f.report, &schemes)?;
         let mut description = f.description.unwrap_or_default();
-        let changes: Vec<String> = sets.iter().filter(|s| !s.is_label()).map(|s| s.to_string()).collect();
         if !changes.is_empty() && !sets.iter().any(|s| s.key() == "description") {
             // The file's words describe the file, not what --set made of it.
             description = format!(

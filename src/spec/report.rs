@@ -33,6 +33,10 @@ pub struct ReportSpec {
     /// Differences smaller than these are of no practical consequence (`report::claims`).
     #[serde(default, skip_serializing_if = "Margins::is_default")]
     pub margin: Margins,
+    /// The interval half-width a claim should be resolved to, per metric in its unit (None:
+    /// the half-width that would decide it, `report::claims::trials_to_decide`).
+    #[serde(default, skip_serializing_if = "Margins::is_default")]
+    pub precision: Margins,
     /// What a Holm family holds (`--set report.family=experiment`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub family: Option<Family>,
