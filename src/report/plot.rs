@@ -209,7 +209,15 @@ impl Look {
 
 const FONT: &str = "sans-serif";
 
-/// A tick label: plain digits where they stay short, else a mantissa and exponent.
+/// 10 to the power `e` as a paper sets it: "10⁻²" (superscripts, which DejaVu Sans has).
+pub fn decade(e: i64) -> String {
+    const SUP: [char; 10] = ['⁰', '¹', '²', '³', '⁴', '⁵', '⁶', '⁷', '⁸', '⁹'];
+    let digits: String = e.unsigned_abs().to_string().bytes().map(|b| SUP[(b - b'0') as usize]).collect();
+    format!("10{}{digits}", if e < 0 { "⁻" } else { "" })
+}
+
+/// A tick label: plain digits where they stay short, else a mantissa times a power of ten
+/// ("2.5×10⁻⁴", "10⁻²").
 pub fn tick(v: f64) -> String {
     let a = v.abs();
     if v == 0.0 {
@@ -218,9 +226,9 @@ pub fn tick(v: f64) -> String {
         let e = a.log10().floor() as i32;
         let m = v / 10f64.powi(e);
         if (m.abs() - 1.0).abs() < 1e-9 {
-            format!("{}1e{e}", if v < 0.0 { "−" } else { "" })
+            format!("{}{}", if v < 0.0 { "−" } else { "" }, decade(e.into()))
         } else {
-            format!("{m:.1}e{e}").replace('-', "−")
+            format!("{m:.1}×{}", decade(e.into())).replace('-', "−")
         }
     } else {
         let s = format!("{v:.4}");
@@ -301,7 +309,7 @@ impl Axis {
         if !self.log {
             tick(p)
         } else if (p - p.round()).abs() < 1e-6 && (p.round() as i64 - self.lo as i64) % self.decade_step() == 0 {
-            format!("1e{}", p.round() as i64).replace('-', "−")
+            decade(p.round() as i64)
         } else {
             String::new()
         }
@@ -662,7 +670,7 @@ fn draw_panel(area: &Area, p: &Panel, frame: Frame) -> Fallible {
                 let x = 10f64.powf(*v);
                 tick(format!("{x:.1e}").parse().unwrap_or(x))
             } else if (v - v.round()).abs() < 1e-6 {
-                format!("1e{}", v.round() as i64).replace('-', "−")
+                decade(v.round() as i64)
             } else {
                 String::new()
             }
@@ -1036,8 +1044,20 @@ pub fn snapshots_svg(title: &str, shots: &[Snapshot]) -> String {
 
 #[cfg(test)]
 mod tests {
-    use super::filled_with_opacity;
+    use super::{decade, filled_with_opacity, tick};
     use resvg::{tiny_skia, usvg};
+
+    #[test]
+    fn powers_of_ten_are_set_with_superscripts() {
+        assert_eq!(decade(-2), "10⁻²");
+        assert_eq!(decade(0), "10⁰");
+        assert_eq!(decade(12), "10¹²");
+        assert_eq!(tick(1e-4), "10⁻⁴");
+        assert_eq!(tick(-1e-4), "−10⁻⁴");
+        assert_eq!(tick(2.5e-4), "2.5×10⁻⁴");
+        assert_eq!(tick(-3.2e7), "−3.2×10⁷");
+        assert_eq!(tick(0.02), "0.02");
+    }
 
     /// A band's polygon drawn with the fill's alpha gives the pixels the group's alpha gives,
     /// to within the rounding of compositing a layer.
