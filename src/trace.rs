@@ -8,8 +8,8 @@ use crate::model::real::{Precision, Real};
 use crate::model::scheme::Scheme;
 use crate::model::start::initial_positions;
 use crate::model::step::V2;
-use crate::report::animate::Frame;
-use crate::report::plot::{snapshots_svg, Snapshot};
+use crate::report::animate::TraceStep;
+use crate::report::plot::snapshots_svg;
 use crate::report::tables::{write_table, TraceRow};
 use crate::spec::Experiment;
 use anyhow::Result;
@@ -108,17 +108,15 @@ pub fn write_trace(
         let (trace, lost) = trace::<R>(req)?;
         write_table(out, &[], &trace)?;
         let what = format!("{} trial {}, alpha {}, {}", req.exp.name, req.trial, req.alpha, req.scheme);
+        let frames = frames(&trace, &lost);
         let snapshots = (!steps.is_empty()).then(|| {
-            let title = format!("{what}: ideal (rings), lossy (dots), neighbors (lines)");
-            snapshots_svg(&title, &snapshots(&trace, steps))
+            // The formation at the steps asked for, in their order (steps beyond the run skipped).
+            let shots: Vec<&TraceStep> = steps.iter().filter_map(|&s| frames.iter().find(|f| f.step == s)).collect();
+            snapshots_svg(&format!("{what}: ideal (rings), lossy (dots), neighbors (lines)"), &shots)
         });
         let animation = animate.then(|| {
             let dt = req.exp.points[req.point].swarm.dt;
-            crate::report::animate::page(
-                &format!("{what}: the lossless twin and the lossy swarm"),
-                &frames(&trace, &lost),
-                dt,
-            )
+            crate::report::animate::page(&format!("{what}: the lossless twin and the lossy swarm"), &frames, dt)
         });
         Ok(Drawings { snapshots, animation })
     }
@@ -128,24 +126,23 @@ pub fn write_trace(
     }
 }
 
-/// l_α of one step's rows: the mean distance of each lossy robot from its twin.
-fn l_alpha_of<R: Real>(at: &[&TraceRow<R>]) -> f64 {
-    at.iter().map(|r| (r.ideal[0] - r.lossy[0]).f64().hypot((r.ideal[1] - r.lossy[1]).f64())).sum::<f64>()
-        / at.len() as f64
-}
-
-/// Every step of the trace as the animation's frames.
-fn frames<R: Real>(rows: &[TraceRow<R>], lost: &[[bool; 2]]) -> Vec<Frame> {
+/// Every step of the trace as frames: what the animation plays and the snapshots draw.
+fn frames<R: Real>(rows: &[TraceRow<R>], lost: &[[bool; 2]]) -> Vec<TraceStep> {
     let xy = |v: V2<R>| (v[0].f64(), v[1].f64());
-    let mut out: Vec<Frame> = Vec::new();
+    let mut out: Vec<TraceStep> = Vec::new();
     let mut k = 0;
     while k < rows.len() {
         let step = rows[k].step;
         let n = rows[k..].iter().take_while(|r| r.step == step).count();
         let at: Vec<&TraceRow<R>> = rows[k..k + n].iter().collect();
-        out.push(Frame {
+        out.push(TraceStep {
             step,
-            l_alpha: l_alpha_of(&at),
+            // l_α: the mean distance of each lossy robot from its twin.
+            l_alpha: at
+                .iter()
+                .map(|r| (r.ideal[0] - r.lossy[0]).f64().hypot((r.ideal[1] - r.lossy[1]).f64()))
+                .sum::<f64>()
+                / n as f64,
             ideal: at.iter().map(|r| xy(r.ideal)).collect(),
             lossy: at.iter().map(|r| xy(r.lossy)).collect(),
             links: at
@@ -158,26 +155,4 @@ fn frames<R: Real>(rows: &[TraceRow<R>], lost: &[[bool; 2]]) -> Vec<Frame> {
         k += n;
     }
     out
-}
-
-/// The formation at `steps` of the trace (steps beyond the run are skipped).
-pub fn snapshots<R: Real>(rows: &[TraceRow<R>], steps: &[usize]) -> Vec<Snapshot> {
-    let xy = |v: V2<R>| (v[0].f64(), v[1].f64());
-    steps
-        .iter()
-        .filter_map(|&s| {
-            let at: Vec<&TraceRow<R>> = rows.iter().filter(|r| r.step == s).collect();
-            (!at.is_empty()).then(|| Snapshot {
-                step: s,
-                l_alpha: l_alpha_of(&at),
-                ideal: at.iter().map(|r| xy(r.ideal)).collect(),
-                lossy: at.iter().map(|r| xy(r.lossy)).collect(),
-                edges: at
-                    .iter()
-                    .filter_map(|r| r.neighbors.map(|(a, b)| [(r.robot, a), (r.robot, b)]))
-                    .flatten()
-                    .collect(),
-            })
-        })
-        .collect()
 }

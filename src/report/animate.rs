@@ -10,7 +10,7 @@ use maud::{html, PreEscaped};
 use std::fmt::Write;
 
 /// One step of the trial.
-pub struct Frame {
+pub struct TraceStep {
     pub step: usize,
     pub l_alpha: f64,
     pub ideal: Vec<(f64, f64)>,
@@ -89,7 +89,7 @@ fn short(x: f64) -> String {
 }
 
 /// The trial's frames as the page's JSON.
-fn data(frames: &[Frame], dt: f64) -> String {
+fn data(frames: &[TraceStep], dt: f64) -> String {
     let mut out = String::new();
     let lmax = frames.iter().map(|f| f.l_alpha).fold(0.0f64, f64::max).max(1e-9);
     let _ = write!(out, "{{\"dt\":{},\"lmax\":{},\"frames\":[", short(dt), short(lmax));
@@ -113,7 +113,7 @@ fn data(frames: &[Frame], dt: f64) -> String {
 
 /// The drawing's view box, in d_u (y negated): the lossless twin's extent at every step with a
 /// margin, so that the formation fills it and a lossy swarm that runs away leaves it.
-fn view_box(frames: &[Frame]) -> String {
+fn view_box(frames: &[TraceStep]) -> String {
     let pts = frames.iter().flat_map(|f| &f.ideal);
     let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
     for &(x, y) in pts {
@@ -128,7 +128,7 @@ fn view_box(frames: &[Frame]) -> String {
 }
 
 /// The page of one trial: `title` names it, `frames` are its steps, `dt` the sampling time.
-pub fn page(title: &str, frames: &[Frame], dt: f64) -> String {
+pub fn page(title: &str, frames: &[TraceStep], dt: f64) -> String {
     let vb = view_box(frames);
     let parts: Vec<f64> = vb.split(' ').map(|v| v.parse().unwrap_or(0.0)).collect();
     // The scale bar: d_u, the lattice's target distance, at the view's lower left.

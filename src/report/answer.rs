@@ -30,8 +30,8 @@ impl Paired {
     /// `pair` turned to read best − runner-up, where `flip` says the table has it the other way.
     fn of(pair: &PairRow, flip: bool) -> Paired {
         let ci = |lo: Option<f64>, hi: Option<f64>| lo.zip(hi);
-        let (sign, turn) = if flip { (-1.0, true) } else { (1.0, false) };
-        let neg = |c: Option<(f64, f64)>| if turn { c.map(|(lo, hi)| (-hi, -lo)) } else { c };
+        let sign = if flip { -1.0 } else { 1.0 };
+        let neg = |c: Option<(f64, f64)>| if flip { c.map(|(lo, hi)| (-hi, -lo)) } else { c };
         let verdict = match (flip, pair.verdict.as_str()) {
             (true, "closer") => "farther".to_string(),
             (true, "farther") => "closer".to_string(),
@@ -72,17 +72,13 @@ pub struct Answer<'a> {
 
 /// The answers of every point and α, in the summary's order.
 pub fn answers(stats: &Stats, centre: Centre) -> Vec<Answer<'_>> {
-    let mut groups: Vec<GroupKey> = Vec::new();
-    for r in &stats.summary {
-        let g = GroupKey::of(&r.cell);
-        if groups.last() != Some(&g) {
-            groups.push(g);
-        }
-    }
-    groups
-        .into_iter()
-        .filter_map(|group| {
-            let rows: Vec<&SummaryRow> = stats.summary.iter().filter(|r| GroupKey::of(&r.cell) == group).collect();
+    // summary.csv holds each point and α's rows together.
+    stats
+        .summary
+        .chunk_by(|a, b| GroupKey::of(&a.cell) == GroupKey::of(&b.cell))
+        .filter_map(|chunk| {
+            let group = GroupKey::of(&chunk[0].cell);
+            let rows: Vec<&SummaryRow> = chunk.iter().collect();
             let ranked = ranked(&rows, centre);
             let best = *ranked.first()?;
             let runner = ranked.get(1).copied();

@@ -157,14 +157,13 @@ fn panel_title(exp: &Experiment, set: &Set, p: usize, alpha: f64) -> String {
 
 /// An l_α panel's title, with the paper's figure it matches (the paper's swarm and channel at
 /// α = 0.2 or 0.5).
-/// Whether point `p` is the paper's configuration, which the paper's figures show.
-fn is_paper(exp: &Experiment, p: usize) -> bool {
-    let paper = Experiment::default_experiment();
+/// Whether point `p` is the paper's configuration `paper`, which the paper's figures show.
+fn is_paper(exp: &Experiment, p: usize, paper: &Experiment) -> bool {
     exp.points[p].swarm == paper.swarm && exp.points[p].channel == paper.channel
 }
 
-fn l_alpha_title(exp: &Experiment, set: &Set, p: usize, alpha: f64) -> String {
-    match paper_figure(alpha).filter(|_| is_paper(exp, p)) {
+fn l_alpha_title(exp: &Experiment, set: &Set, p: usize, alpha: f64, paper: &Experiment) -> String {
+    match paper_figure(alpha).filter(|_| is_paper(exp, p, paper)) {
         Some(f) => format!("{} (the paper's {f})", panel_title(exp, set, p, alpha)),
         None => panel_title(exp, set, p, alpha),
     }
@@ -201,6 +200,7 @@ fn paper_figure(alpha: f64) -> Option<&'static str> {
 
 fn l_alpha(exp: &Experiment, curves: &[CurveRow], set: &Set) -> Named {
     let nan = f64::NAN;
+    let paper = Experiment::default_experiment();
     let panels = set
         .groups
         .iter()
@@ -226,13 +226,18 @@ fn l_alpha(exp: &Experiment, curves: &[CurveRow], set: &Set) -> Named {
             let from = exp.points[*p].swarm.steps as f64 * dt / 10.0;
             Panel {
                 y: YScale::AutoFrom(from),
-                ..Panel::lines(l_alpha_title(exp, set, *p, g.alpha), "t (s)", "l_α, mean over trials (d_u)", series)
+                ..Panel::lines(
+                    l_alpha_title(exp, set, *p, g.alpha, &paper),
+                    "t (s)",
+                    "l_α, mean over trials (d_u)",
+                    series,
+                )
             }
         })
         .collect();
     let words = &set.words;
     // The paper's figures show its configuration only: a 20-robot run is not beside them.
-    let papers: Vec<String> = if set.groups.iter().any(|(_, p, _)| is_paper(exp, *p)) {
+    let papers: Vec<String> = if set.groups.iter().any(|(_, p, _)| is_paper(exp, *p, &paper)) {
         exp.alphas.iter().filter_map(|&a| paper_figure(a).map(|f| format!("{f} at α = {}", fmt_num(a)))).collect()
     } else {
         Vec::new()

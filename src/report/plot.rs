@@ -8,6 +8,7 @@
 
 use crate::model::scheme::Scheme;
 pub use crate::model::scheme::{Dash, Marker};
+use crate::report::animate::TraceStep;
 pub use crate::spec::report::Look;
 use plotters::coord::cartesian::Cartesian2d;
 use plotters::coord::types::RangedCoordf64;
@@ -971,20 +972,10 @@ fn filled_with_opacity(svg: String) -> String {
     svg.replace("<polygon opacity=", "<polygon fill-opacity=")
 }
 
-/// The swarm at one step: ideal and lossy robots and the lossy robots' neighbor edges.
-pub struct Snapshot {
-    pub step: usize,
-    pub ideal: Vec<(f64, f64)>,
-    pub lossy: Vec<(f64, f64)>,
-    pub edges: Vec<(usize, usize)>,
-    /// l_α at this step.
-    pub l_alpha: f64,
-}
-
 /// Side-by-side formation snapshots on one shared, equal-aspect scale with axes in d_u:
 /// hollow circles are the ideal twin, filled dots the lossy swarm, lines the neighbors each
 /// lossy robot chose.
-pub fn snapshots_svg(title: &str, shots: &[Snapshot]) -> String {
+pub fn snapshots_svg(title: &str, shots: &[&TraceStep]) -> String {
     register_font();
     let all = shots.iter().flat_map(|s| s.ideal.iter().chain(&s.lossy)).filter(|p| p.0.is_finite() && p.1.is_finite());
     let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
@@ -1025,7 +1016,7 @@ pub fn snapshots_svg(title: &str, shots: &[Snapshot]) -> String {
                     .label_style((FONT, 11))
                     .light_line_style(RGBColor(240, 240, 240))
                     .draw()?;
-                for &(i, j) in &s.edges {
+                for &(i, j, _) in &s.links {
                     chart.draw_series(std::iter::once(PathElement::new(
                         vec![s.lossy[i], s.lossy[j]],
                         lossy.mix(0.55),
